@@ -1,0 +1,88 @@
+"""Plant of Song & Ishida (1997), Sec. 4: a pneumatic cylinder with load-dependent mass.
+
+    M(y)·ÿ + F(M, ẏ) = gain·(u + d(t, y))
+    M(y)       = M0 + M1·|sin y|
+    F(M, ẏ)    = (friction_coulomb·M + friction_stribeck·exp(−|ẏ|/stribeck_velocity))·sign(ẏ)
+    d(t, y)    = disturbance_amplitude·sin t·sin y / (1 + |y|)
+
+The paper prints friction_stribeck = −250; the physical Stribeck form (extra friction at low speed) has
++250. sign(0) = 0: a piston at rest feels no friction from this model, so the equations are symmetric
+and an exactly balanced state stays at rest.
+
+Standard library only: this module runs inside the FMU, in whatever Python hosts it.
+Every function is pure; the FMU class, the reference solver, the theory and the tests all call these.
+"""
+from collections import namedtuple
+from math import ceil, exp, sin
+
+CylinderParams = namedtuple(
+    "CylinderParams",
+    "M0 M1 gain friction_coulomb friction_stribeck stribeck_velocity disturbance_amplitude",
+)
+CylinderParams.__doc__ = "Physical parameters of the plant (see the module docstring for the equations)."
+
+PAPER_CYLINDER = CylinderParams(
+    M0=30.0, M1=70.0, gain=13.59, friction_coulomb=3.25, friction_stribeck=-250.0,
+    stribeck_velocity=20.0, disturbance_amplitude=100.0,
+)
+
+
+def sign(x):
+    """sign(x) with sign(0) = 0, as a float."""
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+def mass(y, p):
+    """Load mass M(y) = M0 + M1·|sin y|."""
+    return p.M0 + p.M1 * abs(sin(y))
+
+
+def friction(M, v, p):
+    """Friction and compression force F(M, ẏ)."""
+    return (p.friction_coulomb * M + p.friction_stribeck * exp(-abs(v) / p.stribeck_velocity)) * sign(v)
+
+
+def disturbance(t, y, p):
+    """External disturbance d(t, y), in the units of the command u."""
+    return p.disturbance_amplitude * sin(t) * sin(y) / (1.0 + abs(y))
+
+
+def acceleration(t, y, v, u, p):
+    """ÿ = (gain·(u + d) − F) / M."""
+    M = mass(y, p)
+    return (p.gain * (u + disturbance(t, y, p)) - friction(M, v, p)) / M
+
+
+def rk4_step(t, y, v, u, dt, p):
+    """One classical Runge-Kutta step of (ẏ, v̇) = (v, ÿ) over dt with u held."""
+    half = 0.5 * dt
+    a1 = acceleration(t, y, v, u, p)
+    y2, v2 = y + half * v, v + half * a1
+    a2 = acceleration(t + half, y2, v2, u, p)
+    y3, v3 = y + half * v2, v + half * a2
+    a3 = acceleration(t + half, y3, v3, u, p)
+    y4, v4 = y + dt * v3, v + dt * a3
+    a4 = acceleration(t + dt, y4, v4, u, p)
+    y_next = y + dt / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
+    v_next = v + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    return y_next, v_next
+
+
+def substeps(h, max_step):
+    """Number of equal RK4 substeps for a communication step h: ceil(h/max_step), at least 1.
+
+    A relative slack of 1e-9 keeps h = n·max_step (up to rounding) at n substeps, not n + 1.
+    """
+    return max(1, ceil(h / max_step * (1.0 - 1e-9)))
+
+
+def advance(t, y, v, u, h, max_step, p):
+    """Integrate the plant from t over one communication step h with u held (ZOH input).
+
+    Substep i starts at t + i·dt, computed from the integer i (never accumulated).
+    """
+    n = substeps(h, max_step)
+    dt = h / n
+    for i in range(n):
+        y, v = rk4_step(t + i * dt, y, v, u, dt, p)
+    return y, v

@@ -1,0 +1,75 @@
+"""PneumaticCylinder: the plant of Song & Ishida (1997) as an FMI 2.0 co-simulation slave.
+
+Lifecycle (FMI 2.0): instantiate -> set parameters -> enter/exit initialization (the state becomes
+(y0, v0)) -> do_step(t_k, h) ... (integrates [t_k, t_k + h] with the input u held) -> terminate.
+Outputs after do_step(t_k, h) are the values at t_k + h; no output depends directly on u.
+The physics is in cylinder.py.
+"""
+from math import isfinite
+
+from pythonfmu import Fmi2Slave
+
+from cylinder import PAPER_CYLINDER, CylinderParams, advance, disturbance, friction, mass
+from fmi_variables import register_all
+
+VARIABLES = (
+    ("u", "Real", "input", "continuous", None, "valve command (held over each communication step)"),
+    ("y", "Real", "output", "continuous", "mm", "piston position"),
+    ("v", "Real", "output", "continuous", "mm/s", "piston velocity dy/dt"),
+    ("M", "Real", "output", "continuous", "kg", "load mass M = M0 + M1*|sin y|"),
+    ("F", "Real", "output", "continuous", None, "friction F = (friction_coulomb*M + friction_stribeck*exp(-|v|/stribeck_velocity))*sign(v)"),
+    ("d", "Real", "output", "continuous", None, "disturbance d = disturbance_amplitude*sin(t)*sin(y)/(1+|y|), in command units"),
+    ("M0", "Real", "parameter", "tunable", "kg", "constant part of the load mass"),
+    ("M1", "Real", "parameter", "tunable", "kg", "position-dependent part of the load mass"),
+    ("gain", "Real", "parameter", "tunable", None, "input gain: M*y'' + F = gain*(u + d)"),
+    ("friction_coulomb", "Real", "parameter", "tunable", None, "Coulomb friction per unit mass"),
+    ("friction_stribeck", "Real", "parameter", "tunable", None, "Stribeck friction amplitude (paper prints -250; physical form +250)"),
+    ("stribeck_velocity", "Real", "parameter", "tunable", "mm/s", "Stribeck decay velocity"),
+    ("disturbance_amplitude", "Real", "parameter", "tunable", None, "amplitude of the disturbance d"),
+    ("max_step", "Real", "parameter", "tunable", "s", "largest internal RK4 substep; a step h uses ceil(h/max_step) equal substeps"),
+    ("y0", "Real", "parameter", "fixed", "mm", "initial position"),
+    ("v0", "Real", "parameter", "fixed", "mm/s", "initial velocity"),
+)
+
+
+class PneumaticCylinder(Fmi2Slave):
+    """M(y)*y'' + F(M, y') = gain*(u + d(t, y)), integrated by fixed-step RK4 inside each step."""
+
+    author = "pneucosim"
+    description = "Pneumatic cylinder of Song & Ishida (1997), Sec. 4, with load-dependent mass"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for field, value in PAPER_CYLINDER._asdict().items():
+            setattr(self, field, value)
+        self.max_step = 1.0e-4
+        self.y0 = self.v0 = 0.0
+        self.u = self.y = self.v = 0.0
+        self._update_locals(0.0)
+        register_all(self, VARIABLES)
+
+    def params(self):
+        """The current (possibly retuned) physical parameters."""
+        return CylinderParams(self.M0, self.M1, self.gain, self.friction_coulomb,
+                              self.friction_stribeck, self.stribeck_velocity, self.disturbance_amplitude)
+
+    def _update_locals(self, t):
+        p = self.params()
+        self.M = mass(self.y, p)
+        self.F = friction(self.M, self.v, p)
+        self.d = disturbance(t, self.y, p)
+
+    def exit_initialization_mode(self):
+        self.y, self.v = self.y0, self.v0
+        self._update_locals(0.0)
+
+    def do_step(self, current_time, step_size):
+        if not self.max_step > 0.0:
+            raise ValueError(f"max_step must be > 0, got {self.max_step}")
+        self.y, self.v = advance(current_time, self.y, self.v, self.u, step_size,
+                                 self.max_step, self.params())
+        if not (isfinite(self.y) and isfinite(self.v)):
+            raise ArithmeticError(f"plant state diverged at t={current_time + step_size:g}: "
+                                  f"y={self.y}, v={self.v}")
+        self._update_locals(current_time + step_size)
+        return True

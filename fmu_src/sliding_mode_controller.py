@@ -1,0 +1,98 @@
+"""SlidingModeController: the robust SMC of Song & Ishida (1997) as an FMI 2.0 co-simulation slave.
+
+Lifecycle (FMI 2.0): instantiate -> set parameters -> enter/exit initialization (reference state
+becomes (ym0, vm0), outputs are a null sample with u = 0) -> do_step(t_k, h) ... -> terminate.
+
+Timing contract: do_step(t_k, h) samples the inputs y, v, r as they are at t_k, computes the command
+u = law(y, v, r, ym, vm) and then advances the reference model exactly to t_k + h with r held.
+After do_step every output (u, ym, vm, e, S, w) holds the values of the sample taken at t_k, and u
+is meant to be held on [t_k, t_k + h). No output depends directly on an input, so a master that steps
+the controller before the plant (Gauss-Seidel [controller, plant]) gives ZOH sampling without delay,
+and Jacobi or Gauss-Seidel [plant, controller] gives one step of computation delay.
+The law and the reference model are in smc.py.
+"""
+from pythonfmu import Fmi2Slave
+
+from fmi_variables import register_all
+from smc import PAPER_CONTROLLER, ControllerParams, control, reference_step, transition_matrix
+
+VARIABLES = (
+    ("y", "Real", "input", "continuous", "mm", "measured position"),
+    ("v", "Real", "input", "continuous", "mm/s", "measured velocity"),
+    ("r", "Real", "input", "continuous", "mm", "reference input of the reference model"),
+    ("u", "Real", "output", "discrete", None, "command u = -(1/q1)*sat(S/delta)*w (or sign(S)), held over the step"),
+    ("ym", "Real", "output", "discrete", "mm", "reference model position at the sample"),
+    ("vm", "Real", "output", "discrete", "mm/s", "reference model velocity at the sample"),
+    ("e", "Real", "output", "discrete", "mm", "tracking error e = y - ym at the sample"),
+    ("S", "Real", "output", "discrete", "mm/s", "sliding variable S = c1*e + de/dt at the sample"),
+    ("w", "Real", "output", "discrete", None, "bounding function w(t) of eq. 18 at the sample"),
+    ("q1", "Real", "parameter", "tunable", None, "lower bound of 1/M (eq. 8a)"),
+    ("q2", "Real", "parameter", "tunable", None, "upper bound of 1/M (eq. 8a)"),
+    ("ff", "Real", "parameter", "tunable", None, "friction bound coefficient of |v| (eq. 8b)"),
+    ("fp", "Real", "parameter", "tunable", None, "friction bound coefficient of |y| (eq. 8b)"),
+    ("fs", "Real", "parameter", "tunable", None, "constant friction bound (eq. 8b)"),
+    ("p", "Real", "parameter", "tunable", None, "disturbance bound |d| <= |p| (eq. 8c)"),
+    ("c1", "Real", "parameter", "tunable", "1/s", "surface slope: S = c1*e + de/dt"),
+    ("delta", "Real", "parameter", "tunable", "mm/s", "boundary layer thickness (law = 0)"),
+    ("am1", "Real", "parameter", "tunable", "1/s2", "reference model stiffness"),
+    ("am2", "Real", "parameter", "tunable", "1/s", "reference model damping"),
+    ("bm", "Real", "parameter", "tunable", "1/s2", "reference model input gain"),
+    ("law", "Integer", "parameter", "tunable", None, "0: sat(S/delta), Theorem 3.2; 1: sign(S), Theorem 3.1"),
+    ("ym0", "Real", "parameter", "fixed", "mm", "initial reference position"),
+    ("vm0", "Real", "parameter", "fixed", "mm/s", "initial reference velocity"),
+)
+
+
+class SlidingModeController(Fmi2Slave):
+    """Samples (y, v, r) at the start of each step and holds u = law(sample) over the step."""
+
+    author = "pneucosim"
+    description = "Robust sliding mode controller of Song & Ishida (1997), Theorems 3.1/3.2"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for field, value in PAPER_CONTROLLER._asdict().items():
+            setattr(self, field, value)
+        self.ym0 = self.vm0 = 0.0
+        self.y = self.v = self.r = 0.0
+        self._state = (0.0, 0.0)
+        self._phi_key = self._phi = None
+        self._null_sample()
+        register_all(self, VARIABLES)
+
+    def params(self):
+        """The current (possibly retuned) controller parameters."""
+        return ControllerParams(self.q1, self.q2, self.ff, self.fp, self.fs, self.p, self.c1,
+                                self.delta, self.am1, self.am2, self.bm, self.law)
+
+    def _null_sample(self):
+        self.ym, self.vm = self._state
+        self.u = self.e = self.S = self.w = 0.0
+
+    def _transition(self, h):
+        key = (self.am1, self.am2, h)
+        if key != self._phi_key:
+            self._phi_key, self._phi = key, transition_matrix(self.am1, self.am2, h)
+        return self._phi
+
+    def exit_initialization_mode(self):
+        self._state = (self.ym0, self.vm0)
+        self._null_sample()
+
+    def do_step(self, current_time, step_size):
+        c = self.params()
+        check(c)
+        ym, vm = self._state
+        self.u, self.e, self.S, self.w = control(self.y, self.v, self.r, ym, vm, c)
+        self.ym, self.vm = ym, vm
+        self._state = reference_step(ym, vm, self.r, self._transition(step_size), c.am1, c.bm)
+        return True
+
+
+def check(c):
+    """Reject parameter values for which the law or the reference model is undefined."""
+    if c.law not in (0, 1):
+        raise ValueError(f"law must be 0 (sat) or 1 (sign), got {c.law}")
+    for name in ("q1", "delta", "am1", "am2"):
+        if not getattr(c, name) > 0.0:
+            raise ValueError(f"{name} must be > 0, got {getattr(c, name)}")

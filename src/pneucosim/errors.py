@@ -1,0 +1,37 @@
+"""Domain errors. Each subclasses the builtin it refines, so callers can catch either.
+
+The CLI maps them to exit codes: ScenarioError -> 2 (bad input), SimulationError -> 1.
+"""
+
+
+class PneucosimError(Exception):
+    """Base class of every error pneucosim raises on purpose."""
+
+
+class ScenarioError(PneucosimError, ValueError):
+    """A scenario, sweep file or override is invalid. The message names the key path."""
+
+
+class FMUNotFoundError(ScenarioError, FileNotFoundError):
+    """An `fmu:` entry names neither a built-in model nor an existing file."""
+
+
+class BuildError(PneucosimError, RuntimeError):
+    """Building or post-processing an FMU failed."""
+
+
+class SimulationError(PneucosimError, RuntimeError):
+    """A co-simulation failed after it started; partial results are kept."""
+
+
+class FMUError(SimulationError):
+    """An FMI call returned error or fatal. Names instance, function and simulation time."""
+
+    def __init__(self, instance, function, time, status, log=()):
+        detail = f": {log[-1]}" if log else ""
+        super().__init__(f"{instance}: {function} failed with status {status} at t={time:.9g}{detail}")
+        self.instance, self.function, self.time, self.status, self.log = instance, function, time, status, list(log)
+
+
+class DivergenceError(SimulationError, ArithmeticError):
+    """An output became NaN or infinite."""

@@ -1,0 +1,140 @@
+"""The execution loop and its coupling algorithms.
+
+Lifecycle of a run (Execution.run):
+    System.started(): instantiate -> set parameters -> setup/enter/exit initialization
+    algorithm.initialize(): read every output once (the initial exchange)
+    observers.post_init(t0)
+    for k in 0..n-1:  observers.pre_step(k, t_k) -> algorithm.step(t_k, h_k) -> observers.post_step(k+1, t_(k+1))
+    terminate -> free (always, also on error) -> observers.post_terminate(error or None)
+
+Algorithms (both fixed-step, zero-order hold on every connection):
+    gauss-seidel  for each instance in `order`: copy its connected inputs from the latest outputs,
+                  set them, do_step, read its outputs. A later instance sees the new outputs of an
+                  earlier one within the same step.
+    jacobi        copy and set every instance's inputs from the outputs at t_k, then step all.
+"""
+from __future__ import annotations
+
+import time as wallclock
+
+from .grid import Grid
+from .system import System
+
+
+class Observer:
+    """Hooks called by the loop; every default does nothing. Manipulators write inputs in pre_step."""
+
+    def post_init(self, ex: "Execution", t: float): ...
+    def pre_step(self, ex: "Execution", k: int, t: float): ...
+    def post_step(self, ex: "Execution", k: int, t: float): ...
+    def post_terminate(self, ex: "Execution", error: BaseException | None): ...
+
+
+def _overrides(obs, hook):
+    return getattr(type(obs), hook) is not getattr(Observer, hook)
+
+
+class Execution:
+    """One co-simulation run of a plan with a set of observers."""
+
+    def __init__(self, plan, observers=()):
+        self.plan = plan
+        m = plan.scenario.master
+        self.grid = Grid(m.start_time, m.stop_time, m.step)
+        self.observers = list(observers)
+        self.system = System(plan)
+        self.k = 0
+        self.wall_time = 0.0
+        self._ports()
+
+    def _ports(self):
+        """Per instance: the Real outputs to read after each step and the Real inputs to set before."""
+        s = self.plan.scenario
+        wanted = {name: [] for name in self.plan.infos}
+        for ref in [src for src, _ in s.connections] + list(self.plan.recorded) + self._metric_refs():
+            if ref[1] not in wanted[ref[0]]:
+                wanted[ref[0]].append(ref[1])
+        self.outputs = wanted
+        self.inputs = {name: [] for name in self.plan.infos}
+        for _, dst in s.connections:
+            self.inputs[dst[0]].append(dst[1])
+        for sig in s.signals:
+            self.inputs[sig.target[0]].append(sig.target[1])
+        self.index = {}  # (instance, variable) -> ("out" | "in", slot)
+        for name in self.plan.infos:
+            self.index.update({(name, v): ("out", i) for i, v in enumerate(self.outputs[name])})
+            self.index.update({(name, v): ("in", i) for i, v in enumerate(self.inputs[name])})
+
+    def _metric_refs(self):
+        m = self.plan.scenario.metrics
+        return [] if m is None else [m.error, m.command, m.surface, m.boundary]
+
+    def buffer(self, ref):
+        """(ctypes array, slot) holding the current value of an instance's output or driven input."""
+        kind, slot = self.index[ref]
+        return (self._out if kind == "out" else self._in)[ref[0]][1], slot
+
+    def run(self):
+        """Run to stop_time; returns self. Observers see every step; errors propagate after cleanup."""
+        error = None
+        start = wallclock.perf_counter()
+        try:
+            with self.system.started() as system:
+                inst = system.instances
+                self._out = {n: inst[n].real_port(self.outputs[n]) for n in inst}
+                self._in = {n: inst[n].real_port(self.inputs[n]) for n in inst}
+                step = self._prepare(inst)
+                for n in inst:
+                    inst[n].get_reals(self._out[n])
+                for o in self.observers:
+                    o.post_init(self, self.grid.time(0))
+                pre = [o for o in self.observers if _overrides(o, "pre_step")]
+                post = [o for o in self.observers if _overrides(o, "post_step")]
+                grid, n = self.grid, self.grid.n
+                for k in range(n):
+                    self.k = k
+                    t = grid.time(k)
+                    for o in pre:
+                        o.pre_step(self, k, t)
+                    step(t, grid.step(k))
+                    for o in post:
+                        o.post_step(self, k + 1, grid.time(k + 1))
+                self.k = n
+        except BaseException as exc:
+            error = exc
+            raise
+        finally:
+            self.wall_time = wallclock.perf_counter() - start
+            for o in self.observers:
+                o.post_terminate(self, error)
+        return self
+
+    def _prepare(self, inst):
+        """Build the step function of the chosen algorithm over preallocated buffers."""
+        s = self.plan.scenario
+        copies = {n: [] for n in inst}  # target instance -> [(in_values, slot, out_values, slot)]
+        for src, dst in s.connections:
+            out_values, out_slot = self.buffer(src)
+            in_values, in_slot = self.buffer(dst)
+            copies[dst[0]].append((in_values, in_slot, out_values, out_slot))
+        units = [(inst[n], self._in[n], self._out[n], copies[n]) for n in self.plan.order]
+
+        def gauss_seidel(t, h):
+            for fmu, port_in, port_out, links in units:
+                for dst, i, src, j in links:
+                    dst[i] = src[j]
+                fmu.set_reals(port_in)
+                fmu.do_step(t, h)
+                fmu.get_reals(port_out)
+
+        def jacobi(t, h):
+            for fmu, port_in, _, links in units:
+                for dst, i, src, j in links:
+                    dst[i] = src[j]
+                fmu.set_reals(port_in)
+            for fmu, _, _, _ in units:
+                fmu.do_step(t, h)
+            for fmu, _, port_out, _ in units:
+                fmu.get_reals(port_out)
+
+        return gauss_seidel if s.master.algorithm == "gauss-seidel" else jacobi

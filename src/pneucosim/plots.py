@@ -1,0 +1,40 @@
+"""Figures from results files. Only draws to PNG files (Agg backend); never shows a window."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from .recorder import read_trace  # noqa: E402
+
+
+def run_figure(trace: Path, out: Path, delta: float | None, title: str = "") -> Path | None:
+    """y and ym, e, u and S/δ against time from a trace (panels whose columns are missing are skipped)."""
+    names, data = read_trace(trace)
+    col = {n.split(".", 1)[-1]: data[:, i] for i, n in enumerate(names)}
+    t = data[:, 0]
+    panels = [(("y", "ym"), "position"), (("e",), "error e"), (("u",), "command u")]
+    if delta:
+        col["S/δ"] = col["S"] / delta if "S" in col else None
+        panels.append((("S/δ",), "S/δ"))
+    panels = [(keys, label) for keys, label in panels if any(col.get(k) is not None for k in keys)]
+    if not panels or len(t) < 2:
+        return None
+    fig, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(8, 2.2 * len(panels)), squeeze=False)
+    for ax, (keys, label) in zip(axes[:, 0], panels):
+        for key in keys:
+            if col.get(key) is not None:
+                ax.plot(t, col[key], lw=0.8, label=key)
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+        if len(keys) > 1:
+            ax.legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return Path(out)

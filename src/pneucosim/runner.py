@@ -1,0 +1,96 @@
+"""One run: scenario -> plan -> execution with observers -> results folder.
+
+    out/trace.csv               time + recorded variables (decimated to output.interval)
+    out/events.csv              requested and applied time of every event
+    out/metrics.json            the online metrics (see metrics.py), steps, wall_time_s
+    out/scenario.resolved.yaml  the scenario after overrides and defaults
+    out/manifest.json           versions, FMU hashes, git commit, times, steps, status
+    out/figure.png              y and ym, e, u, S/δ against time
+
+A failed run keeps everything written so far (the partial trace, the error in manifest.json)
+and re-raises the error.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+from .events import EventApplier, SignalDriver
+from .master import Execution, Observer
+from .metrics import MetricsObserver
+from .recorder import Recorder, decimation
+from .results import manifest, write_json, write_resolved
+from .system import plan as make_plan
+
+
+@dataclass
+class RunResult:
+    out_dir: Path | None
+    metrics: dict
+    manifest: dict
+    events: list
+
+
+class Progress(Observer):
+    """A tqdm bar over the steps that appears only when a run takes more than 2 s."""
+
+    def post_init(self, ex, t):
+        from tqdm import tqdm
+        self.every = max(1, ex.grid.n // 200)
+        self.bar = tqdm(total=ex.grid.n, unit="step", delay=2.0, leave=False, mininterval=0.5)
+
+    def post_step(self, ex, k, t):
+        if k % self.every == 0:
+            self.bar.update(k - self.bar.n)
+
+    def post_terminate(self, ex, error):
+        if getattr(self, "bar", None):
+            self.bar.close()
+
+
+def run(scenario, out_dir: Path | None, *, trace=True, plot=True, quiet=True, fmu_dir=None) -> RunResult:
+    """Run a validated scenario. With out_dir None nothing is written (sweeps); metrics are returned."""
+    plan = make_plan(scenario, fmu_dir)
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        write_resolved(out_dir / "scenario.resolved.yaml", plan)
+    events = EventApplier()
+    observers = [SignalDriver(), events]
+    metrics = MetricsObserver() if scenario.metrics is not None else None
+    observers += [metrics] if metrics else []
+    if trace and out_dir is not None:
+        observers.append(Recorder(out_dir / "trace.csv", decimation(scenario.output.interval, scenario.master.step)))
+    if not quiet:
+        observers.append(Progress())
+    started = datetime.now(timezone.utc)
+    execution = Execution(plan, observers)
+    error = None
+    try:
+        execution.run()
+    except Exception as exc:
+        error = exc
+        raise
+    finally:
+        values = metrics.result() if metrics and hasattr(metrics, "online") else {}
+        values.update(steps=execution.k, wall_time_s=execution.wall_time)
+        info = manifest(plan, started, execution, None if error is None else str(error))
+        if out_dir is not None:
+            write_json(out_dir / "metrics.json", values)
+            write_json(out_dir / "manifest.json", info)
+            events.write(out_dir / "events.csv")
+            if plot and trace and (out_dir / "trace.csv").exists():
+                _figure(plan, out_dir)
+    return RunResult(out_dir, values, info, events.log)
+
+
+def _figure(plan, out_dir):
+    from .plots import run_figure
+    s = plan.scenario
+    delta = None
+    if s.metrics is not None:
+        ref = s.metrics.boundary
+        delta = dict(plan.parameters[ref[0]]).get(ref[1], plan.infos[ref[0]].variables[ref[1]].start)
+        delta = float(delta) if delta is not None else None
+    run_figure(out_dir / "trace.csv", out_dir / "figure.png", delta, f"{s.name}: {s.master.algorithm}, h = {s.master.step:g}")
