@@ -10,7 +10,7 @@ from math import isfinite
 from pythonfmu import Fmi2Slave
 
 from cylinder import PAPER_CYLINDER, CylinderParams, advance, disturbance, friction, mass
-from fmi_variables import register_all
+from fmi_support import guarded, register_all
 
 VARIABLES = (
     ("u", "Real", "input", "continuous", None, "valve command (held over each communication step)"),
@@ -63,13 +63,17 @@ class PneumaticCylinder(Fmi2Slave):
         self.y, self.v = self.y0, self.v0
         self._update_locals(0.0)
 
+    @guarded
     def do_step(self, current_time, step_size):
         if not self.max_step > 0.0:
             raise ValueError(f"max_step must be > 0, got {self.max_step}")
-        self.y, self.v = advance(current_time, self.y, self.v, self.u, step_size,
-                                 self.max_step, self.params())
+        try:
+            self.y, self.v = advance(current_time, self.y, self.v, self.u, step_size,
+                                     self.max_step, self.params())
+        except (ValueError, OverflowError):  # sin(inf), exp overflow: the state has left the reals
+            self.y = self.v = float("nan")
         if not (isfinite(self.y) and isfinite(self.v)):
-            raise ArithmeticError(f"plant state diverged at t={current_time + step_size:g}: "
+            raise ArithmeticError(f"plant state diverged in the step from t={current_time:g}: "
                                   f"y={self.y}, v={self.v}")
         self._update_locals(current_time + step_size)
         return True

@@ -13,7 +13,7 @@ The law and the reference model are in smc.py.
 """
 from pythonfmu import Fmi2Slave
 
-from fmi_variables import register_all
+from fmi_support import guarded, register_all
 from smc import PAPER_CONTROLLER, ControllerParams, control, reference_step, transition_matrix
 
 VARIABLES = (
@@ -79,6 +79,7 @@ class SlidingModeController(Fmi2Slave):
         self._state = (self.ym0, self.vm0)
         self._null_sample()
 
+    @guarded
     def do_step(self, current_time, step_size):
         c = self.params()
         check(c)

@@ -34,4 +34,8 @@ class FMUError(SimulationError):
 
 
 class DivergenceError(SimulationError, ArithmeticError):
-    """An output became NaN or infinite."""
+    """The state became NaN or infinite (seen by the master or reported by an FMU)."""
+
+
+class FMUDivergenceError(FMUError, DivergenceError):
+    """An FMU call failed because the FMU's state diverged (its log says so)."""

@@ -42,8 +42,8 @@ class Model:
 
 BUILTIN = {
     m.name: m for m in (
-        Model("PneumaticCylinder", "pneumatic_cylinder.py", ("cylinder.py", "fmi_variables.py")),
-        Model("SlidingModeController", "sliding_mode_controller.py", ("smc.py", "fmi_variables.py")),
+        Model("PneumaticCylinder", "pneumatic_cylinder.py", ("cylinder.py", "fmi_support.py")),
+        Model("SlidingModeController", "sliding_mode_controller.py", ("smc.py", "fmi_support.py")),
     )
 }
 

@@ -29,7 +29,7 @@ from fmpy import calloc, free
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference)
 
-from .errors import FMUError, ScenarioError
+from .errors import FMUDivergenceError, FMUError, ScenarioError
 
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 
@@ -130,14 +130,16 @@ class FMUInstance:
 
     def _check(self, function, status):
         if status > 1:
-            raise FMUError(self.name, function, self.time, STATUS[status] if status < 6 else status, self.log)
+            label = STATUS[status] if status < len(STATUS) else status
+            diverged = bool(self.log) and "diverged" in self.log[-1]
+            raise (FMUDivergenceError if diverged else FMUError)(self.name, function, self.time, label, self.log)
 
     def _call(self, function, *args):
         self._check(function, self._fns[function](self.component, *args))
 
     def instantiate(self):
         try:
-            self._fmu.instantiate(callbacks=self._callbacks)
+            self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
         except Exception:
             raise FMUError(self.name, "fmi2Instantiate", self.time, "null instance", self.log) from None
         self.component = self._fmu.component

@@ -25,7 +25,7 @@ CHATTERING_RULE = (f"chattering = s_sign_change_rate > {SIGN_CHANGE_LIMIT}: afte
 
 def chattering(s_sign_change_rate: float) -> bool:
     """The one chattering rule, shared by metrics.json and the boundary search."""
-    return s_sign_change_rate > SIGN_CHANGE_LIMIT
+    return bool(s_sign_change_rate > SIGN_CHANGE_LIMIT)
 
 
 class OnlineMetrics:

@@ -11,13 +11,15 @@ from .errors import ScenarioError
 
 
 def type_name(value) -> str:
-    return {dict: "a mapping", list: "a list", str: "a string", bool: "a boolean",
-            type(None): "nothing (null)"}.get(type(value), type(value).__name__)
+    return {dict: "a mapping", list: "a list", str: "a string", bool: "a boolean", int: "a number",
+            float: "a number", type(None): "nothing (null)"}.get(type(value), type(value).__name__)
 
 
 def suggest(name, choices) -> str:
     """' (did you mean 'x'?)' for a close match, else ''."""
-    close = difflib.get_close_matches(str(name), [str(c) for c in choices], n=1)
+    choices = [str(c) for c in choices]
+    close = [c for c in choices if c.startswith(str(name))] or \
+        difflib.get_close_matches(str(name), choices, n=1)
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 

@@ -1,0 +1,57 @@
+"""Shared fixtures: the built-in FMUs are built once per test session into a temporary folder."""
+import copy
+import sys
+from pathlib import Path
+
+import pytest
+
+from pneucosim import fmus
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = ROOT / "scenarios"
+
+PAPER_RAW = {
+    "name": "test",
+    "master": {"algorithm": "gauss-seidel", "order": ["controller", "plant"], "step": 1e-3,
+               "start_time": 0.0, "stop_time": 2.0},
+    "fmus": {"controller": {"fmu": "SlidingModeController", "parameters": {"delta": 25.0, "law": "sat"}},
+             "plant": {"fmu": "PneumaticCylinder", "parameters": {}}},
+    "connections": [["plant.y", "controller.y"], ["plant.v", "controller.v"], ["controller.u", "plant.u"]],
+    "signals": {"controller.r": {"type": "sine", "amplitude": 1.0, "frequency": 0.25}},
+    "output": {"interval": 1e-3, "variables": ["plant.y", "plant.v", "controller.u", "controller.e",
+                                               "controller.S", "controller.ym"]},
+    "metrics": {"transient": 0.5},
+}
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(tmp_path_factory):
+    """A folder holding freshly built PneumaticCylinder.fmu and SlidingModeController.fmu."""
+    out = tmp_path_factory.mktemp("fmus")
+    fmus.build_all(out, force=True)
+    return out
+
+
+@pytest.fixture(autouse=True)
+def _fmu_dir_env(request, monkeypatch):
+    """Point on-demand builds at the session folder, so no test builds into the work tree."""
+    if "fmu_dir" in request.fixturenames or request.node.get_closest_marker("integration"):
+        monkeypatch.setenv("PNEUCOSIM_FMU_DIR", str(request.getfixturevalue("fmu_dir")))
+
+
+@pytest.fixture
+def paper_raw():
+    """A fresh copy of a small paper scenario as plain data."""
+    return copy.deepcopy(PAPER_RAW)
+
+
+@pytest.fixture(scope="session")
+def slave_classes():
+    """The FMU classes imported straight from fmu_src (no build), as PythonFMU's own tests do."""
+    sys.path.insert(0, str(fmus.FMU_SRC))
+    try:
+        from pneumatic_cylinder import PneumaticCylinder
+        from sliding_mode_controller import SlidingModeController
+    finally:
+        sys.path.remove(str(fmus.FMU_SRC))
+    return PneumaticCylinder, SlidingModeController

@@ -1,0 +1,70 @@
+"""Building, caching and validating the built-in FMUs."""
+import json
+import xml.etree.ElementTree as ET
+import zipfile
+
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+
+from pneucosim import fmus
+from pneucosim.errors import FMUNotFoundError
+
+pytestmark = pytest.mark.integration
+NAMES = list(fmus.BUILTIN)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_fmpy_validate_fmu_finds_no_problems(fmu_dir, name):
+    assert validate_fmu(str(fmu_dir / f"{name}.fmu")) == []
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_every_variable_has_a_description_and_defined_units(fmu_dir, name):
+    md = read_model_description(str(fmu_dir / f"{name}.fmu"))
+    assert all(v.description for v in md.modelVariables)
+    defined = {u.name for u in md.unitDefinitions}
+    used = {v.unit for v in md.modelVariables if v.unit}
+    assert used and used <= defined
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_model_structure_lists_outputs_as_initial_unknowns(fmu_dir, name):
+    with zipfile.ZipFile(fmu_dir / f"{name}.fmu") as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    outputs = [i for i, v in enumerate(root.find("ModelVariables"), 1) if v.get("causality") == "output"]
+    structure = root.find("ModelStructure")
+    assert [int(u.get("index")) for u in structure.find("Outputs")] == outputs
+    assert [int(u.get("index")) for u in structure.find("InitialUnknowns")] == outputs
+    assert all(u.get("dependencies") == "" for u in structure.find("Outputs"))
+
+
+def test_each_fmu_runs_alone_under_simulate_fmu(fmu_dir):
+    plant = simulate_fmu(str(fmu_dir / "PneumaticCylinder.fmu"), stop_time=0.5, output_interval=1e-3,
+                         start_values={"y0": 0.5})
+    assert len(plant) == 501 and plant["y"][0] == 0.5 and plant["y"][-1] != 0.5
+    ctl = simulate_fmu(str(fmu_dir / "SlidingModeController.fmu"), stop_time=0.1, output_interval=1e-3,
+                       start_values={"delta": 10.0})
+    assert ctl["w"][-1] == pytest.approx(0.005 * 500 + 0.1 * 1000)  # w with every signal at zero
+
+
+def test_cache_reuses_an_unchanged_build_and_rebuilds_a_stale_one(tmp_path):
+    path = fmus.ensure_built("PneumaticCylinder", tmp_path)
+    stamp = path.stat().st_mtime_ns
+    assert fmus.ensure_built("PneumaticCylinder", tmp_path).stat().st_mtime_ns == stamp
+    (tmp_path / "PneumaticCylinder.fmu.json").write_text(json.dumps({"source_hash": "stale"}))
+    assert fmus.ensure_built("PneumaticCylinder", tmp_path).stat().st_mtime_ns != stamp
+    assert json.loads((tmp_path / "PneumaticCylinder.fmu.json").read_text())["source_hash"] == \
+        fmus.source_hash(fmus.BUILTIN["PneumaticCylinder"])
+
+
+def test_guid_follows_the_sources(fmu_dir):
+    md = read_model_description(str(fmu_dir / "PneumaticCylinder.fmu"))
+    digest = fmus.source_hash(fmus.BUILTIN["PneumaticCylinder"])
+    import uuid
+    assert md.guid == "{%s}" % uuid.uuid5(uuid.NAMESPACE_URL, "pneucosim:" + digest)
+
+
+def test_resolve_rejects_an_unknown_name(tmp_path):
+    with pytest.raises(FMUNotFoundError, match="not a built-in model .* no such file"):
+        fmus.resolve("NoSuchModel", tmp_path)
