@@ -10,7 +10,7 @@ from math import isfinite
 from pythonfmu import Fmi2Slave
 
 from cylinder import PAPER_CYLINDER, CylinderParams, advance, disturbance, friction, mass
-from fmi_support import guarded, register_all
+from fmi_support import FastAccess, guarded, register_all
 
 VARIABLES = (
     ("u", "Real", "input", "continuous", None, "valve command (held over each communication step)"),
@@ -32,7 +32,7 @@ VARIABLES = (
 )
 
 
-class PneumaticCylinder(Fmi2Slave):
+class PneumaticCylinder(FastAccess, Fmi2Slave):
     """M(y)*y'' + F(M, y') = gain*(u + d(t, y)), integrated by fixed-step RK4 inside each step."""
 
     author = "pneucosim"
@@ -45,7 +45,7 @@ class PneumaticCylinder(Fmi2Slave):
         self.max_step = 1.0e-4
         self.y0 = self.v0 = 0.0
         self.u = self.y = self.v = 0.0
-        self._update_locals(0.0)
+        self._time = 0.0  # time of the current state, for d(t, y)
         register_all(self, VARIABLES)
 
     def params(self):
@@ -53,15 +53,24 @@ class PneumaticCylinder(Fmi2Slave):
         return CylinderParams(self.M0, self.M1, self.gain, self.friction_coulomb,
                               self.friction_stribeck, self.stribeck_velocity, self.disturbance_amplitude)
 
-    def _update_locals(self, t):
-        p = self.params()
-        self.M = mass(self.y, p)
-        self.F = friction(self.M, self.v, p)
-        self.d = disturbance(t, self.y, p)
+    # M, F and d are computed when read, not on every step.
+    @property
+    def M(self):
+        return mass(self.y, self.params())
+
+    @property
+    def F(self):
+        return friction(self.M, self.v, self.params())
+
+    @property
+    def d(self):
+        return disturbance(self._time, self.y, self.params())
+
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self._time = start_time
 
     def exit_initialization_mode(self):
         self.y, self.v = self.y0, self.v0
-        self._update_locals(0.0)
 
     @guarded
     def do_step(self, current_time, step_size):
@@ -75,5 +84,5 @@ class PneumaticCylinder(Fmi2Slave):
         if not (isfinite(self.y) and isfinite(self.v)):
             raise ArithmeticError(f"plant state diverged in the step from t={current_time:g}: "
                                   f"y={self.y}, v={self.v}")
-        self._update_locals(current_time + step_size)
+        self._time = current_time + step_size
         return True

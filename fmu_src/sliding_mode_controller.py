@@ -13,7 +13,7 @@ The law and the reference model are in smc.py.
 """
 from pythonfmu import Fmi2Slave
 
-from fmi_support import guarded, register_all
+from fmi_support import FastAccess, guarded, register_all
 from smc import PAPER_CONTROLLER, ControllerParams, control, reference_step, transition_matrix
 
 VARIABLES = (
@@ -43,7 +43,7 @@ VARIABLES = (
 )
 
 
-class SlidingModeController(Fmi2Slave):
+class SlidingModeController(FastAccess, Fmi2Slave):
     """Samples (y, v, r) at the start of each step and holds u = law(sample) over the step."""
 
     author = "pneucosim"

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 EPS = 1e-6
 
@@ -19,7 +20,7 @@ class Grid:
     stop: float
     h: float
 
-    @property
+    @cached_property
     def n(self) -> int:
         """Number of communication steps."""
         return max(1, math.ceil((self.stop - self.start) / self.h - EPS))

@@ -22,8 +22,13 @@ from .system import System
 
 
 class Observer:
-    """Hooks called by the loop; every default does nothing. Manipulators write inputs in pre_step."""
+    """Hooks called by the loop; every default does nothing. Manipulators write inputs in pre_step.
 
+    reads(plan) names the (instance, variable) outputs the observer needs after every step; the
+    master fetches exactly the union of those and the connection sources, in one call per instance.
+    """
+
+    def reads(self, plan) -> list: return []
     def post_init(self, ex: "Execution", t: float): ...
     def pre_step(self, ex: "Execution", k: int, t: float): ...
     def post_step(self, ex: "Execution", k: int, t: float): ...
@@ -51,7 +56,8 @@ class Execution:
         """Per instance: the Real outputs to read after each step and the Real inputs to set before."""
         s = self.plan.scenario
         wanted = {name: [] for name in self.plan.infos}
-        for ref in [src for src, _ in s.connections] + list(self.plan.recorded) + self._metric_refs():
+        refs = [src for src, _ in s.connections] + [r for o in self.observers for r in o.reads(self.plan)]
+        for ref in refs:
             if ref[1] not in wanted[ref[0]]:
                 wanted[ref[0]].append(ref[1])
         self.outputs = wanted
@@ -64,10 +70,6 @@ class Execution:
         for name in self.plan.infos:
             self.index.update({(name, v): ("out", i) for i, v in enumerate(self.outputs[name])})
             self.index.update({(name, v): ("in", i) for i, v in enumerate(self.inputs[name])})
-
-    def _metric_refs(self):
-        m = self.plan.scenario.metrics
-        return [] if m is None else [m.error, m.command, m.surface, m.boundary]
 
     def buffer(self, ref):
         """(ctypes array, slot) holding the current value of an instance's output or driven input."""
@@ -90,13 +92,14 @@ class Execution:
                     o.post_init(self, self.grid.time(0))
                 pre = [o for o in self.observers if _overrides(o, "pre_step")]
                 post = [o for o in self.observers if _overrides(o, "post_step")]
-                grid, n = self.grid, self.grid.n
+                grid, n, h = self.grid, self.grid.n, self.grid.h
+                t0, last = grid.start, grid.step(n - 1)
                 for k in range(n):
                     self.k = k
-                    t = grid.time(k)
+                    t = t0 + k * h
                     for o in pre:
                         o.pre_step(self, k, t)
-                    step(t, grid.step(k))
+                    step(t, h if k < n - 1 else last)
                     for o in post:
                         o.post_step(self, k + 1, grid.time(k + 1))
                 self.k = n

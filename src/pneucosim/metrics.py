@@ -81,6 +81,10 @@ class OnlineMetrics:
 class MetricsObserver(Observer):
     """Feeds OnlineMetrics from the error, command, surface and boundary signals after every step."""
 
+    def reads(self, plan):
+        m = plan.scenario.metrics
+        return [m.error, m.command, m.surface, m.boundary]
+
     def post_init(self, ex, t):
         m = ex.plan.scenario.metrics
         self.online = OnlineMetrics(ex.grid.start + m.transient)

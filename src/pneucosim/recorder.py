@@ -23,6 +23,9 @@ class Recorder(Observer):
         self.path, self.every = Path(path), every
         self.rows = 0
 
+    def reads(self, plan):
+        return list(plan.recorded)
+
     def post_init(self, ex, t):
         self.refs = list(ex.plan.recorded)
         self.slots = [ex.buffer(r) for r in self.refs]
