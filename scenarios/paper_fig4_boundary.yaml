@@ -13,5 +13,5 @@ fmus:
   plant: {fmu: PneumaticCylinder}
 connections: [[plant.y, controller.y], [plant.v, controller.v], [controller.u, plant.u]]
 signals: {controller.r: {type: sine, amplitude: 1, frequency: 0.25}}
-output: {interval: 1.0e-3, variables: [plant.y, controller.ym, controller.e, controller.u, controller.S]}
+output: {interval: 1.0e-3, variables: [plant.y, controller.ym, controller.e, controller.u, controller.S], envelope: [controller.u, controller.S]}
 metrics: {transient: 1.0}

@@ -58,6 +58,7 @@ class Event:
 class Output:
     interval: float | None = None  # None: max(h, 1 ms), rounded to a multiple of h
     variables: tuple[tuple[str, str], ...] | None = None  # None: every output of every instance
+    envelope: tuple[tuple[str, str], ...] = ()  # also record per-row min and max of these
 
 
 @dataclass(frozen=True)
@@ -246,7 +247,7 @@ def _events(raw, names):
 
 
 def _output(raw, names, step) -> Output:
-    raw = v.mapping(raw, "output", ("interval", "variables"))
+    raw = v.mapping(raw, "output", ("interval", "variables", "envelope"))
     interval = raw.get("interval")
     if interval is not None:
         interval = v.number(interval, "output.interval", positive=True)
@@ -256,7 +257,9 @@ def _output(raw, names, step) -> Output:
     if variables is not None:
         variables = tuple(_instance_ref(x, f"output.variables[{i}]", names)
                           for i, x in enumerate(v.sequence(variables, "output.variables")))
-    return Output(interval, variables)
+    envelope = tuple(_instance_ref(x, f"output.envelope[{i}]", names)
+                     for i, x in enumerate(v.sequence(raw.get("envelope") or [], "output.envelope")))
+    return Output(interval, variables, envelope)
 
 
 def _metrics(raw, master: Master) -> Metrics | None:
@@ -284,7 +287,8 @@ def to_dict(s: Scenario) -> dict:
         "signals": {ref(sig.target): dict(sig.spec) for sig in s.signals},
         "events": [{"time": e.time, "set": {ref(k): val for k, val in e.set}} for e in s.events],
         "output": {"interval": s.output.interval,
-                   "variables": None if s.output.variables is None else [ref(x) for x in s.output.variables]},
+                   "variables": None if s.output.variables is None else [ref(x) for x in s.output.variables],
+                   "envelope": [ref(x) for x in s.output.envelope]},
         "metrics": None if s.metrics is None else {
             "transient": s.metrics.transient, **{k: ref(getattr(s.metrics, k)) for k in METRIC_SIGNALS}},
     }

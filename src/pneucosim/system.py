@@ -100,6 +100,10 @@ def plan(scenario: Scenario, fmu_dir: Path | None = None) -> Plan:
     for k, ref in enumerate(recorded):
         if infos[ref[0]].variable(ref[1], f"output.variables[{k}]").type != "Real":
             raise ScenarioError(f"output.variables[{k}]: only Real variables can be recorded")
+    for k, ref in enumerate(scenario.output.envelope):
+        if ref not in recorded:
+            raise ScenarioError(f"output.envelope[{k}]: {'.'.join(ref)} is not a recorded variable; "
+                                f"list it in output.variables")
     if scenario.metrics is not None:
         for key in ("error", "command", "surface", "boundary"):
             ref = getattr(scenario.metrics, key)
