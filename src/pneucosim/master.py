@@ -42,12 +42,12 @@ def _overrides(obs, hook):
 class Execution:
     """One co-simulation run of a plan with a set of observers."""
 
-    def __init__(self, plan, observers=()):
+    def __init__(self, plan, observers=(), factory=None):
         self.plan = plan
         m = plan.scenario.master
         self.grid = Grid(m.start_time, m.stop_time, m.step)
         self.observers = list(observers)
-        self.system = System(plan)
+        self.system = System(plan) if factory is None else System(plan, factory)
         self.k = 0
         self.wall_time = 0.0
         self._ports()

@@ -130,8 +130,9 @@ def _order(scenario, infos):
 class System:
     """The instances of a plan, created and destroyed together."""
 
-    def __init__(self, plan: Plan):
+    def __init__(self, plan: Plan, factory=FMUInstance):
         self.plan = plan
+        self.factory = factory  # (name, ModelInfo) -> instance; tests pass fakes
         self.instances = {}
 
     @contextmanager
@@ -140,7 +141,7 @@ class System:
         s = self.plan.scenario
         try:
             for name, info in self.plan.infos.items():
-                inst = self.instances[name] = FMUInstance(name, info)
+                inst = self.instances[name] = self.factory(name, info)
                 inst.instantiate()
                 for var, value in self.plan.parameters[name]:
                     inst.set(var, value)
