@@ -29,6 +29,8 @@ def _parser() -> argparse.ArgumentParser:
     build = sub.add_parser("build", help="build the built-in FMUs into build/fmus/")
     build.add_argument("--out", type=Path, help="target folder (default build/fmus or $PNEUCOSIM_FMU_DIR)")
     build.add_argument("--force", action="store_true", help="rebuild even when the sources are unchanged")
+    build.add_argument("--standalone", action=argparse.BooleanOptionalAction, default=True,
+                       help="make the linux64 binaries load in non-Python FMI hosts (default; see docs/interop.md)")
     build.add_argument("--quiet", action="store_true")
     return p
 
@@ -84,7 +86,7 @@ def cmd_validate(args) -> int:
 
 def cmd_build(args) -> int:
     from . import fmus
-    for path in fmus.build_all(args.out, force=args.force):
+    for path in fmus.build_all(args.out, force=args.force, standalone=args.standalone):
         if not args.quiet:
             print(path)
     return 0

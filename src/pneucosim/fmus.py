@@ -4,7 +4,8 @@ The built-in models live in fmu_src/ and are packed with pythonfmu. A built FMU 
 hash of its sources (and of the build recipe) is unchanged, so `pneucosim run` can build on demand and
 a new user never builds by hand. The post-processing step completes what pythonfmu 0.7.0 leaves out
 of modelDescription.xml: ModelStructure/InitialUnknowns, output dependencies, unit definitions and a
-GUID derived from the sources.
+GUID derived from the sources. A standalone build (the default) also makes the linux64 binary load in
+non-Python FMI hosts (see standalone.py and docs/interop.md).
 """
 from __future__ import annotations
 
@@ -16,16 +17,17 @@ import subprocess
 import sys
 import tempfile
 import uuid
+import warnings
 import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import fmu_src
+from . import fmu_src, standalone as standalone_binary
 from .errors import BuildError, FMUNotFoundError
 
 FMU_SRC = Path(fmu_src.__file__).resolve().parent
-RECIPE_VERSION = "1"  # bump when the post-processing below changes
+RECIPE_VERSION = "2"  # bump when the post-processing below changes
 
 
 @dataclass(frozen=True)
@@ -77,12 +79,18 @@ def file_hash(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def build(name: str, out_dir: Path | None = None) -> Path:
-    """Build one built-in model into out_dir/<name>.fmu (atomically) and return its path."""
+def build(name: str, out_dir: Path | None = None, standalone: bool = True) -> Path:
+    """Build one built-in model into out_dir/<name>.fmu (atomically) and return its path.
+
+    standalone: also make the linux64 binary run in non-Python FMI hosts (needs a C compiler,
+    patchelf and a shared libpython; BuildError naming what is missing). It costs nothing in
+    Python hosts, where the added shim does nothing.
+    """
     model = BUILTIN[name]
     out_dir = Path(out_dir or default_fmu_dir())
     out_dir.mkdir(parents=True, exist_ok=True)
     digest = source_hash(model)
+    python = standalone_binary.check() if standalone else None
     with tempfile.TemporaryDirectory(prefix="pneucosim-build-") as tmp:
         cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(FMU_SRC / model.script),
                "-d", tmp, *map(str, model.sources()[1:])]
@@ -91,16 +99,54 @@ def build(name: str, out_dir: Path | None = None) -> Path:
         if proc.returncode != 0 or not raw.exists():
             raise BuildError(f"{name}: pythonfmu build failed: {proc.stderr.strip().splitlines()[-1:]}")
         staged = out_dir / f".{name}.fmu.tmp"
-        _rewrite(raw, staged, digest)
-        os.replace(staged, out_dir / f"{name}.fmu")
-    (out_dir / f"{name}.fmu.json").write_text(json.dumps({"source_hash": digest}) + "\n")
+        try:
+            _rewrite(raw, staged, digest, name if standalone else None, Path(tmp))
+            os.replace(staged, out_dir / f"{name}.fmu")
+        finally:
+            staged.unlink(missing_ok=True)
+    (out_dir / f"{name}.fmu.json").write_text(json.dumps(_stamp(digest, python)) + "\n")
     return out_dir / f"{name}.fmu"
 
 
-def ensure_built(name: str, out_dir: Path | None = None) -> Path:
+def _stamp(digest: str, python) -> dict:
+    """What a build depends on: sources, and for a standalone build the Python it is tied to."""
+    tied = None if python is None else {"home": python.home, "libpython": str(python.library)}
+    return {"source_hash": digest, "standalone": python is not None, "python": tied}
+
+
+def _is_current(stamp: dict, model: Model, standalone: bool | None) -> bool:
+    if stamp.get("source_hash") != source_hash(model):
+        return False
+    if standalone is not None and stamp.get("standalone") != standalone:
+        return False
+    if not stamp.get("standalone"):
+        return True
+    try:  # a standalone FMU is tied to the Python that built it: rebuild for another one
+        python = standalone_binary.build_python()
+    except BuildError:
+        return False
+    return stamp.get("python") == _stamp(stamp["source_hash"], python)["python"]
+
+
+def _build_on_demand(name: str, out_dir: Path, standalone: bool | None) -> Path:
+    """build(); with standalone None, standalone when possible, else Python-only with a warning."""
+    if standalone is None:
+        try:
+            standalone_binary.check()
+            standalone = True
+        except BuildError as exc:
+            warnings.warn(f"{name}: building an FMU for Python hosts only: {exc}", stacklevel=3)
+            standalone = False
+    return build(name, out_dir, standalone)
+
+
+def ensure_built(name: str, out_dir: Path | None = None, standalone: bool | None = None) -> Path:
     """Path of the built-in FMU, building it first when missing or when its sources changed.
 
-    Safe to call from several processes at once (a lock file serialises the builds).
+    standalone None (on-demand builds, e.g. `pneucosim run`) accepts either kind of build and
+    builds a standalone one when the machine can, else one for Python hosts with a warning;
+    True or False requires that kind. Safe to call from several processes at once (a lock file
+    serialises the builds).
     """
     out_dir = Path(out_dir or default_fmu_dir())
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -108,15 +154,16 @@ def ensure_built(name: str, out_dir: Path | None = None) -> Path:
         fcntl.flock(lock, fcntl.LOCK_EX)
         fmu, stamp = out_dir / f"{name}.fmu", out_dir / f"{name}.fmu.json"
         try:
-            current = json.loads(stamp.read_text())["source_hash"] == source_hash(BUILTIN[name])
-        except (OSError, ValueError, KeyError):
+            current = _is_current(json.loads(stamp.read_text()), BUILTIN[name], standalone)
+        except (OSError, ValueError, KeyError, AttributeError):
             current = False
-        return fmu if current and fmu.exists() else build(name, out_dir)
+        return fmu if current and fmu.exists() else _build_on_demand(name, out_dir, standalone)
 
 
-def build_all(out_dir: Path | None = None, force: bool = False) -> list[Path]:
-    """Build every built-in model (only the stale ones unless force)."""
-    return [build(n, out_dir) if force else ensure_built(n, out_dir) for n in BUILTIN]
+def build_all(out_dir: Path | None = None, force: bool = False, standalone: bool = True) -> list[Path]:
+    """Build every built-in model (only the stale ones unless force); standalone as in build()."""
+    return [build(n, out_dir, standalone) if force else ensure_built(n, out_dir, standalone)
+            for n in BUILTIN]
 
 
 def resolve(ref: str, base_dir: Path | None = None, fmu_dir: Path | None = None) -> Path:
@@ -132,14 +179,26 @@ def resolve(ref: str, base_dir: Path | None = None, fmu_dir: Path | None = None)
     return path
 
 
-def _rewrite(src: Path, dst: Path, digest: str) -> None:
-    """Copy the FMU archive, replacing modelDescription.xml by its completed form."""
+def _rewrite(src: Path, dst: Path, digest: str, standalone_id: str | None = None,
+             work: Path | None = None) -> None:
+    """Copy the FMU archive, replacing modelDescription.xml by its completed form.
+
+    With standalone_id (the model identifier) the linux64 binary is made standalone and the
+    pyhome shim is added next to it (work: a scratch folder).
+    """
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        files = {item.filename: zin.read(item.filename) for item in zin.infolist()}
+        extra = {} if standalone_id is None else \
+            standalone_binary.standalone_binaries(files, standalone_id, work)
         for item in zin.infolist():
-            data = zin.read(item.filename)
+            data = extra.pop(item.filename, files[item.filename])
             if item.filename == "modelDescription.xml":
                 data = complete_model_description(data, digest)
             zout.writestr(item, data)
+        for arcname, data in extra.items():  # new files: the shim
+            item = zipfile.ZipInfo(arcname, zin.getinfo("modelDescription.xml").date_time)
+            item.external_attr = 0o755 << 16
+            zout.writestr(item, data, zipfile.ZIP_DEFLATED)
 
 
 def complete_model_description(xml: bytes, digest: str) -> bytes:
