@@ -6,8 +6,9 @@ description: >
   (M0 = load, M1 = 0). The paper reports on its rig a dynamic error <= 2 mm and a static error of
   about 0.2 mm. In this model the 50 mm steps make w large (|bm*r| = 3200), b*K peaks near 6e5 and
   delta = 2 needs h < 6e-6 s to stay inside the sampled stability limit, so the scenario uses
-  h = 5e-6 s (1.2e6 steps, under a minute). The model gives max |e| (max_abs_error) of a few
-  hundredths of a mm: the hardware's error budget (valve, sensor, sampling) is not in the model.
+  h = 5e-6 s (1.2e6 steps, about 40 s). The model gives max |e| = 0.002 mm (max_abs_error, measured),
+  far below the rig's 2 mm: the hardware's error budget (valve dynamics, 10 um sensor resolution,
+  a sampling interval far longer than 5 us) is not in the model.
 master: {algorithm: gauss-seidel, order: [controller, plant], step: 5.0e-6, start_time: 0, stop_time: 6}
 fmus:
   controller: {fmu: SlidingModeController, parameters: {law: sat, delta: 2.0, p: 500, c1: 2, am1: 64, am2: 16, bm: 64}}

@@ -6,7 +6,7 @@ import sys
 import pytest
 
 from conftest import SCENARIOS
-from pneucosim import yamlio
+from pneucosim import fmus, yamlio
 from pneucosim.cli import main
 from pneucosim.recorder import read_trace
 
@@ -101,8 +101,7 @@ def test_validate_and_build(scenario_file, tmp_path, capsys):
     assert main(["validate", str(scenario_file)]) == 0
     assert "ok (2 instances, 3 connections, 1 events, order controller -> plant)" in capsys.readouterr().out
     assert main(["build", "--out", str(tmp_path / "fmus"), "--quiet"]) == 0
-    assert {p.name for p in (tmp_path / "fmus").glob("*.fmu")} == {"PneumaticCylinder.fmu",
-                                                                   "SlidingModeController.fmu"}
+    assert {p.name for p in (tmp_path / "fmus").glob("*.fmu")} == {f"{n}.fmu" for n in fmus.BUILTIN}
 
 
 def test_console_script_runs_the_quickstart(tmp_path):

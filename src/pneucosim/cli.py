@@ -32,6 +32,10 @@ def _parser() -> argparse.ArgumentParser:
     build.add_argument("--standalone", action=argparse.BooleanOptionalAction, default=True,
                        help="make the linux64 binaries load in non-Python FMI hosts (default; see docs/interop.md)")
     build.add_argument("--quiet", action="store_true")
+    ssp = sub.add_parser("export-ssp", help="write the scenario's system as an SSP 1.0 archive (docs/ssp.md)")
+    ssp.add_argument("scenario", type=Path)
+    ssp.add_argument("-o", "--out", type=Path, help="archive to write (default <name>.ssp)")
+    _common(ssp)
     return p
 
 
@@ -55,6 +59,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("pneucosim: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:  # e.g. an output folder that cannot be written
+        print(f"pneucosim: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
 
 
 def cmd_run(args) -> int:
@@ -92,7 +99,16 @@ def cmd_build(args) -> int:
     return 0
 
 
-COMMANDS = {"run": cmd_run, "validate": cmd_validate, "build": cmd_build}
+def cmd_export_ssp(args) -> int:
+    from . import scenario, ssp
+    s = scenario.read(args.scenario, args.overrides)
+    out = ssp.export(s, args.out or Path(f"{s.name}.ssp"), args.fmu_dir)
+    if not args.quiet:
+        print(f"{out} (SSP 1.0, valid against the schemas)")
+    return 0
+
+
+COMMANDS = {"run": cmd_run, "validate": cmd_validate, "build": cmd_build, "export-ssp": cmd_export_ssp}
 
 
 if __name__ == "__main__":

@@ -46,6 +46,7 @@ BUILTIN = {
     m.name: m for m in (
         Model("PneumaticCylinder", "pneumatic_cylinder.py", ("cylinder.py", "fmi_support.py")),
         Model("SlidingModeController", "sliding_mode_controller.py", ("smc.py", "fmi_support.py")),
+        Model("SignalSource", "signal_source.py", ("signal_math.py", "fmi_support.py")),
     )
 }
 
@@ -55,6 +56,8 @@ UNITS = {  # unit name -> BaseUnit attributes (SI exponents and factor)
     "kg": {"kg": "1"},
     "s": {"s": "1"},
     "1/s": {"s": "-1"},
+    "rad": {"rad": "1"},
+    "rad/s": {"rad": "1", "s": "-1"},
     "1/s2": {"s": "-2"},
 }
 
@@ -227,8 +230,10 @@ def complete_model_description(xml: bytes, digest: str) -> bytes:
 
 
 def _aliases():
+    from .fmu_src.signal_math import INTERPOLATIONS, KINDS
     from .fmu_src.smc import LAWS
-    return {"SlidingModeController": {"law": LAWS}}
+    return {"SlidingModeController": {"law": LAWS},
+            "SignalSource": {"kind": KINDS, "interpolation": INTERPOLATIONS}}
 
 
 ALIASES = _aliases()  # model name -> variable -> {name: value}, so a scenario can say `law: sat`

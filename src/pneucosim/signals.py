@@ -9,14 +9,19 @@
 
 The paper's r(t) = sin(0.5πt) is {type: sine, frequency: 0.25}; the experiment's 50 mm forward
 then back is {type: pulse, high: 50, width: 3, period: 6} or a table with hold.
+
+The formulas themselves are plain functions in fmu_src/signal_math.py, shared with the SignalSource
+FMU; here they are validated (one-line errors naming the key) and bound to their parameters.
+source_parameters() gives the SignalSource parameters of a spec (used by the SSP export).
 """
 from __future__ import annotations
 
-import bisect
+import functools
 import math
 
 from . import validate as v
 from .errors import ScenarioError
+from .fmu_src import signal_math as sm
 
 KINDS = {
     "constant": {"value": None},
@@ -26,41 +31,61 @@ KINDS = {
     "table": {"points": None, "interpolation": "hold"},
 }
 SIGNAL_KEYS = ("type",) + tuple(sorted({k for spec in KINDS.values() for k in spec}))
+FORMULAS = {"constant": sm.constant, "sine": sm.sine, "step": sm.step, "pulse": sm.pulse,
+            "table": sm.table}
 
 
 def make_signal(spec: dict, path: str):
     """Validate a signal spec (already a mapping with 'type') and return f(t) -> float."""
+    kind, params = parse_signal(spec, path)
+    return functools.partial(FORMULAS[kind], **params)
+
+
+def parse_signal(spec: dict, path: str) -> tuple[str, dict]:
+    """Validate a signal spec; (type, keyword arguments of its signal_math formula).
+
+    A sine's frequency becomes omega; a table's points become times, values and interpolation.
+    """
     kind = v.string(spec.get("type"), f"{path}.type", tuple(KINDS))
     allowed = ("type", *KINDS[kind])
     v.mapping(spec, path, allowed)
     p = {k: spec.get(k, default) for k, default in KINDS[kind].items()}
     if kind == "table":
-        return _table(p, path)
+        return kind, _table(p, path)
     if kind == "sine":
         if (p["frequency"] is None) == (p["omega"] is None):
             raise ScenarioError(f"{path}: a sine needs exactly one of frequency (Hz) or omega (rad/s)")
         omega = (2 * math.pi * v.number(p["frequency"], f"{path}.frequency")
                  if p["omega"] is None else v.number(p["omega"], f"{path}.omega"))
         amp, phase, off = (v.number(p[k], f"{path}.{k}") for k in ("amplitude", "phase", "offset"))
-        return lambda t: off + amp * math.sin(omega * t + phase)
+        return kind, {"amplitude": amp, "omega": omega, "phase": phase, "offset": off}
     for key, value in p.items():
         if value is None:
             raise ScenarioError(f"{path}.{key}: required for a {kind} signal")
         positive = kind == "pulse" and key in ("period", "width")
         p[key] = v.number(value, f"{path}.{key}", positive=positive)
-    if kind == "constant":
-        return lambda t, c=p["value"]: c
-    if kind == "step":
-        return lambda t: p["after"] if t >= p["time"] else p["before"]
-    if p["width"] > p["period"]:
+    if kind == "pulse" and p["width"] > p["period"]:
         raise ScenarioError(f"{path}.width: must be <= period ({p['period']:g}), got {p['width']:g}")
+    return kind, p
 
-    def pulse(t):
-        if t < p["start"]:
-            return p["low"]
-        phase = math.fmod(t - p["start"], p["period"])
-        return p["high"] if phase < p["width"] else p["low"]
-    return pulse
+
+def source_parameters(spec: dict, path: str) -> dict:
+    """The SignalSource FMU parameters (fmu_src/signal_source.py) that reproduce a signal spec."""
+    kind, p = parse_signal(spec, path)
+    out = {"kind": sm.KINDS[kind]}
+    if kind == "step":
+        out.update(step_time=p["time"], before=p["before"], after=p["after"])
+    elif kind == "table":
+        n = len(p["times"])
+        if n > sm.TABLE_POINTS:
+            raise ScenarioError(f"{path}.points: the SignalSource FMU holds at most "
+                                f"{sm.TABLE_POINTS} points, got {n}")
+        out.update(points=n, interpolation=p["interpolation"])
+        for i, (t, y) in enumerate(zip(p["times"], p["values"]), 1):
+            out.update({f"t{i}": t, f"y{i}": y})
+    else:
+        out.update(p)
+    return out
 
 
 def _table(p, path):
@@ -78,12 +103,4 @@ def _table(p, path):
         ys.append(v.number(pair[1], f"{path}.points[{i}][1]"))
         if i and ts[i] <= ts[i - 1]:
             raise ScenarioError(f"{path}.points[{i}][0]: times must increase strictly")
-
-    def table(t):
-        i = bisect.bisect_right(ts, t) - 1
-        if i < 0:
-            return ys[0]
-        if mode == "hold" or i == len(ts) - 1:
-            return ys[i]
-        return ys[i] + (ys[i + 1] - ys[i]) * (t - ts[i]) / (ts[i + 1] - ts[i])
-    return table
+    return {"times": ts, "values": ys, "interpolation": sm.INTERPOLATIONS[mode]}
