@@ -8,7 +8,9 @@ u = law(y, v, r, ym, vm) and then advances the reference model exactly to t_k + 
 After do_step every output (u, ym, vm, e, S, w) holds the values of the sample taken at t_k, and u
 is meant to be held on [t_k, t_k + h). No output depends directly on an input, so a master that steps
 the controller before the plant (Gauss-Seidel [controller, plant]) gives ZOH sampling without delay,
-and Jacobi or Gauss-Seidel [plant, controller] gives one step of computation delay.
+and Jacobi gives one step of computation delay. (Gauss-Seidel [plant, controller] is not delayed in
+the feedback path: the controller's step from t_(k-1) already sees the plant at t_k; only r and the
+reference model are one step late.)
 The law and the reference model are in smc.py.
 """
 from pythonfmu import Fmi2Slave

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from pneucosim.errors import DivergenceError
-from pneucosim.metrics import SIGN_CHANGE_LIMIT, OnlineMetrics
+from pneucosim.metrics import BURST_CHANGES, BURST_STEPS, OnlineMetrics
 
 finite = st.floats(-1e3, 1e3, allow_nan=False)
 
@@ -32,7 +32,10 @@ def test_online_equals_numpy(e, u, S, start):
     rate = np.mean(S[w][1:] * S[w][:-1] < 0)
     assert r["s_sign_change_rate"] == pytest.approx(rate)
     assert r["max_abs_S_over_delta"] == pytest.approx(np.max(np.abs(S[w])) / delta)
-    assert r["chattering"] == (rate > SIGN_CHANGE_LIMIT)
+    flips = np.nonzero(S[w][1:] * S[w][:-1] < 0)[0]
+    burst = max((int(np.sum((flips > f - BURST_STEPS) & (flips <= f))) for f in flips), default=0)
+    assert r["s_burst_sign_changes"] == burst
+    assert r["chattering"] == (burst >= BURST_CHANGES)
 
 
 def test_alternating_surface_is_chattering_and_a_smooth_one_is_not():

@@ -9,23 +9,34 @@ Samples with t >= start + transient form the window "after the transient".
     tv_u_per_s                     Σ|u_k − u_(k−1)| over the window, per second
     s_sign_change_rate             fraction of window steps where S changes sign (S_k·S_(k−1) < 0)
     max_abs_S_over_delta           max |S|/δ in the window
+    s_burst_sign_changes           most sign changes of S within any BURST_STEPS consecutive window steps
     chattering                     see CHATTERING_RULE
 """
 from __future__ import annotations
 
 import math
+from collections import deque
 
 from .errors import DivergenceError
 from .master import Observer
 
-SIGN_CHANGE_LIMIT = 0.05
-CHATTERING_RULE = (f"chattering = s_sign_change_rate > {SIGN_CHANGE_LIMIT}: after the transient, "
-                   f"S changes sign on more than {SIGN_CHANGE_LIMIT:.0%} of the steps")
+BURST_STEPS = 16
+BURST_CHANGES = 4
+CHATTERING_RULE = (f"chattering = s_burst_sign_changes >= {BURST_CHANGES}: after the transient, S changes "
+                   f"sign at least {BURST_CHANGES} times within some {BURST_STEPS} consecutive steps")
 
 
-def chattering(s_sign_change_rate: float) -> bool:
-    """The one chattering rule, shared by metrics.json and the boundary search."""
-    return bool(s_sign_change_rate > SIGN_CHANGE_LIMIT)
+def chattering(s_burst_sign_changes: int) -> bool:
+    """The one chattering rule, shared by metrics.json and the boundary search.
+
+    Chattering is the sampled layer loop's own oscillation: past its limit it alternates S every step
+    (no delay) or with a period of about 6 steps (one step of delay), so it shows as a burst of sign
+    changes. A smooth S changes sign once per zero crossing, far fewer than BURST_CHANGES in BURST_STEPS
+    steps. The rule asks whether such a burst occurs, not for how long: the instability of the layer
+    lasts only while M(y) is near its minimum, a few percent of the run near the limit, so a duty-cycle
+    rule (the former "rate > 5 %") flagged it only well below the limit (docs/theory.md).
+    """
+    return bool(s_burst_sign_changes >= BURST_CHANGES)
 
 
 class OnlineMetrics:
@@ -43,6 +54,8 @@ class OnlineMetrics:
         self.max_s_over_delta = 0.0
         self.t_first = self.t_last = None
         self.prev = None  # (u, S) of the previous window sample
+        self.recent = deque()  # window-pair indices of the sign changes in the last BURST_STEPS pairs
+        self.burst = 0
 
     def update(self, t, e, u, S, delta):
         if not (abs(e) < math.inf and abs(u) < math.inf and abs(S) < math.inf):
@@ -61,7 +74,12 @@ class OnlineMetrics:
             u0, S0 = self.prev
             self.pairs += 1
             self.tv_u += abs(u - u0)
-            self.sign_changes += S * S0 < 0.0
+            if S * S0 < 0.0:
+                self.sign_changes += 1
+                self.recent.append(self.pairs)
+                while self.recent[0] <= self.pairs - BURST_STEPS:
+                    self.recent.popleft()
+                self.burst = max(self.burst, len(self.recent))
         self.prev = (u, S)
 
     def result(self) -> dict:
@@ -74,7 +92,8 @@ class OnlineMetrics:
             "tv_u_per_s": self.tv_u / duration if duration > 0 else 0.0,
             "s_sign_change_rate": rate,
             "max_abs_S_over_delta": self.max_s_over_delta,
-            "chattering": chattering(rate),
+            "s_burst_sign_changes": self.burst,
+            "chattering": chattering(self.burst),
         }
 
 

@@ -1,0 +1,148 @@
+"""The sampled-data limit of the boundary layer: hand calculations, Jury vs roots, the bisection."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from pneucosim import scenario, theory
+from pneucosim.boundary import bisect_boundary
+from pneucosim.fmu_src import cylinder, smc
+
+PLANT, CTRL = cylinder.PAPER_CYLINDER, smc.PAPER_CONTROLLER
+
+
+def SINE(t):
+    """The paper's reference input r(t) = sin(0.5·π·t)."""
+    return math.sin(0.5 * math.pi * t)
+
+
+def _error_matrix(G, gamma, h, coupling):
+    """The one-step matrix of the ZOH error recursion, written from scratch (state e, ė[, S_(k−1)])."""
+    g, c1 = G / h, gamma / h
+    beta = np.array([h * h / 2, h])
+    phi = np.array([[1.0, h], [0.0, 1.0]])
+    if coupling == "none":
+        return phi - g * np.outer(beta, [c1, 1.0])
+    A = np.zeros((3, 3))
+    A[:2, :2] = phi
+    A[:2, 2] = -g * beta
+    A[2, :2] = [c1, 1.0]  # the next step's held sample is today's S
+    return A
+
+
+@pytest.mark.parametrize("coupling", ["none", "delay"])
+@pytest.mark.parametrize("G,h", [(0.3, 1e-3), (1.2, 1e-2), (1.9, 1e-4), (2.5, 5e-3)])
+def test_characteristic_polynomial_is_the_recursion(coupling, G, h):
+    gamma = 2.0 * h
+    roots = np.sort_complex(np.roots(theory.characteristic(G, gamma, coupling)))
+    eig = np.sort_complex(np.linalg.eigvals(_error_matrix(G, gamma, h, coupling)))
+    assert np.allclose(roots, eig, atol=1e-9)
+    assert theory.spectral_radius(G, gamma, coupling)[0] == pytest.approx(np.max(np.abs(eig)), rel=1e-9)
+
+
+@pytest.mark.parametrize("gamma", [1e-6, 1e-3, 0.02, 0.1, 0.3])
+def test_critical_gain_is_the_jury_limit(gamma):
+    for coupling in ("none", "delay"):
+        G = theory.critical_gain(gamma, coupling)
+        assert theory.jury_stable(theory.characteristic(G * (1 - 1e-7), gamma, coupling))
+        assert not theory.jury_stable(theory.characteristic(G * (1 + 1e-7), gamma, coupling))
+        assert theory.spectral_radius(G, gamma, coupling)[0] == pytest.approx(1.0, abs=1e-7)
+
+
+def test_limit_modes_flip_without_delay_and_rotate_by_60_degrees_with_it():
+    gamma = 2e-4
+    roots = np.roots(theory.characteristic(2.0, gamma, "none"))
+    assert np.min(np.abs(roots + 1.0)) < 1e-12  # z = −1: S alternates every step
+    roots = np.roots(theory.characteristic(theory.critical_gain(gamma, "delay"), gamma, "delay"))
+    top = roots[np.argmax(np.abs(roots))]
+    assert abs(np.angle(top)) == pytest.approx(math.pi / 3, abs=1e-3)  # period ≈ 6 steps
+    assert theory.critical_gain(gamma, "delay") == pytest.approx(1 - gamma / 2, abs=gamma ** 2 * 2)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.floats(-3, 3, allow_nan=False), min_size=2, max_size=5))
+def test_jury_agrees_with_numpy_roots(tail):
+    coeffs = [1.0] + tail
+    radius = np.max(np.abs(np.roots(coeffs)))
+    assume(abs(radius - 1.0) > 1e-6)
+    assert theory.jury_stable(coeffs) == (radius < 1.0)
+
+
+def test_constant_mass_and_bound_give_the_hand_calculation():
+    """r = 0 from rest: ym ≡ 0, so M = M0 and w = q1·p + q2·fs along the run (ė = 0 assumed)."""
+    plant = PLANT._replace(M1=0.0)
+    bK = plant.gain / plant.M0 * (CTRL.q1 * CTRL.p + CTRL.q2 * CTRL.fs) / CTRL.q1
+    for h in (1e-5, 1e-3, 1e-2):
+        none = theory.delta_min_theory(h, plant, CTRL, "gauss-seidel", lambda t: 0.0, (0.0, 1.0))
+        delay = theory.delta_min_theory(h, plant, CTRL, "jacobi", lambda t: 0.0, (0.0, 1.0))
+        gamma = CTRL.c1 * h
+        assert none == pytest.approx(bK * h / 2, rel=1e-12)
+        assert delay == pytest.approx(bK * h * (1 - gamma / 2) ** 2 / (1 - 1.5 * gamma), rel=1e-12)
+
+
+def test_paper_case_peaks_at_the_mass_minimum_and_scales_with_h():
+    window = (1.0, 3.0)
+    d = {h: theory.delta_min_theory(h, PLANT, CTRL, "none", SINE, window, start=0.0) for h in (1e-4, 1e-3)}
+    assert d[1e-3] / d[1e-4] == pytest.approx(10.0, rel=2e-3)
+    s = theory.samples(((0.0, PLANT, CTRL),), SINE, 0.0, 3.0, 1e-3)
+    delta, k = theory.delta_min_from(s, 1e-3, "none", window)
+    assert abs(s.ym[k]) < 2e-3 and 2.2 < s.t[k] < 2.3  # the descending zero crossing of ym
+    ratio = theory.delta_min_from(s, 1e-3, "delay", window)[0] / delta
+    assert ratio == pytest.approx(2.0 / theory.critical_gain(2e-3, "delay"), rel=1e-12)
+
+
+def test_time_varying_model_stays_below_the_frozen_limit():
+    s = theory.samples(((0.0, PLANT, CTRL),), SINE, 0.0, 3.0, 1e-3)
+    for coupling in ("none", "delay"):
+        frozen, _ = theory.delta_min_from(s, 1e-3, coupling, (1.0, 3.0))
+        assert not theory.model_chatters(s, 1.01 * frozen, 1e-3, coupling, (1.0, 3.0))
+        assert theory.model_chatters(s, 0.5 * frozen, 1e-3, coupling, (1.0, 3.0))
+        assert theory.growth_exponent(s, 1.01 * frozen, 1e-3, coupling, (1.0, 3.0)) == 0.0
+        assert theory.growth_exponent(s, 0.9 * frozen, 1e-3, coupling, (1.0, 3.0)) > 0.0
+
+
+def test_theory_for_reads_the_scenario(paper_raw):
+    paper_raw["fmus"]["plant"]["parameters"] = {"M0": 40.0}
+    paper_raw["metrics"]["transient"] = 1.0
+    s = scenario.parse(paper_raw)
+    result = theory.theory_for(s)
+    direct = theory.delta_min_theory(1e-3, PLANT._replace(M0=40.0), CTRL._replace(delta=25.0), "none", SINE,
+                                     (1.0, 2.0), start=0.0)
+    assert result["delta_min"] == direct and result["coupling"] == "none"
+    assert theory.theory_for(s, coupling="jacobi")["delta_min"] > 1.9 * direct
+
+
+def test_coupling_names():
+    assert [theory.coupling_of(n) for n in ("none", "delay", "gauss-seidel", "jacobi", "plant-first")] == \
+        ["none", "delay", "none", "delay", "none"]
+    with pytest.raises(ValueError, match="coupling"):
+        theory.coupling_of("euler")
+
+
+@settings(max_examples=100, deadline=None)
+@given(boundary=st.floats(1e-4, 1e4), lo_f=st.floats(1.01, 100), hi_f=st.floats(1.01, 100),
+       tol=st.sampled_from([0.02, 0.005, 0.1]))
+def test_bisection_brackets_a_monotone_boundary(boundary, lo_f, hi_f, tol):
+    calls = []
+
+    def chattering(delta):
+        calls.append(delta)
+        return delta < boundary
+
+    result = bisect_boundary(chattering, boundary / lo_f, boundary * hi_f, tol)
+    assert result.lo < boundary <= result.hi
+    assert result.hi / result.lo <= 1 + tol
+    halvings = max(0, math.ceil(math.log2(math.log(lo_f * hi_f) / math.log1p(tol))))
+    assert result.calls == len(calls) <= 2 + halvings
+    assert abs(math.log(result.value / boundary)) <= math.log1p(tol)
+
+
+def test_bisection_rejects_a_bad_bracket():
+    with pytest.raises(ValueError, match="does not chatter"):
+        bisect_boundary(lambda d: d < 1.0, 2.0, 4.0)
+    with pytest.raises(ValueError, match="chatters"):
+        bisect_boundary(lambda d: d < 10.0, 2.0, 4.0)
+    with pytest.raises(ValueError, match="lo < hi"):
+        bisect_boundary(lambda d: True, 4.0, 2.0)
