@@ -103,3 +103,17 @@ def test_resolved_scenario_round_trips(paper_raw):
     s = scenario.parse(paper_raw)
     again = scenario.parse(loads(__import__("pneucosim.yamlio", fromlist=["dump"]).dump(scenario.to_dict(s))))
     assert again.master == s.master and again.instances == s.instances and again.signals == s.signals
+
+
+def test_boundary_scenario_starts_on_the_reference_orbit():
+    """ym0, vm0 of boundary_paper.yaml are the steady-state sinusoid of the reference model at t0."""
+    import cmath
+    import math
+    from conftest import SCENARIOS
+    s = scenario.read(SCENARIOS / "boundary_paper.yaml")
+    ctl, plant = dict(s.instance("controller").parameters), dict(s.instance("plant").parameters)
+    w, t0 = 0.5 * math.pi, s.master.start_time
+    H = 64.0 / (64.0 - w * w + 1j * 16.0 * w)
+    assert ctl["ym0"] == pytest.approx((H * cmath.exp(1j * w * t0)).imag, abs=1e-14)
+    assert ctl["vm0"] == pytest.approx((1j * w * H * cmath.exp(1j * w * t0)).imag, abs=1e-14)
+    assert (plant["y0"], plant["v0"]) == (ctl["ym0"], ctl["vm0"])

@@ -23,6 +23,7 @@ class Boundary:
     hi: float
     calls: int
     trials: tuple = field(default=(), compare=False)  # ((δ, chattering), ...) in call order
+    above: dict | None = field(default=None, compare=False)  # metrics of the run at δ = hi, if known
 
     @property
     def value(self) -> float:
@@ -77,15 +78,20 @@ def with_step(s, h: float, algorithm: str | None = None, overrides=()):
     return scenario_mod.parse(raw, default_name=s.name, base_dir=s.base_dir)
 
 
-def chatters(s, delta: float, fmu_dir=None) -> bool:
-    """Run the scenario with the controller's δ = delta; True if the chattering rule fires."""
+def trial_metrics(s, delta: float, fmu_dir=None) -> dict:
+    """Run the scenario with the controller's δ = delta; its metrics (a divergence counts as chattering)."""
     ref = s.metrics.boundary
     trial = scenario_mod.parse(scenario_mod.set_path(s.raw, ".".join(ref), float(delta)),
                                default_name=s.name, base_dir=s.base_dir)
     try:
-        return bool(runner.run(trial, None, trace=False, plot=False, fmu_dir=fmu_dir).metrics["chattering"])
-    except DivergenceError:
-        return True
+        return runner.run(trial, None, trace=False, plot=False, fmu_dir=fmu_dir).metrics
+    except DivergenceError as exc:
+        return {"chattering": True, "diverged": str(exc)}
+
+
+def chatters(s, delta: float, fmu_dir=None) -> bool:
+    """Run the scenario with the controller's δ = delta; True if the chattering rule fires."""
+    return bool(trial_metrics(s, delta, fmu_dir)["chattering"])
 
 
 def _bracket(predicate, lo, hi, widen=2.0, tries=6):
@@ -118,14 +124,14 @@ def delta_min_observed(s, h: float, algorithm: str | None = None, *, lo=None, hi
         guess = theory_for(trial)["delta_min"]
         lo = 0.5 * guess if lo is None else lo
         hi = 1.1 * guess if hi is None else hi
-    cache = {}
+    cache = {}  # δ -> metrics of that run
 
     def predicate(delta):
         if delta not in cache:
-            cache[delta] = chatters(trial, delta, fmu_dir)
-        return cache[delta]
+            cache[delta] = trial_metrics(trial, delta, fmu_dir)
+        return bool(cache[delta]["chattering"])
 
     lo, hi = _bracket(predicate, lo, hi)
     result = bisect_boundary(predicate, lo, hi, rel_tol)
-    trials = tuple((d, v) for d, v in cache.items())
-    return Boundary(result.lo, result.hi, len(cache), trials)
+    trials = tuple((d, bool(m["chattering"])) for d, m in cache.items())
+    return Boundary(result.lo, result.hi, len(cache), trials, above=cache[result.hi])

@@ -32,6 +32,33 @@ def _parser() -> argparse.ArgumentParser:
     build.add_argument("--standalone", action=argparse.BooleanOptionalAction, default=True,
                        help="make the linux64 binaries load in non-Python FMI hosts (default; see docs/interop.md)")
     build.add_argument("--quiet", action="store_true")
+    sweep = sub.add_parser("sweep", help="run a grid of scenarios (a sweep file) into an SQLite store")
+    sweep.add_argument("sweep", type=Path, metavar="SWEEP.yaml")
+    sweep.add_argument("--out", type=Path, help="sweep folder (default results/<name>/)")
+    sweep.add_argument("--workers", type=int, help="worker processes (default: the number of cores)")
+    sweep.add_argument("--scheduler", metavar="local|ADDRESS",
+                       help="run on Dask: 'local' starts a LocalCluster, else the address of a running scheduler")
+    sweep.add_argument("--resume", action="store_true", help="continue the store in --out: run only missing points")
+    sweep.add_argument("--fmu-dir", type=Path, help="where built-in FMUs are built and cached")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
+    bnd = sub.add_parser("boundary", help="measure delta_min(h) by bisection beside the theory (report.md)")
+    bnd.add_argument("scenario", type=Path)
+    bnd.add_argument("--steps", required=True, help="LO:HI:N log-spaced steps, or a list like 1e-5,1e-4")
+    bnd.add_argument("--algorithm", choices=("gauss-seidel", "jacobi", "both"), default="both")
+    bnd.add_argument("--out", type=Path, help="folder (default results/<name>-boundary/)")
+    bnd.add_argument("--workers", type=int, help="worker processes (default 2)")
+    _common(bnd)
+    ref = sub.add_parser("reference", help="solve the loop in continuous time (no sampling) with scipy")
+    ref.add_argument("scenario", type=Path)
+    ref.add_argument("--out", type=Path, help="folder (default results/<name>-reference/)")
+    ref.add_argument("--interval", type=float, help="output interval (default output.interval or 1 ms)")
+    ref.add_argument("--no-plot", action="store_true")
+    _common(ref)
+    conv = sub.add_parser("convergence", help="error of the co-simulation against the reference over h")
+    conv.add_argument("scenario", type=Path)
+    conv.add_argument("--steps", required=True, help="LO:HI:N log-spaced steps, or a list; each must divide the largest")
+    conv.add_argument("--out", type=Path, help="folder (default results/<name>-convergence/)")
+    _common(conv)
     ssp = sub.add_parser("export-ssp", help="write the scenario's system as an SSP 1.0 archive (docs/ssp.md)")
     ssp.add_argument("scenario", type=Path)
     ssp.add_argument("-o", "--out", type=Path, help="archive to write (default <name>.ssp)")
@@ -99,6 +126,80 @@ def cmd_build(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from . import sweep
+    spec = sweep.read(args.sweep)
+    out = args.out or Path("results") / spec.name
+    try:
+        done = sweep.run(spec, out, resume=args.resume, workers=args.workers, scheduler=args.scheduler,
+                         quiet=args.quiet, fmu_dir=args.fmu_dir)
+    except KeyboardInterrupt:
+        print(f"pneucosim: interrupted; the finished points are in {out}/sweep.db and sweep.csv, "
+              f"continue with --resume", file=sys.stderr)
+        return 130
+    if not args.quiet:
+        c = done.counts
+        print(f"{spec.name}: {done.total} points ({c['ok']} ok, {c['failed']} failed, {c['diverged']} diverged), "
+              f"{done.ran} run in {done.wall_time_s:.1f} s -> {out}/")
+    return 0
+
+
+def cmd_boundary(args) -> int:
+    import time
+
+    from . import report, scenario, study
+    s = scenario.read(args.scenario, args.overrides)
+    steps = study.parse_steps(args.steps)
+    algorithms = ("gauss-seidel", "jacobi") if args.algorithm == "both" else (args.algorithm,)
+    out = args.out or Path("results") / f"{s.name}-boundary"
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    rows = study.run_study(s, steps, algorithms, workers=args.workers, fmu_dir=args.fmu_dir, quiet=args.quiet)
+    study.write_csv(rows, out / "boundary.csv")
+    study.figure(rows, out / "boundary.png", f"{s.name}: smallest chatter-free δ against h")
+    report.write(rows, out / "report.md", s.name, time.perf_counter() - started)
+    if not args.quiet:
+        print((out / "report.md").read_text())
+    return 0
+
+
+def cmd_reference(args) -> int:
+    from . import reference, scenario, system
+    from .plots import run_figure
+    from .results import write_resolved
+    s = scenario.read(args.scenario, args.overrides)
+    plan = system.plan(s, args.fmu_dir)
+    out = args.out or Path("results") / f"{s.name}-reference"
+    out.mkdir(parents=True, exist_ok=True)
+    write_resolved(out / "scenario.resolved.yaml", plan)
+    result = reference.reference_trace(s, out / "trace.csv", args.interval)
+    if not args.no_plot:
+        run_figure(out / "trace.csv", out / "figure.png", reference.loop(s).pieces[0][3].delta,
+                   f"{s.name}: continuous-time reference")
+    if not args.quiet:
+        print(f"{s.name}: reference solved on {len(result.t)} points -> {out}/ "
+              f"(max |e| {abs(result.e).max():.6g})")
+    return 0
+
+
+def cmd_convergence(args) -> int:
+    import csv
+
+    from . import convergence, scenario, study
+    s = scenario.read(args.scenario, args.overrides)
+    out = args.out or Path("results") / f"{s.name}-convergence"
+    out.mkdir(parents=True, exist_ok=True)
+    conv = convergence.convergence(s, study.parse_steps(args.steps), png=out / "convergence.png",
+                                   fmu_dir=args.fmu_dir)
+    with open(out / "convergence.csv", "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["h", "max_abs_y_error"])
+        writer.writerows(zip(conv.steps, conv.errors))
+    if not args.quiet:
+        print(f"{s.name}: fitted order {conv.order:.3f} over h = {conv.steps[0]:g} .. {conv.steps[-1]:g} -> {out}/")
+    return 0
+
+
 def cmd_export_ssp(args) -> int:
     from . import scenario, ssp
     s = scenario.read(args.scenario, args.overrides)
@@ -108,7 +209,9 @@ def cmd_export_ssp(args) -> int:
     return 0
 
 
-COMMANDS = {"run": cmd_run, "validate": cmd_validate, "build": cmd_build, "export-ssp": cmd_export_ssp}
+COMMANDS = {"run": cmd_run, "validate": cmd_validate, "build": cmd_build, "sweep": cmd_sweep,
+            "export-ssp": cmd_export_ssp, "boundary": cmd_boundary, "reference": cmd_reference,
+            "convergence": cmd_convergence}
 
 
 if __name__ == "__main__":

@@ -1,0 +1,74 @@
+"""The boundary study, its report, and the boundary / reference / convergence commands."""
+import csv
+import math
+
+import pytest
+
+from conftest import SCENARIOS
+from pneucosim import report, study
+from pneucosim.cli import main
+from pneucosim.errors import ScenarioError
+
+
+def test_parse_steps():
+    assert study.parse_steps("1e-6:1e-3:4") == pytest.approx([1e-6, 1e-5, 1e-4, 1e-3], rel=1e-12)
+    assert study.parse_steps("1e-5,2e-4") == [1e-5, 2e-4]
+    for bad in ("1e-3:x:3", "0,1e-3", "", "a"):
+        with pytest.raises(ScenarioError, match="--steps"):
+            study.parse_steps(bad)
+
+
+def test_slope_by_hand():
+    assert study.slope([1e-4, 1e-3, 1e-2], [3e-2, 3e-1, 3.0]) == pytest.approx(1.0)
+    assert study.slope([1.0, 4.0], [1.0, 2.0]) == pytest.approx(0.5)
+    assert math.isnan(study.slope([1.0], [1.0]))
+
+
+def _row(h, algorithm, observed, frozen):
+    return {"h": h, "algorithm": algorithm, "delta_min_observed": observed, "delta_lo": observed * 0.99,
+            "delta_hi": observed * 1.01, "delta_min_theory": frozen, "delta_min_model": observed,
+            "ratio": observed / frozen, "ratio_model": 1.0, "best_max_abs_error": h, "best_rms_error": h / 2,
+            "runs": 8, "wall_time_s": 1.0}
+
+
+def test_report_states_slopes_and_the_delay_ratio(tmp_path):
+    rows = [_row(h, "gauss-seidel", 6e3 * h, 6.9e3 * h) for h in (1e-4, 1e-3)] + \
+           [_row(h, "jacobi", 1.2e4 * h, 1.37e4 * h) for h in (1e-4, 1e-3)]
+    text = report.write(rows, tmp_path / "report.md", "synthetic", 3.0).read_text()
+    assert "| 0.0001 | 2.000 | 1.986 | 2.000 |" in text  # jacobi / gauss-seidel, observed and theories
+    assert "| gauss-seidel | 1.000 | 1.000 | 1.000 |" in text
+
+
+@pytest.mark.integration
+def test_boundary_command_writes_csv_png_report(tmp_path, capsys):
+    out = tmp_path / "b"
+    code = main(["boundary", str(SCENARIOS / "boundary_paper.yaml"), "--steps", "1e-3",
+                 "--algorithm", "gauss-seidel", "--out", str(out), "--quiet", "--workers", "1"])
+    assert code == 0
+    assert {"boundary.csv", "boundary.png", "report.md"} <= {p.name for p in out.iterdir()}
+    (row,) = list(csv.DictReader(open(out / "boundary.csv")))
+    assert list(row) == list(study.COLUMNS)
+    observed, model = float(row["delta_min_observed"]), float(row["delta_min_model"])
+    assert abs(observed / model - 1) < 0.10  # the study's acceptance: within 10 % of the theory
+    assert float(row["delta_lo"]) < observed < float(row["delta_hi"]) <= 1.02 * float(row["delta_lo"])
+
+
+def test_boundary_bad_steps_exit_2(capsys):
+    assert main(["boundary", str(SCENARIOS / "boundary_paper.yaml"), "--steps", "fast"]) == 2
+    assert "--steps fast" in capsys.readouterr().err
+
+
+@pytest.mark.integration
+def test_reference_and_convergence_commands(tmp_path, capsys):
+    q = str(SCENARIOS / "quickstart.yaml")
+    assert main(["reference", q, "--out", str(tmp_path / "r"), "--set", "master.stop_time=2",
+                 "--set", "metrics.transient=1"]) == 0
+    assert {"trace.csv", "figure.png", "scenario.resolved.yaml"} <= {p.name for p in (tmp_path / "r").iterdir()}
+    assert "reference solved on 201 points" in capsys.readouterr().out
+    assert main(["convergence", q, "--steps", "2e-3,1e-3,5e-4", "--out", str(tmp_path / "c"),
+                 "--set", "master.stop_time=1", "--set", "metrics.transient=0.5",
+                 "--set", "controller.delta=200"]) == 0
+    printed = capsys.readouterr().out
+    order = float(printed.split("fitted order ")[1].split()[0])
+    assert 0.85 <= order <= 1.15
+    assert (tmp_path / "c" / "convergence.png").exists()
