@@ -72,3 +72,18 @@ def test_reference_and_convergence_commands(tmp_path, capsys):
     order = float(printed.split("fitted order ")[1].split()[0])
     assert 0.85 <= order <= 1.15
     assert (tmp_path / "c" / "convergence.png").exists()
+
+
+@pytest.mark.integration
+def test_convergence_steps_that_do_not_divide_exit_2(capsys):
+    code = main(["convergence", str(SCENARIOS / "quickstart.yaml"), "--steps", "3e-3,2e-3",
+                 "--set", "master.stop_time=1", "--set", "metrics.transient=0.5"])
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "is not a multiple of h = 0.002" in err[0]
+
+
+@pytest.mark.integration
+def test_reference_refuses_the_sign_law_with_one_line(tmp_path, capsys):
+    assert main(["reference", str(SCENARIOS / "paper_fig3_sign.yaml"), "--out", str(tmp_path / "r")]) == 2
+    assert "sign law (Theorem 3.1) has no classical continuous solution" in capsys.readouterr().err

@@ -7,7 +7,6 @@ controller's exact reference step) makes the coupling first order, so the slope 
 """
 from __future__ import annotations
 
-import csv
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,6 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from . import reference, runner
+from .errors import ScenarioError
+from .recorder import read_trace
 from . import scenario as scenario_mod
 
 
@@ -35,29 +36,25 @@ def _grid_scenario(s, h, interval, plant):
     return scenario_mod.parse(raw, default_name=s.name, base_dir=s.base_dir)
 
 
-def _read_trace(path, column):
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
-    col = rows[0].index(column)
-    data = np.array([[float(r[0]), float(r[col])] for r in rows[1:]])
-    return data[:, 0], data[:, 1]
-
-
 def cosim_y(s, h, interval, fmu_dir=None):
     """(t, y) of plant.y from a co-simulation at step h, recorded every `interval` (a multiple of h)."""
     ratio = interval / h
     if abs(ratio - round(ratio)) > 1e-9 * ratio:
-        raise ValueError(f"convergence: output interval {interval:g} is not a multiple of h = {h:g}")
+        raise ScenarioError(f"--steps: the output interval {interval:g} (the largest step) is not a multiple "
+                            f"of h = {h:g}; use steps that divide the largest, e.g. 2e-3,1e-3,5e-4")
     plant = reference.loop(s).plant_name
     trial = _grid_scenario(s, h, interval, plant)
     with tempfile.TemporaryDirectory(prefix="pneucosim-conv-") as tmp:
         runner.run(trial, Path(tmp), trace=True, plot=False, fmu_dir=fmu_dir)
-        return _read_trace(Path(tmp) / "trace.csv", f"{plant}.y")
+        names, data = read_trace(Path(tmp) / "trace.csv")
+        return data[:, 0], data[:, names.index(f"{plant}.y")]
 
 
 def fit_order(steps, errors) -> float:
-    """Least-squares slope of log(error) against log(h)."""
-    return float(np.polyfit(np.log(steps), np.log(errors), 1)[0])
+    """Least-squares slope of log(error) against log(h), over the finite positive pairs (nan if < 2)."""
+    x, y = np.asarray(steps, float), np.asarray(errors, float)
+    ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
+    return float(np.polyfit(np.log(x[ok]), np.log(y[ok]), 1)[0]) if ok.sum() >= 2 else float("nan")
 
 
 def convergence(s, steps, *, interval=None, png=None, fmu_dir=None, **reference_options) -> Convergence:

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .errors import ScenarioError
+from .errors import ScenarioError, SimulationError
 from .fmu_src import cylinder, smc
 
 PLANT, CONTROLLER = "PneumaticCylinder", "SlidingModeController"
@@ -164,7 +164,7 @@ def _segments(scenario, lp: Loop):
     return out
 
 
-class Stalled(RuntimeError):
+class Stalled(SimulationError):
     """The integration stopped advancing (an implicit method at the friction jump, see the module)."""
 
 
@@ -204,7 +204,7 @@ def solve(scenario, t_eval, *, method="DOP853", rtol=1e-10, atol=1e-12, max_step
         sol = solve_ivp(_counted(max_calls, 1e-6 * (lp.t1 - lp.t0)), (ta, tb), x, method=method, rtol=rtol, atol=atol, dense_output=True,
                         args=(p, c, lp.r), max_step=max_step)
         if not sol.success:
-            raise RuntimeError(f"reference: solve_ivp failed on [{ta:g}, {tb:g}]: {sol.message}")
+            raise SimulationError(f"reference: solve_ivp failed on [{ta:g}, {tb:g}]: {sol.message}")
         last = n == len(segments) - 1
         idx = np.nonzero((t_eval >= ta) & ((t_eval <= tb) if last else (t_eval < tb)))[0]
         if len(idx):

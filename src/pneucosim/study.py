@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .convergence import fit_order as slope  # least-squares log-log slope
 from .errors import ScenarioError
 
 COLUMNS = ("h", "algorithm", "delta_min_observed", "delta_lo", "delta_hi", "delta_min_theory",
@@ -80,13 +81,6 @@ def run_study(s, steps, algorithms, *, workers=None, fmu_dir=None, quiet=True) -
         raise
     pool.close()
     return sorted(rows, key=lambda r: (r["algorithm"], r["h"]))
-
-
-def slope(x, y) -> float:
-    """Least-squares slope of log y against log x (nan with fewer than two finite points)."""
-    x, y = np.asarray(x, float), np.asarray(y, float)
-    ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
-    return float(np.polyfit(np.log(x[ok]), np.log(y[ok]), 1)[0]) if ok.sum() >= 2 else math.nan
 
 
 def write_csv(rows, path: Path) -> Path:
