@@ -39,6 +39,7 @@ def test_run_writes_the_results_folder(scenario_file, tmp_path, capsys):
     assert metrics["steps"] == 2000 and metrics["chattering"] is False
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["status"] == "ok" and manifest["end_time"] == 2.0 and manifest["steps_done"] == 2000
+    assert manifest["output_interval"] == pytest.approx(1e-3)
     assert set(manifest["fmus"]) == {"plant", "controller"} and manifest["versions"]["fmpy"]
     names, data = read_trace(out / "trace.csv")
     assert names[0] == "time" and data.shape[0] == 2001

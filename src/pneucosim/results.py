@@ -10,6 +10,7 @@ from importlib import metadata
 from pathlib import Path
 
 from .fmus import file_hash
+from .recorder import decimation
 from .scenario import to_dict
 from .yamlio import dump
 
@@ -56,6 +57,7 @@ def manifest(plan, started: datetime, execution, error: str | None) -> dict:
         "steps_done": execution.k,
         "end_time": grid.time(execution.k),
         "last_step": grid.step(grid.n - 1),
+        "output_interval": decimation(plan.scenario.output.interval, grid.h) * grid.h,
         "fmus": {name: {"path": str(info.path), "sha256": file_hash(info.path), "guid": info.guid}
                  for name, info in plan.infos.items()},
         "versions": versions(),
