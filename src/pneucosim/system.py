@@ -63,6 +63,16 @@ def plan(scenario: Scenario, fmu_dir: Path | None = None) -> Plan:
                            for n, val in i.parameters if _settable(infos[i.name], n,
                                                                    f"fmus.{i.name}.parameters.{n}", tunable=False)]
                   for i in scenario.instances}
+    driven = _check_connections(scenario, infos)
+    _check_signals(scenario, infos, driven)
+    _check_events(scenario, infos, driven)
+    recorded = _recorded(scenario, infos)
+    _check_metrics(scenario, infos)
+    return Plan(scenario, infos, parameters, _order(scenario, infos), recorded)
+
+
+def _check_connections(scenario, infos) -> dict:
+    """Each connection goes from a Real output to a Real input driven once; returns input -> where."""
     driven = {}
     for k, (src, dst) in enumerate(scenario.connections):
         where = f"connections[{k}]"
@@ -78,6 +88,11 @@ def plan(scenario: Scenario, fmu_dir: Path | None = None) -> Plan:
         if dst in driven:
             raise ScenarioError(f"{where}[1]: {'.'.join(dst)} is already driven by {driven[dst]}")
         driven[dst] = where
+    return driven
+
+
+def _check_signals(scenario, infos, driven) -> None:
+    """A signal drives a Real input that no connection drives (adds it to `driven`)."""
     for sig in scenario.signals:
         where = f"signals.{'.'.join(sig.target)}"
         var = infos[sig.target[0]].variable(sig.target[1], where)
@@ -86,6 +101,10 @@ def plan(scenario: Scenario, fmu_dir: Path | None = None) -> Plan:
         if sig.target in driven:
             raise ScenarioError(f"{where}: {'.'.join(sig.target)} is already driven by {driven[sig.target]}")
         driven[sig.target] = where
+
+
+def _check_events(scenario, infos, driven) -> None:
+    """An event sets tunable parameters or free inputs, with values of their type."""
     for k, event in enumerate(scenario.events):
         for ref, val in event.set:
             where = f"events[{k}].set.{'.'.join(ref)}"
@@ -93,6 +112,10 @@ def plan(scenario: Scenario, fmu_dir: Path | None = None) -> Plan:
             if ref in driven:
                 raise ScenarioError(f"{where}: {'.'.join(ref)} is driven by {driven[ref]}; an event cannot set it")
             _value(infos[ref[0]], ref[1], val, where)
+
+
+def _recorded(scenario, infos) -> tuple:
+    """The Real variables of the trace (default every Real output); enveloped ones must be among them."""
     recorded = scenario.output.variables
     if recorded is None:
         recorded = tuple((i, n) for i, info in infos.items() for n, var in info.variables.items()
@@ -104,15 +127,20 @@ def plan(scenario: Scenario, fmu_dir: Path | None = None) -> Plan:
         if ref not in recorded:
             raise ScenarioError(f"output.envelope[{k}]: {'.'.join(ref)} is not a recorded variable; "
                                 f"list it in output.variables")
-    if scenario.metrics is not None:
-        for key in ("error", "command", "surface", "boundary"):
-            ref = getattr(scenario.metrics, key)
-            where = f"metrics.{key}"
-            if ref[0] not in infos:
-                raise ScenarioError(f"{where}: unknown instance '{ref[0]}'; set metrics.{key} to one of "
-                                    f"your instance.variable names, or metrics: null")
-            infos[ref[0]].variable(ref[1], where)
-    return Plan(scenario, infos, parameters, _order(scenario, infos), tuple(recorded))
+    return tuple(recorded)
+
+
+def _check_metrics(scenario, infos) -> None:
+    """The four signals the metrics read exist."""
+    if scenario.metrics is None:
+        return
+    for key in ("error", "command", "surface", "boundary"):
+        ref = getattr(scenario.metrics, key)
+        where = f"metrics.{key}"
+        if ref[0] not in infos:
+            raise ScenarioError(f"{where}: unknown instance '{ref[0]}'; set metrics.{key} to one of "
+                                f"your instance.variable names, or metrics: null")
+        infos[ref[0]].variable(ref[1], where)
 
 
 def _order(scenario, infos):
