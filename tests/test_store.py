@@ -200,3 +200,17 @@ def test_the_command_refuses_to_overwrite_or_mix_sweeps(tmp_path, fmu_dir, capsy
     assert main(["sweep", str(path), "--out", str(tmp_path / "new"), "--workers", "0", "--quiet"]) == 2
     _one_line(capsys, "--workers: must be >= 1")
     assert not (tmp_path / "new").exists()  # options are checked before anything is written
+
+
+@pytest.mark.integration
+def test_resume_refuses_results_of_a_changed_model(tmp_path, fmu_dir, capsys, monkeypatch):
+    """A sweep resumed after fmu_src changed would mix two models' results: refused, one line."""
+    from pneucosim import fmus
+    path, out = _sweep_file(tmp_path, [25]), tmp_path / "out"
+    out.mkdir()
+    Store.create(out / "sweep.db", _definition(path), ["controller.delta"]).close()
+    real = fmus.source_hash
+    monkeypatch.setattr(fmus, "source_hash", lambda model: "changed" if model.name == "PneumaticCylinder"
+                        else real(model))
+    assert main(["sweep", str(path), "--out", str(out), "--resume", "--quiet"]) == 2
+    _one_line(capsys, "holds a different sweep (changed: models)")

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 
 from .errors import BuildError, ScenarioError, SimulationError
@@ -73,7 +74,12 @@ def _common(p):
     p.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
 
 
+def _one_line_warning(message, category, filename, lineno, line=None):
+    return f"pneucosim: warning: {message}\n"
+
+
 def main(argv=None) -> int:
+    warnings.formatwarning = _one_line_warning  # e.g. an FMU built for Python hosts only
     args = _parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)

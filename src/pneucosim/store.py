@@ -95,7 +95,8 @@ class Store:
             parts = sorted(k for k in set(stored) | set(definition) if stored.get(k) != definition.get(k))
             conn.close()
             raise ScenarioError(f"{path}: holds a different sweep (changed: {', '.join(parts)}); --resume "
-                                f"needs the same base scenario, set and grid, or use another --out")
+                                f"needs the same base scenario, set, grid and models (FMU sources), "
+                                f"or use another --out")
         return cls(path, conn)
 
     def meta(self, key: str) -> str | None:

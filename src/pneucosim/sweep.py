@@ -69,9 +69,25 @@ class Sweep:
         return raw
 
     def definition(self) -> dict:
-        """What --resume compares: the base after `set` (without name and description) and the grid."""
+        """What --resume compares: the base after `set` (without name and description), the grid, and
+        the models: the source hash of each built-in FMU, the file hash of each FMU given by path, so
+        that results of a changed model are never mixed with older ones."""
         base = {k: val for k, val in self.base.items() if k not in ("name", "description")}
-        return {"base": base, "grid": [[key, list(values)] for key, values in self.axes]}
+        return {"base": base, "grid": [[key, list(values)] for key, values in self.axes],
+                "models": self.model_hashes()}
+
+    def model_hashes(self) -> dict:
+        """{fmu entry: hash} for the base scenario's FMUs (a grid over `fmus.*.fmu` is hashed at run)."""
+        out = {}
+        for spec in (self.base.get("fmus") or {}).values():
+            ref = spec.get("fmu") if isinstance(spec, dict) else None
+            if not isinstance(ref, str):
+                continue
+            if ref in fmus.BUILTIN:
+                out[ref] = fmus.source_hash(fmus.BUILTIN[ref])
+            elif (self.base_dir / ref).is_file():
+                out[ref] = fmus.file_hash(self.base_dir / ref)
+        return out
 
 
 @dataclass(frozen=True)
