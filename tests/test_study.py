@@ -19,9 +19,11 @@ def test_parse_steps():
 
 
 def test_slope_by_hand():
-    assert study.slope([1e-4, 1e-3, 1e-2], [3e-2, 3e-1, 3.0]) == pytest.approx(1.0)
-    assert study.slope([1.0, 4.0], [1.0, 2.0]) == pytest.approx(0.5)
-    assert math.isnan(study.slope([1.0], [1.0]))
+    from pneucosim.convergence import fit_order
+    assert fit_order([1e-4, 1e-3, 1e-2], [3e-2, 3e-1, 3.0]) == pytest.approx(1.0)
+    assert fit_order([1.0, 4.0], [1.0, 2.0]) == pytest.approx(0.5)
+    assert fit_order([1.0, 2.0, 4.0], [1.0, float("nan"), 2.0]) == pytest.approx(0.5)
+    assert math.isnan(fit_order([1.0], [1.0]))
 
 
 def _row(h, algorithm, observed, frozen):

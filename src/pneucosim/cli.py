@@ -133,11 +133,11 @@ def cmd_build(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from . import sweep
+    from . import sweep, sweep_run
     spec = sweep.read(args.sweep)
     out = args.out or Path("results") / spec.name
     try:
-        done = sweep.run(spec, out, resume=args.resume, workers=args.workers, scheduler=args.scheduler,
+        done = sweep_run.run(spec, out, resume=args.resume, workers=args.workers, scheduler=args.scheduler,
                          quiet=args.quiet, fmu_dir=args.fmu_dir)
     except KeyboardInterrupt:
         print(f"pneucosim: interrupted; the finished points are in {out}/sweep.db and sweep.csv, "

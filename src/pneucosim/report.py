@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from .metrics import CHATTERING_RULE
-from .study import slope
+from .convergence import fit_order as slope  # least-squares log-log slope
 
 
 def _table(rows) -> list[str]:

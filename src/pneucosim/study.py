@@ -20,7 +20,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .convergence import fit_order as slope  # least-squares log-log slope
 from .errors import ScenarioError
 
 COLUMNS = ("h", "algorithm", "delta_min_observed", "delta_lo", "delta_hi", "delta_min_theory",
