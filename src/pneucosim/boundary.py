@@ -68,21 +68,19 @@ def with_step(s, h: float, algorithm: str | None = None, overrides=()):
 
     An output.interval below h is raised to h (it only decimates the trace).
     """
-    raw = scenario_mod.set_path(s.raw, "master.step", h)
+    values = {"master.step": h}
     if s.output.interval is not None and s.output.interval < h:
-        raw = scenario_mod.set_path(raw, "output.interval", h)
+        values["output.interval"] = h
     if algorithm is not None:
-        raw = scenario_mod.set_path(raw, "master.algorithm", algorithm)
-    for item in overrides:
-        raw = scenario_mod.apply_override(raw, item)
-    return scenario_mod.parse(raw, default_name=s.name, base_dir=s.base_dir)
+        values["master.algorithm"] = algorithm
+    values.update(scenario_mod.parse_override(item) for item in overrides)
+    return scenario_mod.with_values(s, values)
 
 
 def trial_metrics(s, delta: float, fmu_dir=None) -> dict:
     """Run the scenario with the controller's δ = delta; its metrics (a divergence counts as chattering)."""
     ref = s.metrics.boundary
-    trial = scenario_mod.parse(scenario_mod.set_path(s.raw, ".".join(ref), float(delta)),
-                               default_name=s.name, base_dir=s.base_dir)
+    trial = scenario_mod.with_values(s, {".".join(ref): float(delta)})
     try:
         return runner.run(trial, None, trace=False, plot=False, fmu_dir=fmu_dir).metrics
     except DivergenceError as exc:

@@ -29,13 +29,6 @@ class Convergence:
     figure: Path | None
 
 
-def _grid_scenario(s, h, interval, plant):
-    raw = scenario_mod.set_path(s.raw, "master.step", h)
-    raw = scenario_mod.set_path(raw, "output.interval", interval)
-    raw = scenario_mod.set_path(raw, "output.variables", [f"{plant}.y"])
-    return scenario_mod.parse(raw, default_name=s.name, base_dir=s.base_dir)
-
-
 def cosim_y(s, h, interval, fmu_dir=None):
     """(t, y) of plant.y from a co-simulation at step h, recorded every `interval` (a multiple of h)."""
     ratio = interval / h
@@ -43,7 +36,8 @@ def cosim_y(s, h, interval, fmu_dir=None):
         raise ScenarioError(f"--steps: the output interval {interval:g} (the largest step) is not a multiple "
                             f"of h = {h:g}; use steps that divide the largest, e.g. 2e-3,1e-3,5e-4")
     plant = reference.loop(s).plant_name
-    trial = _grid_scenario(s, h, interval, plant)
+    trial = scenario_mod.with_values(s, {"master.step": h, "output.interval": interval,
+                                         "output.variables": [f"{plant}.y"]})
     with tempfile.TemporaryDirectory(prefix="pneucosim-conv-") as tmp:
         runner.run(trial, Path(tmp), trace=True, plot=False, fmu_dir=fmu_dir)
         names, data = read_trace(Path(tmp) / "trace.csv")

@@ -97,6 +97,14 @@ def read(path: Path, overrides: list[str] = ()) -> Scenario:
     return parse(raw, default_name=path.stem, base_dir=path.parent)
 
 
+def with_values(s: Scenario, values: dict) -> Scenario:
+    """A copy of a validated scenario with dotted keys set (as with --set), validated again."""
+    raw = s.raw
+    for key, value in values.items():
+        raw = set_path(raw, key, value)
+    return parse(raw, default_name=s.name, base_dir=s.base_dir)
+
+
 def parse_override(item: str) -> tuple[str, Any]:
     """'a.b=1e-3' -> ('a.b', 0.001); the value is read as YAML."""
     key, eq, text = item.partition("=")
@@ -278,7 +286,7 @@ def to_dict(s: Scenario) -> dict:
     """The resolved scenario as plain data (defaults filled in), for scenario.resolved.yaml."""
     ref = ".".join
     m = s.master
-    out = {
+    return {
         "name": s.name, "description": s.description,
         "master": {"algorithm": m.algorithm, **({"order": list(m.order)} if m.order else {}),
                    "step": m.step, "start_time": m.start_time, "stop_time": m.stop_time},
@@ -292,4 +300,3 @@ def to_dict(s: Scenario) -> dict:
         "metrics": None if s.metrics is None else {
             "transient": s.metrics.transient, **{k: ref(getattr(s.metrics, k)) for k in METRIC_SIGNALS}},
     }
-    return out
