@@ -11,7 +11,9 @@ import tempfile
 import tracemalloc
 from pathlib import Path
 
-from pneucosim import fmus, runner, scenario
+from pneucosim.config import scenario
+from pneucosim.cosim import runner
+from pneucosim.fmi import build as fmus
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -15,9 +15,12 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-from loops import closed_loop  # noqa: E402
-from pneucosim import fmus, runner, scenario  # noqa: E402
+from pneucosim.config import scenario  # noqa: E402
+from pneucosim.cosim import runner  # noqa: E402
+from pneucosim.fmi import build as fmus  # noqa: E402
 from pneucosim.fmu_src import smc  # noqa: E402
+
+from loops import closed_loop  # noqa: E402
 
 
 def main():

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from pneucosim import fmus
+from pneucosim.fmi import build as fmus
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"

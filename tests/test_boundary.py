@@ -4,8 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from pneucosim import boundary, scenario, theory
-from pneucosim.metrics import BURST_CHANGES, BURST_STEPS, OnlineMetrics
+from pneucosim.analysis import boundary, theory
+from pneucosim.config import scenario
+from pneucosim.cosim.metrics import BURST_CHANGES, BURST_STEPS, OnlineMetrics
 
 
 def _rule(S, transient=0):

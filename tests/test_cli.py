@@ -5,10 +5,12 @@ import sys
 
 import pytest
 
-from conftest import SCENARIOS
-from pneucosim import fmus, yamlio
 from pneucosim.cli import main
-from pneucosim.recorder import read_trace
+from pneucosim.config import yamlio
+from pneucosim.cosim.recorder import read_trace
+from pneucosim.fmi import build as fmus
+
+from conftest import SCENARIOS
 
 pytestmark = pytest.mark.integration
 RUN_FILES = {"trace.csv", "events.csv", "metrics.json", "scenario.resolved.yaml", "manifest.json", "figure.png"}

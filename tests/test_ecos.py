@@ -23,9 +23,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pneucosim import scenario, ssp
-from pneucosim.recorder import read_trace
-from pneucosim.runner import run
+from pneucosim.config import scenario
+from pneucosim.cosim.recorder import read_trace
+from pneucosim.cosim.runner import run
+from pneucosim.fmi import ssp
 
 pytestmark = pytest.mark.integration
 

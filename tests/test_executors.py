@@ -6,11 +6,13 @@ import time
 
 import pytest
 
-from conftest import SCENARIOS
-from pneucosim import executors, yamlio
 from pneucosim.cli import main
+from pneucosim.config import yamlio
 from pneucosim.errors import ScenarioError
-from pneucosim.store import Store
+from pneucosim.sweeps import executors
+from pneucosim.sweeps.store import Store
+
+from conftest import SCENARIOS
 
 
 def test_the_local_pool_runs_in_spawned_processes():
@@ -28,7 +30,7 @@ def test_cancel_stops_running_points_at_once():
     future = pool.submit(time.sleep, 60)
     while not future.running():
         time.sleep(0.01)
-    processes = list(pool.pool._processes.values())
+    processes = pool.processes()
     started = time.monotonic()
     pool.close(cancel=True)
     while any(p.is_alive() for p in processes) and time.monotonic() - started < 10:
@@ -55,7 +57,7 @@ def tiny_sweep(tmp_path_factory):
 
 
 def _check_tiny(out):
-    from pneucosim import sweep
+    from pneucosim.sweeps import spec as sweep
     with Store.open(out / "sweep.db", sweep.read(out.parent / "tiny.yaml").definition()) as store:
         rows = store.rows()
     assert [r["status"] for r in rows] == ["failed", "failed", "ok", "ok"]

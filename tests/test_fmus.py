@@ -7,8 +7,8 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from pneucosim import fmus
 from pneucosim.errors import FMUNotFoundError
+from pneucosim.fmi import build as fmus
 
 pytestmark = pytest.mark.integration
 NAMES = list(fmus.BUILTIN)

@@ -2,7 +2,7 @@
 from hypothesis import given
 from hypothesis import strategies as st
 
-from pneucosim.grid import Grid
+from pneucosim.cosim.grid import Grid
 
 
 def test_15_seconds_at_1ms_ends_exactly_at_stop():

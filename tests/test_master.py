@@ -2,10 +2,12 @@
 import numpy as np
 import pytest
 
-from loops import closed_loop
-from pneucosim import runner, scenario
+from pneucosim.config import scenario
+from pneucosim.cosim import runner
+from pneucosim.cosim.recorder import read_trace
 from pneucosim.fmu_src import cylinder, smc
-from pneucosim.recorder import read_trace
+
+from loops import closed_loop
 
 pytestmark = pytest.mark.integration
 

@@ -3,10 +3,10 @@ from pathlib import Path
 
 import pytest
 
-from pneucosim import scenario
-from pneucosim.instance import ModelInfo, Variable
-from pneucosim.master import Execution
-from pneucosim.system import Plan
+from pneucosim.config import scenario
+from pneucosim.cosim.master import Execution
+from pneucosim.fmi.model import ModelInfo, Variable
+from pneucosim.fmi.system import Plan
 
 
 class Fake:

@@ -7,8 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from pneucosim.cosim.metrics import BURST_CHANGES, BURST_STEPS, OnlineMetrics
 from pneucosim.errors import DivergenceError
-from pneucosim.metrics import BURST_CHANGES, BURST_STEPS, OnlineMetrics
 
 finite = st.floats(-1e3, 1e3, allow_nan=False)
 

@@ -2,9 +2,10 @@
 import numpy as np
 import pytest
 
-from pneucosim import runner, scenario
+from pneucosim.config import scenario
+from pneucosim.cosim import runner
+from pneucosim.cosim.recorder import decimation, read_trace
 from pneucosim.errors import ScenarioError
-from pneucosim.recorder import decimation, read_trace
 
 pytestmark = pytest.mark.integration
 
@@ -36,7 +37,7 @@ def test_envelope_holds_the_extremes_of_every_step_between_rows(paper_raw, tmp_p
 
 
 def test_envelope_must_be_recorded(paper_raw):
-    from pneucosim import system
+    from pneucosim.fmi import system
     s = scenario.parse(scenario.apply_override(paper_raw, "output.envelope=[plant.M]"))
     with pytest.raises(ScenarioError, match=r"output.envelope\[0\]: plant.M is not a recorded variable"):
         system.plan(s)

@@ -1,9 +1,10 @@
 """Scenario parsing, validation messages and dotted overrides."""
 import pytest
 
-from pneucosim import scenario, system
+from pneucosim.config import scenario
+from pneucosim.config.yamlio import loads
 from pneucosim.errors import ScenarioError
-from pneucosim.yamlio import loads
+from pneucosim.fmi import system
 
 
 def test_every_shipped_scenario_parses():
@@ -101,7 +102,7 @@ def test_bad_overrides(paper_raw, item, message):
 
 def test_resolved_scenario_round_trips(paper_raw):
     s = scenario.parse(paper_raw)
-    again = scenario.parse(loads(__import__("pneucosim.yamlio", fromlist=["dump"]).dump(scenario.to_dict(s))))
+    again = scenario.parse(loads(__import__("pneucosim.config.yamlio", fromlist=["dump"]).dump(scenario.to_dict(s))))
     assert again.master == s.master and again.instances == s.instances and again.signals == s.signals
 
 
@@ -109,6 +110,7 @@ def test_boundary_scenario_starts_on_the_reference_orbit():
     """ym0, vm0 of boundary_paper.yaml are the steady-state sinusoid of the reference model at t0."""
     import cmath
     import math
+
     from conftest import SCENARIOS
     s = scenario.read(SCENARIOS / "boundary_paper.yaml")
     ctl, plant = dict(s.instance("controller").parameters), dict(s.instance("plant").parameters)

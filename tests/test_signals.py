@@ -3,8 +3,8 @@ import math
 
 import pytest
 
+from pneucosim.config.signals import make_signal
 from pneucosim.errors import ScenarioError
-from pneucosim.signals import make_signal
 
 
 def test_paper_reference_is_sin_half_pi_t():

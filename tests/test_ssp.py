@@ -13,13 +13,16 @@ import pytest
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import read_ssd
 
-from pneucosim import fmus, scenario, ssp, yamlio
 from pneucosim.cli import main
+from pneucosim.config import scenario, yamlio
+from pneucosim.config.signals import make_signal, source_parameters
+from pneucosim.cosim.recorder import read_trace
+from pneucosim.cosim.runner import run
 from pneucosim.errors import FMUError, ScenarioError
-from pneucosim.instance import FMUInstance, model_info
-from pneucosim.recorder import read_trace
-from pneucosim.runner import run
-from pneucosim.signals import make_signal, source_parameters
+from pneucosim.fmi import build as fmus
+from pneucosim.fmi import ssp
+from pneucosim.fmi.instance import FMUInstance
+from pneucosim.fmi.model import model_info
 
 pytestmark = pytest.mark.integration
 
@@ -170,10 +173,13 @@ def test_signal_source_alone_matches_make_signal(spec, fmu_dir):
             for name, value in source_parameters(spec, "s").items():
                 inst.set(name, value)
             inst.initialize(t0, t0 + n * H)
-            got, want, t = [inst.get("y")], [f(t0)], t0
+            port = inst.real_port(["y"])
+            inst.get_reals(port)
+            got, want, t = [port[1][0]], [f(t0)], t0
             for k in range(n):
                 inst.do_step(t, H)
-                got.append(inst.get("y"))
+                inst.get_reals(port)
+                got.append(port[1][0])
                 want.append(f(t0 + (k + 1) * H))
                 t = t + H if accumulate else t0 + (k + 1) * H
         finally:

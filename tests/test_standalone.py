@@ -16,9 +16,12 @@ import pytest
 import yaml
 from fmpy import read_model_description
 
-from pneucosim import fmus, runner, scenario, standalone
+from pneucosim.config import scenario
+from pneucosim.cosim import runner
+from pneucosim.cosim.recorder import read_trace
 from pneucosim.errors import BuildError
-from pneucosim.recorder import read_trace
+from pneucosim.fmi import build as fmus
+from pneucosim.fmi import standalone
 
 pytestmark = pytest.mark.integration
 CC = shutil.which("cc") or shutil.which("gcc")

@@ -10,11 +10,12 @@ import time
 
 import pytest
 
-from conftest import SCENARIOS
-from pneucosim import yamlio
 from pneucosim.cli import main
+from pneucosim.config import yamlio
 from pneucosim.errors import ScenarioError
-from pneucosim.store import Store, canonical
+from pneucosim.sweeps.store import Store, canonical
+
+from conftest import SCENARIOS
 
 DEFINITION = {"base": {"master": {"step": 0.001}}, "grid": [["controller.delta", [1, 2]], ["master.algorithm", ["a"]]]}
 KEYS = ["controller.delta", "master.algorithm"]
@@ -178,7 +179,7 @@ def test_interrupt_and_kill_lose_no_finished_point_and_resume_completes(tmp_path
 
 
 def _definition(path):
-    from pneucosim import sweep
+    from pneucosim.sweeps import spec as sweep
     return sweep.read(path).definition()
 
 
@@ -205,7 +206,7 @@ def test_the_command_refuses_to_overwrite_or_mix_sweeps(tmp_path, fmu_dir, capsy
 @pytest.mark.integration
 def test_resume_refuses_results_of_a_changed_model(tmp_path, fmu_dir, capsys, monkeypatch):
     """A sweep resumed after fmu_src changed would mix two models' results: refused, one line."""
-    from pneucosim import fmus
+    from pneucosim.fmi import build as fmus
     path, out = _sweep_file(tmp_path, [25]), tmp_path / "out"
     out.mkdir()
     Store.create(out / "sweep.db", _definition(path), ["controller.delta"]).close()

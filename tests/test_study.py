@@ -4,10 +4,11 @@ import math
 
 import pytest
 
-from conftest import SCENARIOS
-from pneucosim import report, study
+from pneucosim.analysis import report, study
 from pneucosim.cli import main
 from pneucosim.errors import ScenarioError
+
+from conftest import SCENARIOS
 
 
 def test_parse_steps():
@@ -19,7 +20,7 @@ def test_parse_steps():
 
 
 def test_slope_by_hand():
-    from pneucosim.convergence import fit_order
+    from pneucosim.analysis.numerics import fit_order
     assert fit_order([1e-4, 1e-3, 1e-2], [3e-2, 3e-1, 3.0]) == pytest.approx(1.0)
     assert fit_order([1.0, 4.0], [1.0, 2.0]) == pytest.approx(0.5)
     assert fit_order([1.0, 2.0, 4.0], [1.0, float("nan"), 2.0]) == pytest.approx(0.5)

@@ -3,12 +3,16 @@ import itertools
 import math
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pneucosim.config import yamlio
+from pneucosim.errors import ScenarioError
+from pneucosim.sweeps import executors
+from pneucosim.sweeps import spec as sweep
+from pneucosim.sweeps.heatmaps import heatmap
 
 from conftest import SCENARIOS
-from pneucosim import executors, sweep, yamlio
-from pneucosim.errors import ScenarioError
-from pneucosim.sweep_plots import heatmap
 
 QUICKSTART = str(SCENARIOS / "quickstart.yaml")
 

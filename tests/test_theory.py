@@ -6,8 +6,9 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from pneucosim import scenario, theory
-from pneucosim.boundary import bisect_boundary
+from pneucosim.analysis import theory
+from pneucosim.analysis.numerics import bisect_boundary
+from pneucosim.config import scenario
 from pneucosim.fmu_src import cylinder, smc
 
 PLANT, CTRL = cylinder.PAPER_CYLINDER, smc.PAPER_CONTROLLER

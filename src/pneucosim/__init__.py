@@ -1,2 +1,28 @@
-"""pneucosim: FMI co-simulation of sampled-data sliding mode control of a pneumatic servo."""
+"""pneucosim: FMI co-simulation of sampled-data sliding mode control of a pneumatic servo.
+
+The public API (api.py), one function per job:
+
+    run(scenario, *, set=None, out=None, ...)          one co-simulation -> RunResult (trace, metrics)
+    validate(scenario, *, set=None)                    check against the FMUs -> Plan
+    sweep(sweep_file, *, out=None, workers=None, ...)  a grid of runs -> SweepResult (rows)
+    boundary(scenario, steps, *, algorithms=...)       the δ_min(h) study -> BoundaryResult (rows)
+    reference(scenario), convergence(scenario, steps), export_ssp(scenario, out), build(out)
+
+The names are loaded on first use (PEP 562), so `import pneucosim.analysis.theory` or
+`import pneucosim.cosim.metrics` loads neither fmpy nor scipy's integrators.
+"""
 __version__ = "0.1.0"
+
+API = ("run", "validate", "sweep", "boundary", "reference", "convergence", "export_ssp", "build", "load")
+__all__ = [*API, "__version__"]
+
+
+def __getattr__(name):
+    if name in API:
+        from . import api
+        return getattr(api, name)
+    raise AttributeError(f"module 'pneucosim' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(__all__)

@@ -1,4 +1,4 @@
-"""The `pneucosim` command: parses arguments, delegates, maps errors to exit codes.
+"""The `pneucosim` command: parses arguments, delegates to the Python API (api.py), maps errors to exit codes.
 
 Exit codes: 0 success, 1 simulation failure (partial results kept), 2 bad input, 130 interrupted.
 User mistakes get one line on stderr, never a traceback.
@@ -10,6 +10,8 @@ import sys
 import warnings
 from pathlib import Path
 
+from . import api
+from .config import overrides
 from .errors import BuildError, ScenarioError, SimulationError
 
 SUMMARY = ("max_abs_error_after_transient", "rms_error_after_transient", "tv_u_per_s",
@@ -97,12 +99,20 @@ def main(argv=None) -> int:
         return 2
 
 
+def _values(args) -> dict:
+    """The --set KEY=VALUE items as a mapping for the API (values read as YAML)."""
+    return dict(overrides.parse_override(item) for item in args.overrides)
+
+
+def _scenario(args):
+    return api.load(args.scenario, _values(args))
+
+
 def cmd_run(args) -> int:
-    from . import runner, scenario
-    s = scenario.read(args.scenario, args.overrides)
+    s = _scenario(args)
     out = args.out or Path("results") / s.name
     try:
-        result = runner.run(s, out, plot=not args.no_plot, quiet=args.quiet, fmu_dir=args.fmu_dir)
+        result = api.run(s, out=out, plot=not args.no_plot, progress=not args.quiet, fmu_dir=args.fmu_dir)
     except SimulationError as exc:
         raise SimulationError(f"{exc} (partial results in {out}/)") from None
     if not args.quiet:
@@ -115,9 +125,8 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from . import scenario, system
-    s = scenario.read(args.scenario, args.overrides)
-    plan = system.plan(s, args.fmu_dir)
+    s = _scenario(args)
+    plan = api.validate(s, fmu_dir=args.fmu_dir)
     if not args.quiet:
         print(f"{args.scenario}: ok ({len(plan.infos)} instances, {len(s.connections)} connections, "
               f"{len(s.events)} events, order {' -> '.join(plan.order)})")
@@ -125,63 +134,47 @@ def cmd_validate(args) -> int:
 
 
 def cmd_build(args) -> int:
-    from . import fmus
-    for path in fmus.build_all(args.out, force=args.force, standalone=args.standalone):
+    for path in api.build(args.out, force=args.force, standalone=args.standalone):
         if not args.quiet:
             print(path)
     return 0
 
 
 def cmd_sweep(args) -> int:
-    from . import sweep, sweep_run
-    spec = sweep.read(args.sweep)
-    out = args.out or Path("results") / spec.name
+    from .sweeps import spec as sweep_spec
+    name = sweep_spec.read(args.sweep).name
+    out = args.out or Path("results") / name
     try:
-        done = sweep_run.run(spec, out, resume=args.resume, workers=args.workers, scheduler=args.scheduler,
-                         quiet=args.quiet, fmu_dir=args.fmu_dir)
+        done = api.sweep(args.sweep, out=out, resume=args.resume, workers=args.workers,
+                         scheduler=args.scheduler, progress=not args.quiet, fmu_dir=args.fmu_dir)
     except KeyboardInterrupt:
         print(f"pneucosim: interrupted; the finished points are in {out}/sweep.db and sweep.csv, "
               f"continue with --resume", file=sys.stderr)
         return 130
     if not args.quiet:
         c = done.counts
-        print(f"{spec.name}: {done.total} points ({c['ok']} ok, {c['failed']} failed, {c['diverged']} diverged), "
+        print(f"{name}: {done.total} points ({c['ok']} ok, {c['failed']} failed, {c['diverged']} diverged), "
               f"{done.ran} run in {done.wall_time_s:.1f} s -> {out}/")
     return 0
 
 
 def cmd_boundary(args) -> int:
-    import time
-
-    from . import report, scenario, study
-    s = scenario.read(args.scenario, args.overrides)
+    from .analysis import study
+    s = _scenario(args)
     steps = study.parse_steps(args.steps)
-    algorithms = ("gauss-seidel", "jacobi") if args.algorithm == "both" else (args.algorithm,)
+    algorithms = api.ALGORITHMS if args.algorithm == "both" else (args.algorithm,)
     out = args.out or Path("results") / f"{s.name}-boundary"
-    out.mkdir(parents=True, exist_ok=True)
-    started = time.perf_counter()
-    rows = study.run_study(s, steps, algorithms, workers=args.workers, fmu_dir=args.fmu_dir, quiet=args.quiet)
-    study.write_csv(rows, out / "boundary.csv")
-    study.figure(rows, out / "boundary.png", f"{s.name}: smallest chatter-free δ against h")
-    report.write(rows, out / "report.md", s.name, time.perf_counter() - started)
+    api.boundary(s, steps, algorithms=algorithms, out=out, workers=args.workers, progress=not args.quiet,
+                 fmu_dir=args.fmu_dir)
     if not args.quiet:
         print((out / "report.md").read_text())
     return 0
 
 
 def cmd_reference(args) -> int:
-    from . import reference, scenario, system
-    from .plots import run_figure
-    from .results import write_resolved
-    s = scenario.read(args.scenario, args.overrides)
-    plan = system.plan(s, args.fmu_dir)
+    s = _scenario(args)
     out = args.out or Path("results") / f"{s.name}-reference"
-    out.mkdir(parents=True, exist_ok=True)
-    write_resolved(out / "scenario.resolved.yaml", plan)
-    result = reference.reference_trace(s, out / "trace.csv", args.interval)
-    if not args.no_plot:
-        run_figure(out / "trace.csv", out / "figure.png", reference.loop(s).pieces[0][3].delta,
-                   f"{s.name}: continuous-time reference")
+    result = api.reference(s, out=out, interval=args.interval, plot=not args.no_plot, fmu_dir=args.fmu_dir)
     if not args.quiet:
         print(f"{s.name}: reference solved on {len(result.t)} points -> {out}/ "
               f"(max |e| {abs(result.e).max():.6g})")
@@ -189,27 +182,18 @@ def cmd_reference(args) -> int:
 
 
 def cmd_convergence(args) -> int:
-    import csv
-
-    from . import convergence, scenario, study
-    s = scenario.read(args.scenario, args.overrides)
+    from .analysis import study
+    s = _scenario(args)
     out = args.out or Path("results") / f"{s.name}-convergence"
-    out.mkdir(parents=True, exist_ok=True)
-    conv = convergence.convergence(s, study.parse_steps(args.steps), png=out / "convergence.png",
-                                   fmu_dir=args.fmu_dir)
-    with open(out / "convergence.csv", "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(["h", "max_abs_y_error"])
-        writer.writerows(zip(conv.steps, conv.errors))
+    conv = api.convergence(s, study.parse_steps(args.steps), out=out, fmu_dir=args.fmu_dir)
     if not args.quiet:
         print(f"{s.name}: fitted order {conv.order:.3f} over h = {conv.steps[0]:g} .. {conv.steps[-1]:g} -> {out}/")
     return 0
 
 
 def cmd_export_ssp(args) -> int:
-    from . import scenario, ssp
-    s = scenario.read(args.scenario, args.overrides)
-    out = ssp.export(s, args.out or Path(f"{s.name}.ssp"), args.fmu_dir)
+    s = _scenario(args)
+    out = api.export_ssp(s, args.out or Path(f"{s.name}.ssp"), fmu_dir=args.fmu_dir)
     if not args.quiet:
         print(f"{out} (SSP 1.0, valid against the schemas)")
     return 0

@@ -1,0 +1,122 @@
+"""The closed loop of a scenario, as plain parameters: what the theory and the continuous reference share.
+
+A scenario maps onto the loop as follows: the one PneumaticCylinder and the one SlidingModeController
+instance, their parameters overriding cylinder.PAPER_CYLINDER / smc.PAPER_CONTROLLER (plant y0, v0;
+controller ym0, vm0; max_step is ignored), the signal driving the controller's r, and the events, each
+a new Piece of parameters from its exact time (the master applies it at the first communication point
+at or after it). breakpoints() gives the jumps of step/pulse/table signals, where an integration splits.
+No FMU, no fmpy, no scipy: the parameters are the fmu_src records the FMUs themselves use.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+from ..errors import ScenarioError
+from ..fmu_src import cylinder, smc
+
+PLANT, CONTROLLER = "PneumaticCylinder", "SlidingModeController"
+INITIAL = {PLANT: ("y0", "v0"), CONTROLLER: ("ym0", "vm0")}
+IGNORED = {PLANT: ("max_step",), CONTROLLER: ()}
+
+
+class Piece(NamedTuple):
+    """The parameters in force over [start, end)."""
+
+    start: float
+    end: float
+    plant: cylinder.CylinderParams
+    controller: smc.ControllerParams
+
+
+@dataclass(frozen=True)
+class Loop:
+    """The closed loop of a scenario: names, initial state, reference signal, parameter pieces."""
+
+    plant_name: str
+    controller_name: str
+    x0: tuple            # (y0, v0, ym0, vm0)
+    r: object            # r(t), 0 when no signal drives controller.r
+    pieces: tuple[Piece, ...]  # in time order, covering the run
+    t0: float
+    t1: float
+
+
+def _instance(scenario, fmu):
+    found = [i for i in scenario.instances if i.fmu == fmu]
+    if len(found) != 1:
+        raise ScenarioError(f"reference: needs exactly one instance of the built-in {fmu}, found {len(found)}")
+    return found[0]
+
+
+def _apply(params, initial, fmu, name, value, where):
+    """Return (params, initial) with one scenario value set; law names map through smc.LAWS."""
+    if name in IGNORED[fmu]:
+        return params, initial
+    if name in INITIAL[fmu]:
+        return params, {**initial, name: float(value)}
+    if name not in params._fields:
+        raise ScenarioError(f"{where}: reference cannot map '{name}' of {fmu}")
+    if name == "law":
+        value = smc.LAWS[value] if isinstance(value, str) else int(value)
+    else:
+        value = float(value)
+    return params._replace(**{name: value}), initial
+
+
+def _check_connections(scenario, plant, ctrl):
+    expected = {((plant, "y"), (ctrl, "y")), ((plant, "v"), (ctrl, "v")), ((ctrl, "u"), (plant, "u"))}
+    if set(scenario.connections) != expected:
+        raise ScenarioError("reference: only the standard loop (plant.y, plant.v -> controller; "
+                            "controller.u -> plant.u) can be reproduced")
+
+
+def loop(scenario) -> Loop:
+    """Map a validated Scenario onto the continuous closed loop (see the module docstring)."""
+    plant_i, ctrl_i = _instance(scenario, PLANT), _instance(scenario, CONTROLLER)
+    _check_connections(scenario, plant_i.name, ctrl_i.name)
+    values = {plant_i.name: (PLANT, cylinder.PAPER_CYLINDER), ctrl_i.name: (CONTROLLER, smc.PAPER_CONTROLLER)}
+    initial = {"y0": 0.0, "v0": 0.0, "ym0": 0.0, "vm0": 0.0}
+    params = {}
+    for inst in (plant_i, ctrl_i):
+        fmu, p = values[inst.name]
+        for name, value in inst.parameters:
+            p, initial = _apply(p, initial, fmu, name, value, f"fmus.{inst.name}.parameters.{name}")
+        params[inst.name] = p
+    m = scenario.master
+    signal = next((s for s in scenario.signals if s.target == (ctrl_i.name, "r")), None)
+    r = signal.function() if signal else (lambda t: 0.0)
+    pieces, start = [], m.start_time
+    for k, event in enumerate(e for e in scenario.events if e.time < m.stop_time):
+        if event.time > start:
+            pieces.append(Piece(start, event.time, params[plant_i.name], params[ctrl_i.name]))
+            start = event.time
+        for (inst, name), value in event.set:
+            if inst not in values:
+                raise ScenarioError(f"events[{k}]: reference cannot apply an event to '{inst}'")
+            fmu = values[inst][0]
+            params[inst], _ = _apply(params[inst], initial, fmu, name, value, f"events[{k}].set.{inst}.{name}")
+    pieces.append(Piece(start, m.stop_time, params[plant_i.name], params[ctrl_i.name]))
+    x0 = (initial["y0"], initial["v0"], initial["ym0"], initial["vm0"])
+    return Loop(plant_i.name, ctrl_i.name, x0, r, tuple(pieces), m.start_time, m.stop_time)
+
+
+def breakpoints(scenario, loop_: Loop) -> list:
+    """Times inside the run where r jumps (step, pulse, table with hold), to split the integration."""
+    signal = next((s for s in scenario.signals if s.target == (loop_.controller_name, "r")), None)
+    if signal is None:
+        return []
+    spec = dict(signal.spec)
+    kind, times = spec["type"], []
+    if kind == "step":
+        times = [float(spec["time"])]
+    elif kind == "pulse":
+        period, width, start = float(spec["period"]), float(spec["width"]), float(spec.get("start", 0.0))
+        n = max(0, math.floor((loop_.t0 - start) / period))
+        while start + n * period < loop_.t1:
+            times += [start + n * period, start + n * period + width]
+            n += 1
+    elif kind == "table":
+        times = [float(p[0]) for p in spec["points"]]
+    return sorted(t for t in times if loop_.t0 < t < loop_.t1)

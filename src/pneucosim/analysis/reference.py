@@ -1,0 +1,155 @@
+"""Continuous-time reference: the same closed loop with u evaluated continuously (no sampling).
+
+    ẏ = v,   v̇ = cylinder.acceleration(t, y, v, u, plant)
+    ẏm = vm, v̇m = −am1·ym − am2·vm + bm·r(t)
+    u = smc.control(y, v, r(t), ym, vm, controller)[0]     at every instant, no hold
+
+solved by scipy's solve_ivp (DOP853 by default, tight tolerances; see below). The plant and the law
+are the functions of fmu_src (cylinder.py, smc.py), the very ones the FMUs run; only the sampling
+differs. The reference model is integrated as its ODE (the FMU advances it exactly with r held, which
+differs by O(h)).
+
+The scenario maps onto the loop as loop.py describes; the integration is split at event times and at
+the jumps of step/pulse/table signals.
+
+Why an explicit method: the friction jumps with sign(v). Implicit methods (Radau, BDF, and LSODA once
+it switches to BDF) fail there. Started from rest (sign(0) = 0, no force) their Newton iteration keeps
+the piston at v ~ 1e-20 while ym moves away (e reaches ~1 mm); at a velocity reversal where both sides
+accelerate the same way, the implicit step equation has no solution for a band of step sizes, and the
+solver creeps towards v = 0 without crossing (Stalled). Explicit methods step across, as the plant's
+RK4 does; their cost grows with the layer gain b·K/δ (seconds for δ ~ 0.1 over a few seconds).
+"""
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from ..errors import ScenarioError, SimulationError
+from ..fmu_src import cylinder, smc
+from .loop import Loop, breakpoints, loop
+
+
+@dataclass(frozen=True)
+class ReferenceResult:
+    """The continuous solution sampled on a time grid (arrays of equal length)."""
+
+    t: np.ndarray
+    y: np.ndarray
+    v: np.ndarray
+    ym: np.ndarray
+    vm: np.ndarray
+    u: np.ndarray
+    e: np.ndarray
+    S: np.ndarray
+
+
+def rhs(t, x, p, c, r):
+    """Right-hand side of the continuous closed loop, state x = (y, v, ym, vm)."""
+    y, v, ym, vm = x
+    rt = r(t)
+    u = smc.control(y, v, rt, ym, vm, c)[0]
+    return [v, cylinder.acceleration(t, y, v, u, p), vm, -c.am1 * ym - c.am2 * vm + c.bm * rt]
+
+
+def _segments(scenario, lp: Loop):
+    """(t_start, t_end, plant, controller) with the pieces further split at the signal's jumps."""
+    cuts = breakpoints(scenario, lp)
+    out = []
+    for piece in lp.pieces:
+        edges = [piece.start] + [t for t in cuts if piece.start < t < piece.end] + [piece.end]
+        out += [(a, b, piece.plant, piece.controller) for a, b in zip(edges[:-1], edges[1:])]
+    return out
+
+
+class Stalled(SimulationError):
+    """The integration stopped advancing (an implicit method at the friction jump, see the module)."""
+
+
+def _counted(limit, span):
+    """rhs wrapped to raise Stalled after `limit` calls during which t advanced by less than span."""
+    mark = [-np.inf, 0]  # time and call count when t last advanced by span
+
+    def f(t, x, p, c, r):
+        mark[1] += 1
+        if t > mark[0] + span:
+            mark[0], mark[1] = t, 0
+        elif mark[1] > limit:
+            raise Stalled(f"reference: no progress after {limit} evaluations at t={t:.9g}, v={x[1]:.3g}: "
+                          "an implicit method cannot step across the friction jump at v = 0; use an "
+                          "explicit method (the default DOP853)")
+        return rhs(t, x, p, c, r)
+    return f
+
+
+def solve(scenario, t_eval, *, method="DOP853", rtol=1e-10, atol=1e-12, max_step=np.inf,
+          max_calls=200_000) -> ReferenceResult:
+    """Integrate the continuous loop of a scenario and sample it at the times t_eval (ascending).
+
+    Raises Stalled when max_calls evaluations of the right-hand side advance t by less than 1e-6 of
+    the run.
+    """
+    lp = loop(scenario)
+    if any(piece.controller.law == smc.LAW_SIGN for piece in lp.pieces):
+        raise ScenarioError("reference: the sign law (Theorem 3.1) has no classical continuous solution "
+                            "on S = 0; use law: sat")
+    t_eval = np.asarray(t_eval, dtype=float)
+    if np.any(t_eval < lp.t0 - 1e-12) or np.any(t_eval > lp.t1 + 1e-12) or np.any(np.diff(t_eval) < 0):
+        raise ValueError("reference: t_eval must be ascending and inside [start_time, stop_time]")
+    x, states, ctrl = np.array(lp.x0, float), np.empty((len(t_eval), 4)), [None] * len(t_eval)
+    segments = _segments(scenario, lp)
+    for n, (ta, tb, p, c) in enumerate(segments):
+        sol = solve_ivp(_counted(max_calls, 1e-6 * (lp.t1 - lp.t0)), (ta, tb), x, method=method, rtol=rtol, atol=atol, dense_output=True,
+                        args=(p, c, lp.r), max_step=max_step)
+        if not sol.success:
+            raise SimulationError(f"reference: solve_ivp failed on [{ta:g}, {tb:g}]: {sol.message}")
+        last = n == len(segments) - 1
+        idx = np.nonzero((t_eval >= ta) & ((t_eval <= tb) if last else (t_eval < tb)))[0]
+        if len(idx):
+            states[idx] = sol.sol(t_eval[idx]).T
+            for i in idx:
+                ctrl[i] = c
+        x = sol.y[:, -1]
+    return _result(t_eval, states, ctrl, lp.r)
+
+
+def _result(t, states, ctrl, r) -> ReferenceResult:
+    y, v, ym, vm = states.T
+    u, e, S = (np.empty(len(t)) for _ in range(3))
+    for i in range(len(t)):
+        u[i], e[i], S[i], _ = smc.control(y[i], v[i], r(t[i]), ym[i], vm[i], ctrl[i])
+    return ReferenceResult(t, y, v, ym, vm, u, e, S)
+
+
+def write_trace(path, result: ReferenceResult, plant="plant", controller="controller") -> Path:
+    """Write the reference like the co-simulation's trace.csv (time, y, v, ym, e, u, S columns)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    columns = [("y", result.y, plant), ("v", result.v, plant), ("ym", result.ym, controller),
+               ("e", result.e, controller), ("u", result.u, controller), ("S", result.S, controller)]
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["time"] + [f"{inst}.{name}" for name, _, inst in columns])
+        for i, t in enumerate(result.t):
+            writer.writerow([repr(float(t))] + [repr(float(col[i])) for _, col, _ in columns])
+    return path
+
+
+def output_times(scenario, interval=None) -> np.ndarray:
+    """The grid start, start + interval, ..., stop (default output.interval, else max(h, 1 ms))."""
+    m = scenario.master
+    interval = interval or scenario.output.interval or max(m.step, 1e-3)
+    n = max(1, math.ceil((m.stop_time - m.start_time) / interval - 1e-6))
+    return np.minimum(m.start_time + interval * np.arange(n + 1), m.stop_time)
+
+
+def reference_trace(scenario, path, interval=None, **options) -> ReferenceResult:
+    """Solve on output_times(scenario, interval) and write the trace to path."""
+    lp = loop(scenario)
+    result = solve(scenario, output_times(scenario, interval), **options)
+    write_trace(path, result, lp.plant_name, lp.controller_name)
+    return result

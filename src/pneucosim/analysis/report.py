@@ -1,0 +1,56 @@
+"""report.md of a boundary study: the table and the fitted slopes and ratios (study.py makes the rows)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..cosim.metrics import CHATTERING_RULE
+from .numerics import fit_order as slope  # least-squares log-log slope
+
+
+def _table(rows) -> list[str]:
+    out = ["| h [s] | algorithm | δ_min observed [lo, hi] | theory (frozen) | obs/frozen | theory (model) "
+           "| obs/model | best max \\|e\\| | best rms e | runs |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        out.append(f"| {r['h']:.3g} | {r['algorithm']} | {r['delta_min_observed']:.5g} [{r['delta_lo']:.5g}, "
+                   f"{r['delta_hi']:.5g}] | {r['delta_min_theory']:.5g} | {r['ratio']:.3f} | "
+                   f"{r['delta_min_model']:.5g} | {r['ratio_model']:.3f} | {r['best_max_abs_error']:.3g} | "
+                   f"{r['best_rms_error']:.3g} | {r['runs']} |")
+    return out
+
+
+def _ratios(rows) -> list[str]:
+    by = {(r["algorithm"], r["h"]): r for r in rows}
+    hs = sorted({h for a, h in by if (("gauss-seidel", h) in by and ("jacobi", h) in by)})
+    if not hs:
+        return []
+    out = ["", "Delayed / undelayed (jacobi / gauss-seidel):", "",
+           "| h [s] | observed | theory (frozen) | theory (model) |", "|---|---|---|---|"]
+    for h in hs:
+        j, g = by[("jacobi", h)], by[("gauss-seidel", h)]
+        out.append(f"| {h:.3g} | {j['delta_min_observed'] / g['delta_min_observed']:.3f} | "
+                   f"{j['delta_min_theory'] / g['delta_min_theory']:.3f} | "
+                   f"{j['delta_min_model'] / g['delta_min_model']:.3f} |")
+    return out
+
+
+def write(rows, path: Path, scenario_name: str, wall_time_s: float) -> Path:
+    lines = [f"# δ_min(h) for {scenario_name}", "",
+             f"Chattering rule: {CHATTERING_RULE}. Bisection in log δ to 2 %; the observed value is the",
+             "geometric mean of the bracket. 'frozen' is the instantaneous sampled stability limit along the",
+             "reference trajectory (the design bound); 'model' is the time-varying recursion along it that a",
+             "finite run can observe (docs/theory.md).", ""] + _table(rows) + _ratios(rows) + [""]
+    lines.append("| algorithm | slope of log δ_min vs log h (observed) | (frozen theory) | slope of best max \\|e\\| vs h |")
+    lines.append("|---|---|---|---|")
+    for algorithm in sorted({r["algorithm"] for r in rows}):
+        mine = [r for r in rows if r["algorithm"] == algorithm]
+        h = [r["h"] for r in mine]
+        lines.append(f"| {algorithm} | {slope(h, [r['delta_min_observed'] for r in mine]):.3f} | "
+                     f"{slope(h, [r['delta_min_theory'] for r in mine]):.3f} | "
+                     f"{slope(h, [r['best_max_abs_error'] for r in mine]):.3f} |")
+    worst = max((abs(r["ratio_model"] - 1) for r in rows), default=np.nan)
+    lines += ["", f"Largest |observed/model − 1|: {worst:.3f}. Study wall time {wall_time_s:.0f} s.", ""]
+    Path(path).write_text("\n".join(lines))
+    return Path(path)

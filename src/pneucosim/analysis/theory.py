@@ -1,0 +1,265 @@
+"""Sampled-data limit of the boundary-layer law (Remark 3.3): how small δ may be for a sampling step h.
+
+Inside the layer the law u = −(w/q1)·S/δ is a linear gain: the plant's acceleration gets −g·S with
+g = b·K/δ, b = gain/M(y), K = w/q1. Over one step u is held, so the error obeys (docs/theory.md)
+
+    e_{k+1} = e_k + h·ė_k + h²/2·a_k,   ė_{k+1} = ė_k + h·a_k,   a_k = −g·S_j
+    j = k (no delay: Gauss-Seidel, either order)  or  j = k − 1 (one step of delay: Jacobi)
+
+and with G = g·h, γ = c1·h the characteristic polynomials are
+
+    none:   (z − 1)²   + G·[(z − 1)(1 + γ/2) + γ] = 0      stable iff G < 2         (flip, z = −1)
+    delay:  z·(z − 1)² + G·[(z − 1)(1 + γ/2) + γ] = 0      stable iff G < (1 − 3γ/2)/(1 − γ/2)²
+                                                            (complex pair at ≈ ±60°, period ≈ 6 steps)
+
+The frozen-coefficient limit is δ_min = max_k b_k·K_k·h / G_crit over the window, with b and K taken
+along the reference-model trajectory assuming perfect tracking (y = ym, ẏ = ẏm, ė = 0): no closed-loop
+simulation is needed, the reference model is advanced exactly with smc.reference_step as the FMU does.
+The frozen limit holds at one instant, the M minimum; a run only passes it, so the sampled mode must
+grow from its seed during a short unstable window and the observed boundary sits below the limit by
+O(√h). surface_model keeps that time variation (the same recursion along the trajectory, forced by the
+drift of the equivalent control, with the saturation) and delta_min_model finds its boundary under
+the metrics' chattering rule. This module is master-side (numpy); the physics comes from
+fmu_src.cylinder and fmu_src.smc.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..cosim.metrics import OnlineMetrics
+from ..fmu_src import cylinder, smc
+from .loop import loop
+from .numerics import bisect_boundary
+
+COUPLINGS = ("none", "delay")
+ALGORITHM_COUPLING = {"gauss-seidel": "none", "jacobi": "delay", "plant-first": "none"}
+
+
+def coupling_of(name: str) -> str:
+    """'none' or 'delay' from a coupling or master algorithm name.
+
+    Gauss-Seidel has no delay in the feedback in either order: with the plant first, the controller's
+    doStep(t_k) already samples y(t_k+1), so u on [t_k+1, t_k+2) is computed from y(t_k+1); only r
+    and the reference model are one step late (tests/loops.py "plant-first"), which shifts the
+    forcing, not the loop gain. Jacobi holds the sample of t_(k−1) over [t_k, t_k+1): one step of delay.
+    """
+    if name in COUPLINGS:
+        return name
+    if name not in ALGORITHM_COUPLING:
+        raise ValueError(f"coupling: expected one of {COUPLINGS + tuple(ALGORITHM_COUPLING)}, got {name!r}")
+    return ALGORITHM_COUPLING[name]
+
+
+def characteristic(G: float, gamma: float, coupling: str) -> np.ndarray:
+    """Coefficients (highest power first) of the characteristic polynomial of the sampled layer loop."""
+    loop = G * np.array([1.0 + gamma / 2.0, -1.0 + gamma / 2.0])  # G·[(z − 1)(1 + γ/2) + γ]
+    if coupling_of(coupling) == "none":
+        return np.array([1.0, -2.0 + loop[0], 1.0 + loop[1]])
+    return np.array([1.0, -2.0, 1.0 + loop[0], loop[1]])
+
+
+def jury_stable(coeffs) -> bool:
+    """Jury's criterion: True iff every root of the real polynomial lies strictly inside |z| = 1.
+
+    coeffs are highest power first with a positive leading coefficient. Conditions: P(1) > 0,
+    (−1)ⁿ·P(−1) > 0, |a0| < an, then in every reduced row of the Jury table |first| > |last|.
+    """
+    a = np.asarray(coeffs, dtype=float)
+    if a[0] < 0:
+        a = -a
+    n = len(a) - 1
+    if n == 0:
+        return True
+    if not (np.polyval(a, 1.0) > 0 and (-1) ** n * np.polyval(a, -1.0) > 0 and abs(a[-1]) < a[0]):
+        return False
+    row = a[::-1]  # ascending: a0 ... an
+    while len(row) > 3:
+        m = len(row) - 1
+        row = np.array([row[0] * row[k] - row[m] * row[m - k] for k in range(m)])
+        if not abs(row[0]) > abs(row[-1]):
+            return False
+    return True
+
+
+def spectral_radius(G, gamma: float, coupling: str) -> np.ndarray:
+    """Largest |root| of the characteristic polynomial, vectorised over G (companion eigenvalues)."""
+    G = np.atleast_1d(np.asarray(G, dtype=float))
+    coeffs = np.stack([np.broadcast_to(c, G.shape) for c in _coefficients(G, gamma, coupling)], axis=-1)
+    n = coeffs.shape[-1] - 1
+    companion = np.zeros(G.shape + (n, n))
+    companion[..., 0, :] = -coeffs[..., 1:]
+    companion[..., np.arange(1, n), np.arange(n - 1)] = 1.0
+    return np.abs(np.linalg.eigvals(companion)).max(axis=-1)
+
+
+def _coefficients(G, gamma, coupling):
+    c = [1.0, -2.0 + G * (1.0 + gamma / 2.0), 1.0 + G * (-1.0 + gamma / 2.0)]
+    if coupling_of(coupling) == "none":
+        return c
+    return [1.0, -2.0, 1.0 + G * (1.0 + gamma / 2.0), G * (-1.0 + gamma / 2.0)]
+
+
+def critical_gain(gamma: float, coupling: str) -> float:
+    """(g·h)_crit, exact: 2 without delay; (1 − 3γ/2)/(1 − γ/2)² with one step of delay (γ = c1·h)."""
+    if coupling_of(coupling) == "none":
+        return 2.0
+    return (1.0 - 1.5 * gamma) / (1.0 - 0.5 * gamma) ** 2
+
+
+@dataclass(frozen=True)
+class Samples:
+    """The perfect-tracking trajectory at the communication points t_k, with the loop gain b·K."""
+
+    t: np.ndarray
+    ym: np.ndarray
+    vm: np.ndarray
+    r: np.ndarray
+    bK: np.ndarray       # b·K = gain/M(ym) · w(ym, vm, r, ė = 0)/q1
+    c1: np.ndarray
+    sigma: np.ndarray    # S/δ held by the equivalent control: −q1·u_eq/w (see equivalent_surface)
+
+
+def samples(pieces, r, start: float, stop: float, h: float, ym0=0.0, vm0=0.0) -> Samples:
+    """Reference model advanced exactly over each step with r held, as the controller FMU does.
+
+    pieces: ((t_from, CylinderParams, ControllerParams), ...) ascending; a piece applies from the first
+    communication point at or after t_from (as the master applies events).
+    """
+    n = max(1, int(np.ceil((stop - start) / h - 1e-6)))
+    out = np.empty((n + 1, 7))
+    ym, vm, j, phi_key, phi = ym0, vm0, 0, None, None
+    for k in range(n + 1):
+        t = min(start + k * h, stop)
+        while j + 1 < len(pieces) and pieces[j + 1][0] <= t + 1e-6 * h:
+            j += 1
+        p, c = pieces[j][1], pieces[j][2]
+        rk = r(t)
+        w = smc.bound(ym, vm, rk, ym, vm, 0.0, c)
+        out[k] = (t, ym, vm, rk, p.gain / cylinder.mass(ym, p) * w / c.q1, c.c1,
+                  equivalent_surface(t, ym, vm, rk, w, p, c))
+        if (c.am1, c.am2) != phi_key:
+            phi_key, phi = (c.am1, c.am2), smc.transition_matrix(c.am1, c.am2, h)
+        ym, vm = smc.reference_step(ym, vm, rk, phi, c.am1, c.bm)
+    return Samples(*out.T)
+
+
+def equivalent_surface(t, ym, vm, r, w, p, c) -> float:
+    """S/δ that holds perfect tracking inside the layer: the equivalent control u_eq makes ÿ = ÿm,
+
+    u_eq = (M·ÿm + F(M, ẏm))/gain − d(t, ym) with ÿm = −am1·ym − am2·ẏm + bm·r, and the layer law
+    u = −(w/q1)·S/δ gives S/δ = −q1·u_eq/w.
+    """
+    M = cylinder.mass(ym, p)
+    u_eq = (M * (-c.am1 * ym - c.am2 * vm + c.bm * r) + cylinder.friction(M, vm, p)) / p.gain \
+        - cylinder.disturbance(t, ym, p)
+    return -c.q1 * u_eq / w
+
+
+def _window(s: Samples, window):
+    return (s.t >= window[0] - 1e-12) & (s.t <= window[1] + 1e-12)
+
+
+def delta_min_from(s: Samples, h: float, coupling: str, window) -> tuple[float, int]:
+    """(δ_min, index of the worst sample) = max over the window of b·K·h/(g·h)_crit(c1·h)."""
+    idx = np.nonzero(_window(s, window))[0]
+    crit = np.array([critical_gain(c * h, coupling) for c in s.c1[idx]])
+    values = s.bK[idx] * h / crit
+    k = int(np.argmax(values))
+    return float(values[k]), int(idx[k])
+
+
+def delta_min_theory(h, plant, controller, coupling, r, window, *, start=None, ym0=0.0, vm0=0.0) -> float:
+    """Frozen-coefficient δ_min for step h: no simulation, only the reference-model trajectory.
+
+    plant: cylinder.CylinderParams, controller: smc.ControllerParams, coupling: 'none', 'delay',
+    'gauss-seidel' or 'jacobi' (see coupling_of); r: r(t); window = (t_from, t_to) over which the
+    maximum is taken; the reference model starts at `start` (default t_from) from (ym0, vm0).
+    """
+    start = window[0] if start is None else start
+    s = samples(((start, plant, controller),), r, start, window[1], h, ym0, vm0)
+    return delta_min_from(s, h, coupling, window)[0]
+
+
+def growth_exponent(s: Samples, delta: float, h: float, coupling: str, window) -> float:
+    """Λ: Σ ln ρ_k of the frozen loop from the worst sample (M minimum) on, while ρ_k > 1.
+
+    The e-folds the sampled mode gains after it is seeded at the M minimum, before the gain falls back
+    below the limit; 0 when δ is above the frozen-coefficient limit.
+    """
+    _, k0 = delta_min_from(s, h, coupling, window)
+    end = np.nonzero(_window(s, window))[0][-1]
+    G = s.bK[k0:end + 1] * h / delta
+    rho = spectral_radius(G, float(s.c1[k0]) * h, coupling)
+    stop = np.nonzero(rho <= 1.0)[0]
+    return float(np.log(rho[:stop[0] if len(stop) else len(rho)]).sum())
+
+
+def surface_model(s: Samples, delta: float, h: float, coupling: str) -> np.ndarray:
+    """S_k of the sampled layer loop linearised about perfect tracking, along the trajectory s.
+
+    The error obeys the ZOH recursion of the module docstring with the held acceleration
+    a_k = −b_k·K_k·(sat(S_j/δ) − σ̄_k), σ̄_k = (σ_k + σ_(k+1))/2 the equivalent surface value over
+    the step (j = k, or k − 1 with delay); e = ė = 0 at the first sample. No plant, no FMU: the
+    time-varying gain b·K, the drift of the equivalent control and the saturation are all it keeps.
+    """
+    delay = coupling_of(coupling) == "delay"
+    bK, sigma, c1 = s.bK.tolist(), s.sigma.tolist(), s.c1.tolist()
+    out = np.empty(len(bK))
+    e = de = S_old = 0.0
+    half = 0.5 * h * h
+    for k in range(len(bK) - 1):
+        S = c1[k] * e + de
+        out[k] = S
+        x = (S_old if delay else S) / delta
+        a = -bK[k] * ((1.0 if x > 1.0 else -1.0 if x < -1.0 else x) - 0.5 * (sigma[k] + sigma[k + 1]))
+        e, de, S_old = e + h * de + half * a, de + h * a, S
+    out[-1] = c1[-1] * e + de
+    return out
+
+
+def model_chatters(s: Samples, delta: float, h: float, coupling: str, window) -> bool:
+    """The metrics' chattering rule applied to surface_model's S over the window."""
+    S = surface_model(s, delta, h, coupling)
+    online = OnlineMetrics(window[0])
+    for t, value in zip(s.t.tolist(), S.tolist()):
+        online.update(t, 0.0, 0.0, value, delta)
+    return online.result()["chattering"]
+
+
+def delta_min_model(s: Samples, h: float, coupling: str, window, rel_tol=0.005) -> float:
+    """δ_min of the linearised time-varying model: bisection of model_chatters below the frozen limit."""
+    frozen, _ = delta_min_from(s, h, coupling, window)
+    lo = frozen / 2
+    while not model_chatters(s, lo, h, coupling, window):
+        lo /= 2
+    hi = frozen * 1.05
+    return bisect_boundary(lambda d: model_chatters(s, d, h, coupling, window), lo, hi, rel_tol,
+                           check=False).value
+
+
+def theory_for(scenario, h: float | None = None, coupling: str | None = None, model=False) -> dict:
+    """The frozen-coefficient δ_min for a validated Scenario (parameters, events, r, window from it).
+
+    h defaults to master.step, coupling to the master's algorithm and order. The window is
+    [start + metrics.transient, stop]; parameter events apply from the first sample at or after them.
+    With model, also the time-varying model's δ_min ("delta_min_model") and the e-folds the frozen
+    loop gains at it ("efolds"): slower, a Python loop over the samples per bisection step.
+    """
+    lp = loop(scenario)
+    m = scenario.master
+    h = m.step if h is None else h
+    coupling = coupling_of(coupling or m.algorithm)
+    transient = scenario.metrics.transient if scenario.metrics is not None else 0.0
+    window = (m.start_time + transient, m.stop_time)
+    pieces = tuple((piece.start, piece.plant, piece.controller) for piece in lp.pieces)
+    s = samples(pieces, lp.r, m.start_time, m.stop_time, h, lp.x0[2], lp.x0[3])
+    delta, k = delta_min_from(s, h, coupling, window)
+    extra = {}
+    if model:
+        d_model = delta_min_model(s, h, coupling, window)
+        extra = {"delta_min_model": d_model, "efolds": growth_exponent(s, d_model, h, coupling, window)}
+    return {**extra, "delta_min": delta, "h": h, "coupling": coupling, "window": window,
+            "t_worst": float(s.t[k]), "ym_worst": float(s.ym[k]), "bK_worst": float(s.bK[k]),
+            "gh_crit": critical_gain(float(s.c1[k]) * h, coupling)}

@@ -1,0 +1,179 @@
+"""The Python API: one function per job, in the style of fmpy.simulate_fmu. The CLI calls these.
+
+    result = pneucosim.run("scenarios/quickstart.yaml", set={"controller.delta": 10})
+    result.trace      # numpy structured array: 'time' and the recorded variables
+    result.metrics    # dict, as metrics.json
+
+A scenario argument is a path to a YAML file, a mapping (the file's content) or a validated
+config.scenario.Scenario; `set` is a mapping of dotted keys to values ({"master.step": 1e-4}), applied
+as `--set` is. Without `out=` a job writes no files and returns its results; with `out=` it writes the
+folder exactly as the CLI does. Errors are the domain errors of errors.py (ScenarioError for bad input,
+SimulationError for a failed run): nothing here prints or exits.
+"""
+from __future__ import annotations
+
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from .config import overrides, yamlio
+from .config import scenario as scenario_mod
+from .config.scenario import Scenario
+from .errors import ScenarioError
+
+ALGORITHMS = ("gauss-seidel", "jacobi")
+
+
+def load(scenario, set: dict | None = None) -> Scenario:  # noqa: A002 - the keyword users know from --set
+    """A validated Scenario from a path, a mapping or a Scenario, with the dotted keys of `set` applied."""
+    values = dict(set or {})
+    if isinstance(scenario, Scenario):
+        return scenario_mod.with_values(scenario, values) if values else scenario
+    if isinstance(scenario, (str, Path)):
+        path = Path(scenario)
+        return _with(yamlio.load(path), values, default_name=path.stem, base_dir=path.parent)
+    if isinstance(scenario, dict):
+        return _with(scenario, values)
+    raise ScenarioError(f"scenario: expected a path, a mapping or a Scenario, got {type(scenario).__name__}")
+
+
+def _with(raw, values, **where) -> Scenario:
+    for key, value in values.items():
+        raw = overrides.set_path(raw, key, value)
+    return scenario_mod.parse(raw, **where)
+
+
+def validate(scenario, *, set=None, fmu_dir=None):  # noqa: A002
+    """Check a scenario against its FMUs without running it; returns the fmi.system.Plan."""
+    from .fmi import system
+    return system.plan(load(scenario, set), fmu_dir)
+
+
+def run(scenario, *, set=None, out=None, plot=True, trace=True, progress=False, fmu_dir=None):  # noqa: A002
+    """Co-simulate one scenario; returns cosim.runner.RunResult (trace, metrics, manifest, events).
+
+    out: the results folder to write (trace.csv, metrics.json, manifest.json, events.csv,
+    scenario.resolved.yaml, figure.png unless plot=False); None writes nothing and keeps the trace in
+    memory. trace=False records no trace (faster: sweeps do this).
+    """
+    from .cosim import runner
+    s = load(scenario, set)
+    return runner.run(s, None if out is None else Path(out), trace=trace, plot=plot, quiet=not progress,
+                      fmu_dir=fmu_dir)
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """A finished sweep invocation: every stored row (grid point, status, error, metrics), counts by
+    status, how many points ran now, the wall time, the heatmaps written and the folder (None if not kept)."""
+
+    rows: list
+    counts: dict
+    total: int
+    ran: int
+    wall_time_s: float
+    figures: tuple
+    out_dir: Path | None
+
+
+def sweep(sweep_file, *, out=None, resume=False, workers=None, scheduler=None, progress=False, fmu_dir=None):
+    """Run a sweep file (grid of scenarios) on a local process pool or on Dask (scheduler 'local' or an
+    address); returns SweepResult. out: the sweep folder (sweep.db, sweep.csv, heatmaps); None runs in a
+    temporary folder that is removed (no files, no heatmaps). resume continues the store in out."""
+    from .analysis.overlay import theory_line
+    from .sweeps import run as sweep_run
+    from .sweeps import spec as sweep_spec
+    from .sweeps.store import Store
+    spec = sweep_spec.read(Path(sweep_file))
+    with tempfile.TemporaryDirectory(prefix="pneucosim-sweep-") as tmp:
+        folder = Path(out) if out is not None else Path(tmp)
+        done = sweep_run.run(spec, folder, resume=resume, workers=workers, scheduler=scheduler,
+                             quiet=not progress, fmu_dir=fmu_dir, overlay=theory_line if out is not None else None)
+        with Store.open(folder / "sweep.db", spec.definition()) as store:
+            rows = store.rows()
+    return SweepResult(rows, done.counts, done.total, done.ran, done.wall_time_s,
+                       done.figures if out is not None else (), None if out is None else Path(out))
+
+
+@dataclass(frozen=True)
+class BoundaryResult:
+    """The δ_min(h) study: one row per (h, algorithm) (analysis.study.COLUMNS), its wall time, the folder."""
+
+    rows: list
+    wall_time_s: float
+    out_dir: Path | None
+
+
+def boundary(scenario, steps, *, algorithms=ALGORITHMS, set=None, out=None, workers=None,  # noqa: A002
+             progress=False, fmu_dir=None):
+    """Measure δ_min(h) by bisection beside the theory for every step in `steps` and algorithm; returns
+    BoundaryResult. out: writes boundary.csv, boundary.png and report.md there."""
+    from .analysis import report, study
+    s = load(scenario, set)
+    steps = study.parse_steps(steps) if isinstance(steps, str) else [float(h) for h in steps]
+    bad = [a for a in algorithms if a not in ALGORITHMS]
+    if bad or not algorithms:
+        raise ScenarioError(f"algorithms: expected some of {', '.join(ALGORITHMS)}, got {list(algorithms)}")
+    started = time.perf_counter()
+    rows = study.run_study(s, steps, tuple(algorithms), workers=workers, fmu_dir=fmu_dir, quiet=not progress)
+    wall = time.perf_counter() - started
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        study.write_csv(rows, out / "boundary.csv")
+        study.figure(rows, out / "boundary.png", f"{s.name}: smallest chatter-free δ against h")
+        report.write(rows, out / "report.md", s.name, wall)
+    return BoundaryResult(rows, wall, out)
+
+
+def reference(scenario, *, set=None, out=None, interval=None, plot=True, fmu_dir=None):  # noqa: A002
+    """Solve the loop in continuous time (no sampling) with scipy; returns analysis.reference.ReferenceResult.
+    out: writes trace.csv (the co-simulation's columns), scenario.resolved.yaml and figure.png there."""
+    from .analysis import reference as ref
+    from .fmi import system
+    s = load(scenario, set)
+    plan = system.plan(s, fmu_dir)
+    if out is None:
+        return ref.solve(s, ref.output_times(s, interval))
+    from .cosim.plots import run_figure
+    from .cosim.results import write_resolved
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_resolved(out / "scenario.resolved.yaml", plan)
+    result = ref.reference_trace(s, out / "trace.csv", interval)
+    if plot:
+        run_figure(out / "trace.csv", out / "figure.png", ref.loop(s).pieces[0].controller.delta,
+                   f"{s.name}: continuous-time reference")
+    return result
+
+
+def convergence(scenario, steps, *, set=None, out=None, fmu_dir=None):  # noqa: A002
+    """Error of the co-simulation against the continuous reference over h, and the fitted order; returns
+    analysis.convergence.Convergence. out: writes convergence.csv and convergence.png there."""
+    import csv
+
+    from .analysis import convergence as conv
+    from .analysis import study
+    s = load(scenario, set)
+    steps = study.parse_steps(steps) if isinstance(steps, str) else [float(h) for h in steps]
+    png = None if out is None else Path(out) / "convergence.png"
+    result = conv.convergence(s, steps, png=png, fmu_dir=fmu_dir)
+    if out is not None:
+        with open(Path(out) / "convergence.csv", "w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(["h", "max_abs_y_error"])
+            writer.writerows(zip(result.steps, result.errors))
+    return result
+
+
+def export_ssp(scenario, out, *, set=None, fmu_dir=None) -> Path:  # noqa: A002
+    """Write the scenario's system as an SSP 1.0 archive at `out`; returns its path (docs/ssp.md)."""
+    from .fmi import ssp
+    return ssp.export(load(scenario, set), Path(out), fmu_dir)
+
+
+def build(out=None, *, force=False, standalone=True) -> list[Path]:
+    """Build the built-in FMUs into out (default build/fmus or $PNEUCOSIM_FMU_DIR); returns their paths."""
+    from .fmi import build as fmus
+    return fmus.build_all(None if out is None else Path(out), force=force, standalone=standalone)

@@ -1,0 +1,60 @@
+"""Loop manipulators: master-side signals and timed events.
+
+An event fires at the first communication point t_k >= its time (within a millionth of h, so
+t = 3.0 with h = 1e-3 fires at k = 3000), before step k. It is never lost: an event inside the run
+fires exactly once, and one at or after stop_time is recorded as not applied.
+"""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+from ..fmi.system import _value
+from .observer import Observer
+
+
+class SignalDriver(Observer):
+    """Writes every signal's value at t_k into its input buffer before step k (and at t0)."""
+
+    def post_init(self, ex, t):
+        self.slots = [(ex.buffer(sig.target), sig.function()) for sig in ex.plan.scenario.signals]
+        self.pre_step(ex, 0, t)
+
+    def pre_step(self, ex, k, t):
+        for (values, slot), f in self.slots:
+            values[slot] = f(t)
+
+
+class EventApplier(Observer):
+    """Applies scenario events and keeps their requested and applied times."""
+
+    def __init__(self):
+        self.log = []  # dicts: requested_time, applied_time, step, target, value
+
+    def post_init(self, ex, t):
+        self.pending = {}
+        for event in ex.plan.scenario.events:
+            self.pending.setdefault(ex.grid.index_at_or_after(event.time), []).append(event)
+        self.n = ex.grid.n
+
+    def pre_step(self, ex, k, t):
+        for event in self.pending.pop(k, ()):
+            for ref, value in event.set:
+                info = ex.plan.infos[ref[0]]
+                ex.system.instances[ref[0]].set(ref[1], _value(info, ref[1], value, "event"))
+                self.log.append({"requested_time": event.time, "applied_time": t, "step": k,
+                                 "target": ".".join(ref), "value": value})
+
+    def post_terminate(self, ex, error):
+        for _, events in sorted(self.pending.items()):
+            for event in events:
+                for ref, value in event.set:
+                    self.log.append({"requested_time": event.time, "applied_time": "", "step": "",
+                                     "target": ".".join(ref), "value": value})
+        self.pending = {}
+
+    def write(self, path: Path):
+        with open(path, "w", newline="") as fh:
+            writer = csv.DictWriter(fh, ["requested_time", "applied_time", "step", "target", "value"])
+            writer.writeheader()
+            writer.writerows(self.log)

@@ -1,0 +1,143 @@
+"""The execution loop and its coupling algorithms.
+
+Lifecycle of a run (Execution.run):
+    System.started(): instantiate -> set parameters -> setup/enter/exit initialization
+    algorithm.initialize(): read every output once (the initial exchange)
+    observers.post_init(t0)
+    for k in 0..n-1:  observers.pre_step(k, t_k) -> algorithm.step(t_k, h_k) -> observers.post_step(k+1, t_(k+1))
+    terminate -> free (always, also on error) -> observers.post_terminate(error or None)
+
+Algorithms (both fixed-step, zero-order hold on every connection):
+    gauss-seidel  for each instance in `order`: copy its connected inputs from the latest outputs,
+                  set them, do_step, read its outputs. A later instance sees the new outputs of an
+                  earlier one within the same step.
+    jacobi        copy and set every instance's inputs from the outputs at t_k, then step all.
+"""
+from __future__ import annotations
+
+import time as wallclock
+from typing import NamedTuple
+
+from ..fmi.system import System
+from .grid import Grid
+from .observer import overrides
+
+
+class Link(NamedTuple):
+    """One connection as buffer slots: inputs[i] <- outputs[j] before the target's step."""
+
+    inputs: object   # the target's input buffer (ctypes array)
+    i: int
+    outputs: object  # the source's output buffer
+    j: int
+
+
+class Unit(NamedTuple):
+    """One instance in stepping order with its input and output ports and the links into it."""
+
+    fmu: object
+    port_in: tuple
+    port_out: tuple
+    links: list
+
+
+class Execution:
+    """One co-simulation run of a plan with a set of observers."""
+
+    def __init__(self, plan, observers=(), factory=None):
+        self.plan = plan
+        m = plan.scenario.master
+        self.grid = Grid(m.start_time, m.stop_time, m.step)
+        self.observers = list(observers)
+        self.system = System(plan) if factory is None else System(plan, factory)
+        self.k = 0
+        self.wall_time = 0.0
+        self._ports()
+
+    def _ports(self):
+        """Per instance: the Real outputs to read after each step and the Real inputs to set before."""
+        s = self.plan.scenario
+        wanted = {name: [] for name in self.plan.infos}
+        refs = [src for src, _ in s.connections] + [r for o in self.observers for r in o.reads(self.plan)]
+        for ref in refs:
+            if ref[1] not in wanted[ref[0]]:
+                wanted[ref[0]].append(ref[1])
+        self.outputs = wanted
+        self.inputs = {name: [] for name in self.plan.infos}
+        for _, dst in s.connections:
+            self.inputs[dst[0]].append(dst[1])
+        for sig in s.signals:
+            self.inputs[sig.target[0]].append(sig.target[1])
+        self.index = {}  # (instance, variable) -> ("out" | "in", slot)
+        for name in self.plan.infos:
+            self.index.update({(name, v): ("out", i) for i, v in enumerate(self.outputs[name])})
+            self.index.update({(name, v): ("in", i) for i, v in enumerate(self.inputs[name])})
+
+    def buffer(self, ref):
+        """(ctypes array, slot) holding the current value of an instance's output or driven input."""
+        kind, slot = self.index[ref]
+        return (self._out if kind == "out" else self._in)[ref[0]][1], slot
+
+    def run(self):
+        """Run to stop_time; returns self. Observers see every step; errors propagate after cleanup."""
+        error = None
+        start = wallclock.perf_counter()
+        try:
+            with self.system.started() as system:
+                inst = system.instances
+                self._out = {n: inst[n].real_port(self.outputs[n]) for n in inst}
+                self._in = {n: inst[n].real_port(self.inputs[n]) for n in inst}
+                step = self._prepare(inst)
+                for n in inst:
+                    inst[n].get_reals(self._out[n])
+                for o in self.observers:
+                    o.post_init(self, self.grid.time(0))
+                pre = [o for o in self.observers if overrides(o, "pre_step")]
+                post = [o for o in self.observers if overrides(o, "post_step")]
+                grid, n, h = self.grid, self.grid.n, self.grid.h
+                t0, last = grid.start, grid.step(n - 1)
+                for k in range(n):
+                    self.k = k
+                    t = t0 + k * h
+                    for o in pre:
+                        o.pre_step(self, k, t)
+                    step(t, h if k < n - 1 else last)
+                    for o in post:
+                        o.post_step(self, k + 1, grid.time(k + 1))
+                self.k = n
+        except BaseException as exc:
+            error = exc
+            raise
+        finally:
+            self.wall_time = wallclock.perf_counter() - start
+            for o in self.observers:
+                o.post_terminate(self, error)
+        return self
+
+    def _prepare(self, inst):
+        """Build the step function of the chosen algorithm over preallocated buffers."""
+        s = self.plan.scenario
+        links = {n: [] for n in inst}  # target instance -> [Link]
+        for src, dst in s.connections:
+            links[dst[0]].append(Link(*self.buffer(dst), *self.buffer(src)))
+        units = [Unit(inst[n], self._in[n], self._out[n], links[n]) for n in self.plan.order]
+
+        def gauss_seidel(t, h):
+            for fmu, port_in, port_out, links in units:
+                for dst, i, src, j in links:
+                    dst[i] = src[j]
+                fmu.set_reals(port_in)
+                fmu.do_step(t, h)
+                fmu.get_reals(port_out)
+
+        def jacobi(t, h):
+            for fmu, port_in, _, links in units:
+                for dst, i, src, j in links:
+                    dst[i] = src[j]
+                fmu.set_reals(port_in)
+            for fmu, _, _, _ in units:
+                fmu.do_step(t, h)
+            for fmu, _, port_out, _ in units:
+                fmu.get_reals(port_out)
+
+        return gauss_seidel if s.master.algorithm == "gauss-seidel" else jacobi

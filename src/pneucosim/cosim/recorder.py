@@ -1,0 +1,119 @@
+"""Records chosen variables every `every` communication steps, plus the last point: to a CSV file, or
+in memory when no file is given (the Python API's run without a results folder).
+
+Rows are written to the file as they come (flushed on close), so memory does not grow with the
+number of steps and a failed run keeps its partial trace.
+Row at t_k holds the outputs after the step that ended at t_k (the first row: after initialisation).
+
+Decimation aliases per-step phenomena (a value alternating every step looks constant when every
+10th step is kept), so variables listed in `output.envelope` also get `<name>:min` and `<name>:max`
+columns: the extremes over every step since the previous row.
+"""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+from .observer import Observer
+
+
+def decimation(interval: float | None, h: float) -> int:
+    """Steps between rows: interval/h rounded (default interval max(h, 1 ms)), at least 1."""
+    interval = max(h, 1e-3) if interval is None else interval
+    return max(1, round(interval / h))
+
+
+class _Memory:
+    """A csv.writer stand-in that keeps the rows as float tuples."""
+
+    def __init__(self):
+        self.header, self.rows = None, []
+
+    def writerow(self, row):
+        if self.header is None:
+            self.header = list(row)
+        else:
+            self.rows.append(tuple(map(float, row)))
+
+
+class Recorder(Observer):
+    """path None: rows kept in memory (trace() returns them); else streamed to the CSV file at path."""
+
+    def __init__(self, path: Path | None, every: int):
+        self.path, self.every = (None if path is None else Path(path)), every
+        self.rows = 0
+        self.fh = None
+        self.memory = _Memory() if path is None else None
+
+    def reads(self, plan):
+        return list(plan.recorded)
+
+    def post_init(self, ex, t):
+        self.refs = list(ex.plan.recorded)
+        self.slots = [ex.buffer(r) for r in self.refs]
+        self.wide = [ex.buffer(r) for r in ex.plan.scenario.output.envelope]
+        if self.memory is None:
+            self.fh = open(self.path, "w", newline="")
+            self.writer = csv.writer(self.fh)
+        else:
+            self.writer = self.memory
+        names = [".".join(r) for r in ex.plan.scenario.output.envelope]
+        self.writer.writerow(["time"] + [".".join(r) for r in self.refs]
+                             + [f"{n}:{side}" for n in names for side in ("min", "max")])
+        self.lo = [values[i] for values, i in self.wide]  # the first row: the initial values
+        self.hi = list(self.lo)
+        self._write(t)
+        self.n = ex.grid.n
+
+    def _reset(self):
+        self.lo = [float("inf")] * len(self.wide)
+        self.hi = [float("-inf")] * len(self.wide)
+
+    def _write(self, t):
+        """One row; then the extremes start again, so each row covers the steps since the last one."""
+        extremes = [repr(x) for pair in zip(self.lo, self.hi) for x in pair]  # repr: exact in the CSV
+        self.writer.writerow([repr(t)] + [repr(values[i]) for values, i in self.slots] + extremes)
+        self.rows += 1
+        self._reset()
+
+    def post_step(self, ex, k, t):
+        for j, (values, i) in enumerate(self.wide):
+            x = values[i]
+            if x < self.lo[j]:
+                self.lo[j] = x
+            if x > self.hi[j]:
+                self.hi[j] = x
+        if k % self.every == 0 or k == self.n:
+            self._write(t)
+
+    def post_terminate(self, ex, error):
+        if self.fh is not None:
+            self.fh.close()
+
+    def trace(self):
+        """The recorded rows as a structured array (see structured); from memory or from the file."""
+        if self.memory is not None:
+            if self.memory.header is None:
+                return None
+            import numpy as np
+            data = np.array(self.memory.rows, dtype=float).reshape(-1, len(self.memory.header))
+            return structured(self.memory.header, data)
+        return structured(*read_trace(self.path)) if self.path.exists() else None
+
+
+def read_trace(path: Path):
+    """(column names, numpy array) of a trace CSV."""
+    import numpy as np
+    with open(path) as fh:
+        names = next(csv.reader(fh))
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return names, data
+
+
+def structured(names, data):
+    """A numpy structured array with one float field per column name ('time', 'plant.y', ...)."""
+    import numpy as np
+    out = np.empty(len(data), dtype=[(name, float) for name in names])
+    for i, name in enumerate(names):
+        out[name] = data[:, i]
+    return out

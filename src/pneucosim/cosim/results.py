@@ -1,0 +1,74 @@
+"""The results folder of a run: resolved scenario, manifest and metrics, written as JSON/YAML."""
+from __future__ import annotations
+
+import json
+import platform
+import subprocess
+import sys
+from datetime import datetime, timezone
+from importlib import metadata
+from pathlib import Path
+
+from ..config.scenario import to_dict
+from ..config.yamlio import dump
+from ..fmi.build import file_hash
+from .recorder import decimation
+
+PACKAGES = ("pneucosim", "fmpy", "pythonfmu", "numpy", "scipy", "PyYAML", "matplotlib")
+
+
+def versions() -> dict:
+    out = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def git_commit() -> str | None:
+    """The commit of the pneucosim checkout, if it is one."""
+    try:
+        proc = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
+                              cwd=Path(__file__).resolve().parent)
+        return proc.stdout.strip() or None if proc.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def write_json(path: Path, data) -> None:
+    Path(path).write_text(json.dumps(data, indent=2, default=str) + "\n")
+
+
+def manifest(plan, started: datetime, execution, error: str | None) -> dict:
+    grid = execution.grid
+    return {
+        "scenario": plan.scenario.name,
+        "started": started.isoformat(timespec="seconds"),
+        "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "wall_time_s": execution.wall_time,
+        "status": "ok" if error is None else "failed",
+        "error": error,
+        "algorithm": plan.scenario.master.algorithm,
+        "order": list(plan.order),
+        "step": grid.h,
+        "steps_planned": grid.n,
+        "steps_done": execution.k,
+        "end_time": grid.time(execution.k),
+        "last_step": grid.step(grid.n - 1),
+        "output_interval": decimation(plan.scenario.output.interval, grid.h) * grid.h,
+        "fmus": {name: {"path": str(info.path), "sha256": file_hash(info.path), "guid": info.guid}
+                 for name, info in plan.infos.items()},
+        "versions": versions(),
+        "platform": platform.platform(),
+        "command": sys.argv,
+        "git_commit": git_commit(),
+    }
+
+
+def write_resolved(path: Path, plan) -> None:
+    data = to_dict(plan.scenario)
+    data["master"]["order"] = list(plan.order)
+    data["output"]["variables"] = [".".join(r) for r in plan.recorded]
+    Path(path).write_text(dump(data))

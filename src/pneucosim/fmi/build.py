@@ -1,0 +1,240 @@
+"""Locate, build and cache the built-in FMUs.
+
+The built-in models live in fmu_src/ and are packed with pythonfmu. A built FMU is reused while a
+hash of its sources (and of the build recipe) is unchanged, so `pneucosim run` can build on demand and
+a new user never builds by hand. The post-processing step completes what pythonfmu 0.7.0 leaves out
+of modelDescription.xml: ModelStructure/InitialUnknowns, output dependencies, unit definitions and a
+GUID derived from the sources. A standalone build (the default) also makes the linux64 binary load in
+non-Python FMI hosts (see standalone.py and docs/interop.md).
+"""
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import uuid
+import warnings
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from .. import fmu_src
+from ..errors import BuildError, FMUNotFoundError
+from . import standalone as standalone_binary
+
+FMU_SRC = Path(fmu_src.__file__).resolve().parent
+RECIPE_VERSION = "2"  # bump when the post-processing below changes
+
+
+@dataclass(frozen=True)
+class Model:
+    """A built-in model: the slave script and the plain modules it imports."""
+
+    name: str
+    script: str
+    modules: tuple[str, ...]
+
+    def sources(self) -> list[Path]:
+        return [FMU_SRC / self.script] + [FMU_SRC / m for m in self.modules]
+
+
+BUILTIN = {
+    m.name: m for m in (
+        Model("PneumaticCylinder", "pneumatic_cylinder.py", ("cylinder.py", "fmi_support.py")),
+        Model("SlidingModeController", "sliding_mode_controller.py", ("smc.py", "fmi_support.py")),
+        Model("SignalSource", "signal_source.py", ("signal_math.py", "fmi_support.py")),
+    )
+}
+
+UNITS = {  # unit name -> BaseUnit attributes (SI exponents and factor)
+    "mm": {"m": "1", "factor": "0.001"},
+    "mm/s": {"m": "1", "s": "-1", "factor": "0.001"},
+    "kg": {"kg": "1"},
+    "s": {"s": "1"},
+    "1/s": {"s": "-1"},
+    "rad": {"rad": "1"},
+    "rad/s": {"rad": "1", "s": "-1"},
+    "1/s2": {"s": "-2"},
+}
+
+
+def default_fmu_dir() -> Path:
+    """build/fmus under the current directory, or $PNEUCOSIM_FMU_DIR."""
+    return Path(os.environ.get("PNEUCOSIM_FMU_DIR", "build/fmus"))
+
+
+def source_hash(model: Model) -> str:
+    """SHA-256 over the model's sources, the pythonfmu version and the recipe version."""
+    import pythonfmu
+
+    digest = hashlib.sha256(f"{RECIPE_VERSION}|{pythonfmu.__version__}|".encode())
+    for path in model.sources():
+        digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def file_hash(path: Path) -> str:
+    """SHA-256 of a file's bytes."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def build(name: str, out_dir: Path | None = None, standalone: bool = True) -> Path:
+    """Build one built-in model into out_dir/<name>.fmu (atomically) and return its path.
+
+    standalone: also make the linux64 binary run in non-Python FMI hosts (needs a C compiler,
+    patchelf and a shared libpython; BuildError naming what is missing). It costs nothing in
+    Python hosts, where the added shim does nothing.
+    """
+    model = BUILTIN[name]
+    out_dir = Path(out_dir or default_fmu_dir())
+    out_dir.mkdir(parents=True, exist_ok=True)
+    digest = source_hash(model)
+    python = standalone_binary.check() if standalone else None
+    with tempfile.TemporaryDirectory(prefix="pneucosim-build-") as tmp:
+        cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(FMU_SRC / model.script),
+               "-d", tmp, *map(str, model.sources()[1:])]
+        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp)
+        raw = Path(tmp) / f"{name}.fmu"
+        if proc.returncode != 0 or not raw.exists():
+            raise BuildError(f"{name}: pythonfmu build failed: {proc.stderr.strip().splitlines()[-1:]}")
+        staged = out_dir / f".{name}.fmu.tmp"
+        try:
+            _rewrite(raw, staged, digest, name if standalone else None, Path(tmp))
+            os.replace(staged, out_dir / f"{name}.fmu")
+        finally:
+            staged.unlink(missing_ok=True)
+    (out_dir / f"{name}.fmu.json").write_text(json.dumps(_stamp(digest, python)) + "\n")
+    return out_dir / f"{name}.fmu"
+
+
+def _stamp(digest: str, python) -> dict:
+    """What a build depends on: sources, and for a standalone build the Python it is tied to."""
+    tied = None if python is None else {"home": python.home, "libpython": str(python.library)}
+    return {"source_hash": digest, "standalone": python is not None, "python": tied}
+
+
+def _is_current(stamp: dict, model: Model, standalone: bool | None) -> bool:
+    if stamp.get("source_hash") != source_hash(model):
+        return False
+    if standalone is not None and stamp.get("standalone") != standalone:
+        return False
+    if not stamp.get("standalone"):
+        return True
+    try:  # a standalone FMU is tied to the Python that built it: rebuild for another one
+        python = standalone_binary.build_python()
+    except BuildError:
+        return False
+    return stamp.get("python") == _stamp(stamp["source_hash"], python)["python"]
+
+
+def _build_on_demand(name: str, out_dir: Path, standalone: bool | None) -> Path:
+    """build(); with standalone None, standalone when possible, else Python-only with a warning."""
+    if standalone is None:
+        try:
+            standalone_binary.check()
+            standalone = True
+        except BuildError as exc:
+            warnings.warn(f"{name}: building an FMU for Python hosts only: {exc}", stacklevel=3)
+            standalone = False
+    return build(name, out_dir, standalone)
+
+
+def ensure_built(name: str, out_dir: Path | None = None, standalone: bool | None = None) -> Path:
+    """Path of the built-in FMU, building it first when missing or when its sources changed.
+
+    standalone None (on-demand builds, e.g. `pneucosim run`) accepts either kind of build and
+    builds a standalone one when the machine can, else one for Python hosts with a warning;
+    True or False requires that kind. Safe to call from several processes at once (a lock file
+    serialises the builds).
+    """
+    out_dir = Path(out_dir or default_fmu_dir())
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with open(out_dir / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        fmu, stamp = out_dir / f"{name}.fmu", out_dir / f"{name}.fmu.json"
+        try:
+            current = _is_current(json.loads(stamp.read_text()), BUILTIN[name], standalone)
+        except (OSError, ValueError, KeyError, AttributeError):
+            current = False
+        return fmu if current and fmu.exists() else _build_on_demand(name, out_dir, standalone)
+
+
+def build_all(out_dir: Path | None = None, force: bool = False, standalone: bool = True) -> list[Path]:
+    """Build every built-in model (only the stale ones unless force); standalone as in build()."""
+    return [build(n, out_dir, standalone) if force else ensure_built(n, out_dir, standalone)
+            for n in BUILTIN]
+
+
+def resolve(ref: str, base_dir: Path | None = None, fmu_dir: Path | None = None) -> Path:
+    """Turn an `fmu:` entry (a built-in name or a path to an .fmu file) into a file path."""
+    if ref in BUILTIN:
+        return ensure_built(ref, fmu_dir)
+    path = Path(ref).expanduser()
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    if not path.is_file():
+        raise FMUNotFoundError(f"fmu '{ref}': not a built-in model ({', '.join(BUILTIN)}) "
+                               f"and no such file: {path}")
+    return path
+
+
+def _rewrite(src: Path, dst: Path, digest: str, standalone_id: str | None = None,
+             work: Path | None = None) -> None:
+    """Copy the FMU archive, replacing modelDescription.xml by its completed form.
+
+    With standalone_id (the model identifier) the linux64 binary is made standalone and the
+    pyhome shim is added next to it (work: a scratch folder).
+    """
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        files = {item.filename: zin.read(item.filename) for item in zin.infolist()}
+        extra = {} if standalone_id is None else \
+            standalone_binary.standalone_binaries(files, standalone_id, work)
+        for item in zin.infolist():
+            data = extra.pop(item.filename, files[item.filename])
+            if item.filename == "modelDescription.xml":
+                data = complete_model_description(data, digest)
+            zout.writestr(item, data)
+        for arcname, data in extra.items():  # new files: the shim
+            item = zipfile.ZipInfo(arcname, zin.getinfo("modelDescription.xml").date_time)
+            item.external_attr = 0o755 << 16
+            zout.writestr(item, data, zipfile.ZIP_DEFLATED)
+
+
+def complete_model_description(xml: bytes, digest: str) -> bytes:
+    """Add what FMI 2.0 requires and pythonfmu 0.7.0 omits; returns the new XML."""
+    root = ET.fromstring(xml)
+    root.set("guid", "{%s}" % uuid.uuid5(uuid.NAMESPACE_URL, "pneucosim:" + digest))
+    variables = root.find("ModelVariables").findall("ScalarVariable")
+    used = sorted({r.get("unit") for v in variables for r in v if r.get("unit")})
+    if used:
+        units = ET.Element("UnitDefinitions")
+        for name in used:
+            ET.SubElement(ET.SubElement(units, "Unit", name=name), "BaseUnit", UNITS[name])
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
+    root.remove(root.find("ModelStructure"))
+    structure = ET.SubElement(root, "ModelStructure")
+    outputs = [i for i, v in enumerate(variables, 1) if v.get("causality") == "output"]
+    if outputs:
+        node = ET.SubElement(structure, "Outputs")
+        for i in outputs:  # no direct feedthrough: outputs change only in doStep
+            ET.SubElement(node, "Unknown", index=str(i), dependencies="")
+        node = ET.SubElement(structure, "InitialUnknowns")
+        for i in outputs:
+            ET.SubElement(node, "Unknown", index=str(i))
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def _aliases():
+    from ..fmu_src.signal_math import INTERPOLATIONS, KINDS
+    from ..fmu_src.smc import LAWS
+    return {"SlidingModeController": {"law": LAWS},
+            "SignalSource": {"kind": KINDS, "interpolation": INTERPOLATIONS}}
+
+
+ALIASES = _aliases()  # model name -> variable -> {name: value}, so a scenario can say `law: sat`

@@ -1,0 +1,127 @@
+"""One FMI 2.0 co-simulation instance over fmpy: value references, batched get/set, lifecycle.
+
+Lifecycle, in this order (FMI 2.0 co-simulation state machine):
+
+    inst = FMUInstance(name, info)      # loads the binary (extracted once per process)
+    inst.instantiate()
+    inst.set(variable, value) ...       # parameters and start values
+    inst.initialize(start_time, stop_time)   # setupExperiment, enter and exit initialization mode
+    inst.do_step(t_k, h) ...            # with set_reals / get_reals around each step
+    inst.terminate()
+    inst.free()                         # always, also after an error (see System.started)
+
+Every FMI call is checked in one place (_check): a status of error or fatal raises FMUError naming
+the instance, the function, the simulation time and the FMU's last log message.
+"""
+from __future__ import annotations
+
+import atexit
+import ctypes
+import shutil
+import tempfile
+from collections import deque
+
+from fmpy import calloc, extract, free
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference)
+
+from ..errors import FMUDivergenceError, FMUError
+from .model import ModelInfo
+
+STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+
+_EXTRACTED: dict = {}
+
+
+def _unzipped(info: ModelInfo) -> str:
+    """Extract each FMU once per process; removed at exit."""
+    stat = info.path.stat()
+    key = (str(info.path), stat.st_size, stat.st_mtime_ns)
+    if key not in _EXTRACTED:
+        _EXTRACTED[key] = extract(str(info.path), tempfile.mkdtemp(prefix="pneucosim-fmu-"))
+    return _EXTRACTED[key]
+
+
+@atexit.register
+def _cleanup():
+    for folder in _EXTRACTED.values():
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+class FMUInstance:
+    """One instance of an FMU; see the module docstring for the call order."""
+
+    def __init__(self, name: str, info: ModelInfo):
+        self.name, self.info = name, info
+        self.time = 0.0
+        self.log = deque(maxlen=20)
+        self._fmu = FMU2Slave(guid=info.guid, unzipDirectory=_unzipped(info),
+                              modelIdentifier=info.model_identifier, instanceName=name)
+        self._fns = f = self._fmu._functions
+        self._do_step, self._set_real, self._get_real = f["fmi2DoStep"], f["fmi2SetReal"], f["fmi2GetReal"]
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self.component = None
+
+    def _logger(self, env, instance, status, category, message):
+        text = (message or b"").decode("utf-8", "replace").strip()
+        self.log.append(text.splitlines()[-1] if text else text)
+
+    def _check(self, function, status):
+        if status > 1:
+            label = STATUS[status] if status < len(STATUS) else status
+            diverged = bool(self.log) and "diverged" in self.log[-1]
+            raise (FMUDivergenceError if diverged else FMUError)(self.name, function, self.time, label, self.log)
+
+    def _call(self, function, *args):
+        self._check(function, self._fns[function](self.component, *args))
+
+    def instantiate(self):
+        try:
+            self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        except Exception:
+            raise FMUError(self.name, "fmi2Instantiate", self.time, "null instance", self.log) from None
+        self.component = self._fmu.component
+
+    def initialize(self, start_time: float, stop_time: float):
+        self.time = start_time
+        self._call("fmi2SetupExperiment", 0, 0.0, start_time, 1, stop_time)
+        self._call("fmi2EnterInitializationMode")
+        self._call("fmi2ExitInitializationMode")
+
+    def set(self, name: str, value):
+        """Set one variable by name, converted to its FMI type."""
+        var = self.info.variables[name]
+        ctype = ctypes.c_double if var.type == "Real" else ctypes.c_int
+        self._call(f"fmi2Set{var.type}", (fmi2ValueReference * 1)(var.vr), 1, (ctype * 1)(value))
+
+    def real_port(self, names):
+        """(value references, value buffer) ctypes arrays for batched Real access to `names`."""
+        vrs = (fmi2ValueReference * len(names))(*(self.info.variables[n].vr for n in names))
+        return vrs, (fmi2Real * len(names))()
+
+    def set_reals(self, port):
+        vrs, values = port
+        if len(vrs):
+            self._check("fmi2SetReal", self._set_real(self.component, vrs, len(vrs), values))
+
+    def get_reals(self, port):
+        vrs, values = port
+        if len(vrs):
+            self._check("fmi2GetReal", self._get_real(self.component, vrs, len(vrs), values))
+
+    def do_step(self, t: float, h: float):
+        self.time = t
+        self._check("fmi2DoStep", self._do_step(self.component, t, h, 1))
+
+    def terminate(self):
+        self._call("fmi2Terminate")
+
+    def free(self):
+        """Free the instance. The shared library stays loaded: unloading an embedded Python is unsafe."""
+        if self.component is not None:
+            self._fns["fmi2FreeInstance"](self.component)
+            self.component = None

@@ -1,0 +1,70 @@
+"""What the master needs from an FMU's modelDescription.xml: its variables, read once and cached.
+
+model_info(path) reads with fmpy's parser (no binary is loaded) and refuses anything but an FMI 2.0
+co-simulation FMU; ModelInfo.variable(name, where) is the one place unknown variable names get their
+one-line error with a close-match suggestion.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+from fmpy import read_model_description
+
+from ..config.checks import suggest
+from ..errors import ScenarioError
+
+
+@dataclass(frozen=True)
+class Variable:
+    name: str
+    vr: int
+    type: str
+    causality: str
+    variability: str
+    description: str
+    unit: str | None
+    start: object
+
+
+@dataclass(frozen=True)
+class ModelInfo:
+    """What the master needs from a modelDescription.xml."""
+
+    path: Path
+    model_name: str
+    model_identifier: str
+    guid: str
+    variables: dict  # name -> Variable
+
+    def variable(self, name: str, where: str) -> Variable:
+        if name not in self.variables:
+            raise ScenarioError(f"{where}: '{name}' is not a variable of {self.model_name}"
+                                f"{suggest(name, self.variables)}")
+        return self.variables[name]
+
+
+@lru_cache(maxsize=64)
+def _model_info(path: str, stamp: tuple) -> ModelInfo:
+    md = read_model_description(path)
+    if md.fmiVersion != "2.0" or md.coSimulation is None:
+        raise ScenarioError(f"{path}: not an FMI 2.0 co-simulation FMU "
+                            f"(fmiVersion {md.fmiVersion}, co-simulation: {md.coSimulation is not None})")
+    variables = {sv.name: Variable(sv.name, sv.valueReference, sv.type, sv.causality, sv.variability,
+                                   sv.description or "", sv.unit or (sv.declaredType.unit if sv.declaredType else None),
+                                   sv.start)
+                 for sv in md.modelVariables}
+    return ModelInfo(Path(path), md.modelName, md.coSimulation.modelIdentifier, md.guid, variables)
+
+
+def model_info(path: Path) -> ModelInfo:
+    """Read (and cache while the file is unchanged) an FMU's model description."""
+    path = Path(path).resolve()
+    try:
+        stat = path.stat()
+        return _model_info(str(path), (stat.st_size, stat.st_mtime_ns))
+    except ScenarioError:
+        raise
+    except Exception as exc:  # fmpy raises plain exceptions for broken archives and XML
+        raise ScenarioError(f"{path}: cannot read the model description: {exc}") from None

@@ -1,0 +1,162 @@
+"""Where sweep points run: a local process pool or a Dask distributed cluster, behind one interface.
+
+    executor.submit(fn, *args) -> future        fn: a module-level function of plain data
+    executor.as_completed(futures) -> iterator  futures in completion order; future.result()
+    executor.close(cancel=False)                cancel: drop pending points and stop the workers now
+
+run_point is the function the workers run for a sweep point.
+
+LocalPool is concurrent.futures.ProcessPoolExecutor with the 'spawn' start method (the FMUs embed
+Python: forking a process that has loaded one is unsafe); its workers ignore SIGINT so that Ctrl-C
+reaches only the parent, which then stops them, and they exit when the parent is killed.
+DaskExecutor is a dask.distributed Client, on a LocalCluster it starts (processes, one thread each)
+or on a running scheduler at an address.
+Dask is the optional extra `cluster` (pip install -e '.[cluster]').
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import logging
+import multiprocessing
+import multiprocessing.connection
+import os
+import signal
+import threading
+import time
+from pathlib import Path
+
+from ..errors import DivergenceError, PneucosimError, ScenarioError
+
+INSTALL_HINT = "pip install -e '.[cluster]'"
+
+
+def run_point(raw: dict, base_dir: str, fmu_dir: str | None) -> dict:
+    """Run one sweep point: plain data in (scenario mapping, its folder, the FMU folder), a plain dict out.
+
+    A failed run is a result (status failed, or diverged for a DivergenceError), never an exception.
+    """
+    from ..config import scenario
+    from ..cosim import runner
+    started = time.perf_counter()
+    status, error, metrics = "ok", None, None
+    try:
+        s = scenario.parse(raw, base_dir=Path(base_dir))
+        metrics = runner.run(s, None, trace=False, plot=False, fmu_dir=fmu_dir and Path(fmu_dir)).metrics
+    except DivergenceError as exc:
+        status, error = "diverged", str(exc)
+    except Exception as exc:  # noqa: BLE001 - any failure of one point is recorded, the sweep goes on
+        status = "failed"
+        error = str(exc) if isinstance(exc, PneucosimError) else f"{type(exc).__name__}: {exc}"
+    return {"status": status, "error": error, "metrics": metrics,
+            "point_wall_time_s": time.perf_counter() - started}
+
+
+def _worker_init(pids=None):
+    """In each pool worker: report the pid, leave Ctrl-C to the parent, exit when the parent dies (kill -9).
+
+    The pool's queues do not tell an idle worker that its parent is gone (every worker holds both
+    ends), so a thread waits on the parent's sentinel and ends the process.
+    """
+    if pids is not None:
+        pids.put(os.getpid())
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = multiprocessing.parent_process()
+    if parent is not None:
+        def watch():
+            multiprocessing.connection.wait([parent.sentinel])
+            os._exit(1)
+        threading.Thread(target=watch, name="parent-watch", daemon=True).start()
+
+
+class LocalPool:
+    """A process pool of `workers` spawned processes."""
+
+    def __init__(self, workers: int):
+        self.workers = workers
+        self.context = multiprocessing.get_context("spawn")
+        self._pids, self._known = self.context.SimpleQueue(), set()  # each worker reports its pid
+        self.pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=self.context,
+                                           initializer=_worker_init, initargs=(self._pids,))
+
+    def processes(self) -> list:
+        """The live worker processes of this pool (multiprocessing.Process objects)."""
+        while not self._pids.empty():
+            self._known.add(self._pids.get())
+        return [p for p in multiprocessing.active_children() if p.pid in self._known]
+
+    def submit(self, fn, *args):
+        return self.pool.submit(fn, *args)
+
+    def as_completed(self, futures):
+        return cf.as_completed(futures)
+
+    def close(self, cancel: bool = False) -> None:
+        if not cancel:
+            self.pool.shutdown(wait=True)
+            return
+        processes = self.processes()
+        self.pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            process.terminate()
+        for process in processes:
+            process.join(timeout=5)
+
+
+class DaskExecutor:
+    """A dask.distributed Client; with address 'local' it owns a LocalCluster of `workers` processes."""
+
+    def __init__(self, address: str, workers: int):
+        try:
+            import distributed
+        except ImportError:
+            raise ScenarioError(f"--scheduler: Dask is not installed; {INSTALL_HINT}") from None
+        self.distributed, self.cluster = distributed, None
+        try:
+            if address == "local":
+                self.cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                                        dashboard_address=":0", silence_logs=logging.ERROR)
+                address = self.cluster.scheduler_address
+            self.client = distributed.Client(address, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            if self.cluster is not None:
+                self.cluster.close()
+            raise ScenarioError(f"--scheduler {address}: cannot connect to a Dask scheduler: {exc}") from None
+        self.workers = len(self.client.scheduler_info().get("workers", {}))
+        self.futures = []
+
+    def submit(self, fn, *args):
+        future = self.client.submit(fn, *args, pure=False)
+        self.futures.append(future)
+        return future
+
+    def as_completed(self, futures):
+        return self.distributed.as_completed(futures)
+
+    def close(self, cancel: bool = False) -> None:
+        if cancel:
+            pending = [f for f in self.futures if not f.done()]
+            if pending:
+                self.client.cancel(pending)
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def validate(scheduler: str | None, workers: int | None) -> None:
+    """Check the options before anything is written: workers >= 1, Dask installed for --scheduler."""
+    if workers is not None and workers < 1:
+        raise ScenarioError(f"--workers: must be >= 1, got {workers}")
+    if scheduler is not None:
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise ScenarioError(f"--scheduler: Dask is not installed; {INSTALL_HINT}") from None
+
+
+def make(scheduler: str | None, workers: int | None, points: int):
+    """A LocalPool (scheduler None) or a DaskExecutor; workers default to the number of cores."""
+    validate(scheduler, workers)
+    workers = workers or os.cpu_count() or 1
+    if scheduler is None:
+        return LocalPool(max(1, min(workers, points)))
+    return DaskExecutor(scheduler, workers)

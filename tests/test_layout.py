@@ -1,0 +1,92 @@
+"""The package's shape: layers import one way, no cycles (also through function-level imports), small
+modules, and the pure layers load neither fmpy nor scipy's integrators."""
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import pneucosim
+import pneucosim.fmu_src
+
+SRC = Path(pneucosim.__file__).resolve().parent
+FMU_SRC = Path(pneucosim.fmu_src.__file__).resolve().parent  # installed from the top-level fmu_src/
+# config -> fmi -> cosim -> sweeps -> analysis -> api -> cli; errors and figures are below every layer;
+# the package's face (__init__, which loads api on first use) stands beside api
+LAYERS = {"config": 1, "fmi": 2, "cosim": 3, "sweeps": 4, "analysis": 5, "api": 6, "cli": 7, "__main__": 8}
+BASE, FACE = 0, 6
+
+
+def modules() -> dict[str, Path]:
+    """Dotted module name -> file, for every module of the installed package (fmu_src is pneucosim.fmu_src)."""
+    out = {}
+    for path in sorted(SRC.rglob("*.py")) + sorted(FMU_SRC.glob("*.py")):
+        parts = path.relative_to(SRC).with_suffix("").parts if path.is_relative_to(SRC) else \
+            ("fmu_src", *path.relative_to(FMU_SRC).with_suffix("").parts)
+        name = ".".join(("pneucosim", *parts))
+        out[name.removesuffix(".__init__")] = path
+    return out
+
+
+def imports(name: str, path: Path) -> set[str]:
+    """Every pneucosim module that `name` imports, at any depth of its code."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join(anchor + ([base] if base else []))
+            if base.startswith("pneucosim"):  # `from pkg import module` imports the module
+                subs = {f"{base}.{alias.name}" for alias in node.names} & set(modules())
+                found.update(subs if len(subs) == len(node.names) else subs | {base})
+        elif isinstance(node, ast.Import):
+            found.update(a.name for a in node.names if a.name.startswith("pneucosim"))
+    known = modules()
+    return {m for m in found if m in known and m != name}
+
+
+def rank(name: str) -> int:
+    parts = name.split(".")
+    return LAYERS.get(parts[1], BASE) if len(parts) > 1 else FACE
+
+
+def test_imports_run_one_way_between_layers():
+    wrong = [(m, dep) for m, path in modules().items() for dep in imports(m, path) if rank(dep) > rank(m)]
+    assert not wrong, f"{wrong}: imports against the layer order config -> fmi -> cosim -> sweeps -> analysis -> api -> cli"
+
+
+def test_no_import_cycle_also_through_function_level_imports():
+    graph = {m: imports(m, path) for m, path in modules().items()}
+    state = {}
+
+    def visit(m, trail):
+        state[m] = "open"
+        for dep in graph[m]:
+            if state.get(dep) == "open":
+                pytest.fail(f"import cycle: {' -> '.join(trail[trail.index(dep):] + [dep])}")
+            if dep not in state:
+                visit(dep, trail + [dep])
+        state[m] = "done"
+
+    for m in graph:
+        if m not in state:
+            visit(m, [m])
+
+
+def test_small_modules_and_a_short_top_level():
+    sizes = {m: len(p.read_text().splitlines()) for m, p in modules().items()}
+    assert max(sizes.values()) <= 300, {m: n for m, n in sizes.items() if n > 300}
+    top = list(SRC.glob("*.py"))
+    assert len(top) <= 8, sorted(p.name for p in top)
+
+
+@pytest.mark.parametrize("module", ["pneucosim.analysis.theory", "pneucosim.cosim.metrics"])
+def test_pure_layers_import_without_fmpy_or_scipy_integrators(module):
+    code = (f"import sys, {module}, pneucosim; "
+            "bad = [m for m in ('fmpy', 'scipy.integrate', 'matplotlib') if m in sys.modules]; "
+            "assert not bad, bad")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
