@@ -71,13 +71,13 @@ def test_resolve_rejects_an_unknown_name(tmp_path):
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_readme_variable_table_matches_the_model_description(fmu_dir, name):
+def test_docs_variable_table_matches_the_model_description(fmu_dir, name):
     from conftest import ROOT
-    text = (ROOT / "README.md").read_text()
-    table = text.split(f"**{name}**", 1)[1].split("\n\n", 2)[1]
+    text = (ROOT / "docs" / "fmu-variables.md").read_text()
+    table = text.split(f"## {name}\n", 1)[1].split("\n\n", 2)[1]
     rows = {}
     for line in table.splitlines()[2:]:
         cells = [c.strip() for c in line.strip("|").split(" | ")]
-        rows[cells[0].strip("`")] = tuple(cells[1:4])
+        rows[cells[0].strip("`")] = (cells[1], cells[2], cells[4])  # causality, variability, unit
     md = read_model_description(str(fmu_dir / f"{name}.fmu"))
     assert rows == {v.name: (v.causality, v.variability, v.unit or "") for v in md.modelVariables}
