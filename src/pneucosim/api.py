@@ -12,6 +12,7 @@ SimulationError for a failed run): nothing here prints or exits.
 """
 from __future__ import annotations
 
+import dataclasses
 import tempfile
 import time
 from dataclasses import dataclass
@@ -21,6 +22,7 @@ from .config import overrides, yamlio
 from .config import scenario as scenario_mod
 from .config.scenario import Scenario
 from .errors import ScenarioError
+from .files import atomic_write, check_target, staged_folder
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 
@@ -50,17 +52,22 @@ def validate(scenario, *, set=None, fmu_dir=None):  # noqa: A002
     return system.plan(load(scenario, set), fmu_dir)
 
 
-def run(scenario, *, set=None, out=None, plot=True, trace=True, progress=False, fmu_dir=None):  # noqa: A002
+def run(scenario, *, set=None, out=None, overwrite=False, plot=True, trace=True, progress=False,  # noqa: A002
+        fmu_dir=None):
     """Co-simulate one scenario; returns cosim.runner.RunResult (trace, metrics, manifest, events).
 
     out: the results folder to write (trace.csv, metrics.json, manifest.json, events.csv,
-    scenario.resolved.yaml, figure.png unless plot=False); None writes nothing and keeps the trace in
-    memory. trace=False records no trace (faster: sweeps do this).
+    scenario.resolved.yaml, figure.png unless plot=False), staged beside it and renamed into place when
+    the run ends, also when it fails (files.staged_folder); an existing folder is refused unless
+    overwrite. None writes nothing and keeps the trace in memory. trace=False records no trace.
     """
     from .cosim import runner
     s = load(scenario, set)
-    return runner.run(s, None if out is None else Path(out), trace=trace, plot=plot, quiet=not progress,
-                      fmu_dir=fmu_dir)
+    if out is None:
+        return runner.run(s, None, trace=trace, plot=plot, quiet=not progress, fmu_dir=fmu_dir)
+    with staged_folder(out, overwrite) as folder:
+        result = runner.run(s, folder, trace=trace, plot=plot, quiet=not progress, fmu_dir=fmu_dir)
+    return dataclasses.replace(result, out_dir=Path(out))
 
 
 @dataclass(frozen=True)
@@ -105,8 +112,8 @@ class BoundaryResult:
     out_dir: Path | None
 
 
-def boundary(scenario, steps, *, algorithms=ALGORITHMS, set=None, out=None, workers=None,  # noqa: A002
-             progress=False, fmu_dir=None):
+def boundary(scenario, steps, *, algorithms=ALGORITHMS, set=None, out=None, overwrite=False,  # noqa: A002
+             workers=None, progress=False, fmu_dir=None):
     """Measure δ_min(h) by bisection beside the theory for every step in `steps` and algorithm; returns
     BoundaryResult. out: writes boundary.csv, boundary.png and report.md there."""
     from .analysis import report, study
@@ -115,19 +122,20 @@ def boundary(scenario, steps, *, algorithms=ALGORITHMS, set=None, out=None, work
     bad = [a for a in algorithms if a not in ALGORITHMS]
     if bad or not algorithms:
         raise ScenarioError(f"algorithms: expected some of {', '.join(ALGORITHMS)}, got {list(algorithms)}")
+    if out is not None:
+        check_target(out, overwrite)  # before the study runs, not after
     started = time.perf_counter()
     rows = study.run_study(s, steps, tuple(algorithms), workers=workers, fmu_dir=fmu_dir, quiet=not progress)
     wall = time.perf_counter() - started
     if out is not None:
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        study.write_csv(rows, out / "boundary.csv")
-        study.figure(rows, out / "boundary.png", f"{s.name}: smallest chatter-free δ against h")
-        report.write(rows, out / "report.md", s.name, wall)
-    return BoundaryResult(rows, wall, out)
+        with staged_folder(out, overwrite=True) as folder:
+            study.write_csv(rows, folder / "boundary.csv")
+            study.figure(rows, folder / "boundary.png", f"{s.name}: smallest chatter-free δ against h")
+            report.write(rows, folder / "report.md", s.name, wall)
+    return BoundaryResult(rows, wall, None if out is None else Path(out))
 
 
-def reference(scenario, *, set=None, out=None, interval=None, plot=True, fmu_dir=None):  # noqa: A002
+def reference(scenario, *, set=None, out=None, overwrite=False, interval=None, plot=True, fmu_dir=None):  # noqa: A002
     """Solve the loop in continuous time (no sampling) with scipy; returns analysis.reference.ReferenceResult.
     out: writes trace.csv (the co-simulation's columns), scenario.resolved.yaml and figure.png there."""
     from .analysis import reference as ref
@@ -138,17 +146,16 @@ def reference(scenario, *, set=None, out=None, interval=None, plot=True, fmu_dir
         return ref.solve(s, ref.output_times(s, interval))
     from .cosim.plots import run_figure
     from .cosim.results import write_resolved
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    write_resolved(out / "scenario.resolved.yaml", plan)
-    result = ref.reference_trace(s, out / "trace.csv", interval)
-    if plot:
-        run_figure(out / "trace.csv", out / "figure.png", ref.loop(s).pieces[0].controller.delta,
-                   f"{s.name}: continuous-time reference")
+    with staged_folder(out, overwrite) as folder:
+        write_resolved(folder / "scenario.resolved.yaml", plan)
+        result = ref.reference_trace(s, folder / "trace.csv", interval)
+        if plot:
+            run_figure(folder / "trace.csv", folder / "figure.png", ref.loop(s).pieces[0].controller.delta,
+                       f"{s.name}: continuous-time reference")
     return result
 
 
-def convergence(scenario, steps, *, set=None, out=None, fmu_dir=None):  # noqa: A002
+def convergence(scenario, steps, *, set=None, out=None, overwrite=False, fmu_dir=None):  # noqa: A002
     """Error of the co-simulation against the continuous reference over h, and the fitted order; returns
     analysis.convergence.Convergence. out: writes convergence.csv and convergence.png there."""
     import csv
@@ -157,14 +164,16 @@ def convergence(scenario, steps, *, set=None, out=None, fmu_dir=None):  # noqa: 
     from .analysis import study
     s = load(scenario, set)
     steps = study.parse_steps(steps) if isinstance(steps, str) else [float(h) for h in steps]
-    png = None if out is None else Path(out) / "convergence.png"
-    result = conv.convergence(s, steps, png=png, fmu_dir=fmu_dir)
-    if out is not None:
-        with open(Path(out) / "convergence.csv", "w", newline="") as fh:
+    conv.check_steps(steps)  # before anything is written
+    if out is None:
+        return conv.convergence(s, steps, fmu_dir=fmu_dir)
+    with staged_folder(out, overwrite) as folder:
+        result = conv.convergence(s, steps, png=folder / "convergence.png", fmu_dir=fmu_dir)
+        with atomic_write(folder / "convergence.csv", newline="") as fh:
             writer = csv.writer(fh)
             writer.writerow(["h", "max_abs_y_error"])
             writer.writerows(zip(result.steps, result.errors))
-    return result
+    return dataclasses.replace(result, figure=Path(out) / "convergence.png")
 
 
 def export_ssp(scenario, out, *, set=None, fmu_dir=None) -> Path:  # noqa: A002

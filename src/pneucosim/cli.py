@@ -24,6 +24,7 @@ def _parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="co-simulate a scenario and write its results folder")
     run.add_argument("scenario", type=Path)
     run.add_argument("--out", type=Path, help="results folder (default results/<name>/)")
+    run.add_argument("--overwrite", action="store_true", help="replace an existing --out folder whole")
     run.add_argument("--no-plot", action="store_true", help="do not write figure.png")
     _common(run)
     val = sub.add_parser("validate", help="check a scenario against its FMUs without running it")
@@ -49,11 +50,13 @@ def _parser() -> argparse.ArgumentParser:
     bnd.add_argument("--steps", required=True, help="LO:HI:N log-spaced steps, or a list like 1e-5,1e-4")
     bnd.add_argument("--algorithm", choices=("gauss-seidel", "jacobi", "both"), default="both")
     bnd.add_argument("--out", type=Path, help="folder (default results/<name>-boundary/)")
+    bnd.add_argument("--overwrite", action="store_true", help="replace an existing --out folder whole")
     bnd.add_argument("--workers", type=int, help="worker processes (default 2)")
     _common(bnd)
     ref = sub.add_parser("reference", help="solve the loop in continuous time (no sampling) with scipy")
     ref.add_argument("scenario", type=Path)
     ref.add_argument("--out", type=Path, help="folder (default results/<name>-reference/)")
+    ref.add_argument("--overwrite", action="store_true", help="replace an existing --out folder whole")
     ref.add_argument("--interval", type=float, help="output interval (default output.interval or 1 ms)")
     ref.add_argument("--no-plot", action="store_true")
     _common(ref)
@@ -61,6 +64,7 @@ def _parser() -> argparse.ArgumentParser:
     conv.add_argument("scenario", type=Path)
     conv.add_argument("--steps", required=True, help="LO:HI:N log-spaced steps, or a list; each must divide the largest")
     conv.add_argument("--out", type=Path, help="folder (default results/<name>-convergence/)")
+    conv.add_argument("--overwrite", action="store_true", help="replace an existing --out folder whole")
     _common(conv)
     ssp = sub.add_parser("export-ssp", help="write the scenario's system as an SSP 1.0 archive (docs/ssp.md)")
     ssp.add_argument("scenario", type=Path)
@@ -112,7 +116,7 @@ def cmd_run(args) -> int:
     s = _scenario(args)
     out = args.out or Path("results") / s.name
     try:
-        result = api.run(s, out=out, plot=not args.no_plot, progress=not args.quiet, fmu_dir=args.fmu_dir)
+        result = api.run(s, out=out, overwrite=args.overwrite, plot=not args.no_plot, progress=not args.quiet, fmu_dir=args.fmu_dir)
     except SimulationError as exc:
         raise SimulationError(f"{exc} (partial results in {out}/)") from None
     if not args.quiet:
@@ -164,7 +168,7 @@ def cmd_boundary(args) -> int:
     steps = study.parse_steps(args.steps)
     algorithms = api.ALGORITHMS if args.algorithm == "both" else (args.algorithm,)
     out = args.out or Path("results") / f"{s.name}-boundary"
-    api.boundary(s, steps, algorithms=algorithms, out=out, workers=args.workers, progress=not args.quiet,
+    api.boundary(s, steps, algorithms=algorithms, out=out, overwrite=args.overwrite, workers=args.workers, progress=not args.quiet,
                  fmu_dir=args.fmu_dir)
     if not args.quiet:
         print((out / "report.md").read_text())
@@ -174,7 +178,7 @@ def cmd_boundary(args) -> int:
 def cmd_reference(args) -> int:
     s = _scenario(args)
     out = args.out or Path("results") / f"{s.name}-reference"
-    result = api.reference(s, out=out, interval=args.interval, plot=not args.no_plot, fmu_dir=args.fmu_dir)
+    result = api.reference(s, out=out, overwrite=args.overwrite, interval=args.interval, plot=not args.no_plot, fmu_dir=args.fmu_dir)
     if not args.quiet:
         print(f"{s.name}: reference solved on {len(result.t)} points -> {out}/ "
               f"(max |e| {abs(result.e).max():.6g})")
@@ -185,7 +189,7 @@ def cmd_convergence(args) -> int:
     from .analysis import study
     s = _scenario(args)
     out = args.out or Path("results") / f"{s.name}-convergence"
-    conv = api.convergence(s, study.parse_steps(args.steps), out=out, fmu_dir=args.fmu_dir)
+    conv = api.convergence(s, study.parse_steps(args.steps), out=out, overwrite=args.overwrite, fmu_dir=args.fmu_dir)
     if not args.quiet:
         print(f"{s.name}: fitted order {conv.order:.3f} over h = {conv.steps[0]:g} .. {conv.steps[-1]:g} -> {out}/")
     return 0

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .files import atomic_write
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -21,9 +23,10 @@ def subplots(*args, **kwargs):
 
 def save(fig, path: Path, dpi: int = 110) -> Path:
     """Lay out, write the figure as PNG (creating the folder) and free it; returns the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
+    try:
+        with atomic_write(path, "wb") as fh:
+            fig.savefig(fh, dpi=dpi, format="png")
+    finally:
+        plt.close(fig)
+    return Path(path)

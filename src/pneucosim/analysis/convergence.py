@@ -29,12 +29,21 @@ class Convergence:
     figure: Path | None
 
 
+def check_steps(steps, interval=None) -> tuple[tuple, float]:
+    """(sorted steps, output interval): every step must divide the interval (default the largest step)."""
+    steps = tuple(sorted(float(h) for h in steps))
+    interval = interval or steps[-1]
+    for h in steps:
+        ratio = interval / h
+        if abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise ScenarioError(f"--steps: the output interval {interval:g} (the largest step) is not a multiple "
+                                f"of h = {h:g}; use steps that divide the largest, e.g. 2e-3,1e-3,5e-4")
+    return steps, interval
+
+
 def cosim_y(s, h, interval, fmu_dir=None):
     """(t, y) of plant.y from a co-simulation at step h, recorded every `interval` (a multiple of h)."""
-    ratio = interval / h
-    if abs(ratio - round(ratio)) > 1e-9 * ratio:
-        raise ScenarioError(f"--steps: the output interval {interval:g} (the largest step) is not a multiple "
-                            f"of h = {h:g}; use steps that divide the largest, e.g. 2e-3,1e-3,5e-4")
+    check_steps([h], interval)
     plant = reference.loop(s).plant_name
     trial = scenario_mod.with_values(s, {"master.step": h, "output.interval": interval,
                                          "output.variables": [f"{plant}.y"]})
@@ -48,8 +57,7 @@ def convergence(s, steps, *, interval=None, png=None, fmu_dir=None, **reference_
     interval: the common output grid (default the largest step; every step must divide it).
     png: where to draw the log-log figure (nothing drawn when None).
     """
-    steps = tuple(sorted(float(h) for h in steps))
-    interval = interval or steps[-1]
+    steps, interval = check_steps(steps, interval)
     errors = []
     for h in steps:
         t, y = cosim_y(s, h, interval, fmu_dir)

@@ -30,6 +30,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..errors import ScenarioError, SimulationError
+from ..files import atomic_write
 from ..fmu_src import cylinder, smc
 from .loop import Loop, breakpoints, loop
 
@@ -128,10 +129,9 @@ def _result(t, states, ctrl, r) -> ReferenceResult:
 def write_trace(path, result: ReferenceResult, plant="plant", controller="controller") -> Path:
     """Write the reference like the co-simulation's trace.csv (time, y, v, ym, e, u, S columns)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     columns = [("y", result.y, plant), ("v", result.v, plant), ("ym", result.ym, controller),
                ("e", result.e, controller), ("u", result.u, controller), ("S", result.S, controller)]
-    with open(path, "w", newline="") as fh:
+    with atomic_write(path, newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(["time"] + [f"{inst}.{name}" for name, _, inst in columns])
         for i, t in enumerate(result.t):

@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cosim.metrics import CHATTERING_RULE
+from ..files import write_text
 from .numerics import fit_order as slope  # least-squares log-log slope
 
 
@@ -52,5 +53,5 @@ def write(rows, path: Path, scenario_name: str, wall_time_s: float) -> Path:
                      f"{slope(h, [r['best_max_abs_error'] for r in mine]):.3f} |")
     worst = max((abs(r["ratio_model"] - 1) for r in rows), default=np.nan)
     lines += ["", f"Largest |observed/model − 1|: {worst:.3f}. Study wall time {wall_time_s:.0f} s.", ""]
-    Path(path).write_text("\n".join(lines))
+    write_text(path, "\n".join(lines))
     return Path(path)

@@ -22,8 +22,8 @@ import numpy as np
 
 from ..config import scenario
 from ..errors import ScenarioError
-from ..fmi import build as fmus
-from ..fmi import system
+from ..files import atomic_write
+from ..fmi import build as fmus, system
 from ..sweeps.executors import LocalPool
 from . import boundary, theory
 
@@ -85,7 +85,7 @@ def run_study(s, steps, algorithms, *, workers=None, fmu_dir=None, quiet=True) -
 
 
 def write_csv(rows, path: Path) -> Path:
-    with open(path, "w", newline="") as fh:
+    with atomic_write(path, newline="") as fh:
         writer = csv.DictWriter(fh, COLUMNS)
         writer.writeheader()
         writer.writerows(rows)

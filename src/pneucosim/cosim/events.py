@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+from ..files import atomic_write
 from ..fmi.system import _value
 from .observer import Observer
 
@@ -54,7 +55,7 @@ class EventApplier(Observer):
         self.pending = {}
 
     def write(self, path: Path):
-        with open(path, "w", newline="") as fh:
+        with atomic_write(path, newline="") as fh:
             writer = csv.DictWriter(fh, ["requested_time", "applied_time", "step", "target", "value"])
             writer.writeheader()
             writer.writerows(self.log)

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from ..config.scenario import to_dict
 from ..config.yamlio import dump
+from ..files import write_text
 from ..fmi.build import file_hash
 from .recorder import decimation
 
@@ -38,7 +39,7 @@ def git_commit() -> str | None:
 
 
 def write_json(path: Path, data) -> None:
-    Path(path).write_text(json.dumps(data, indent=2, default=str) + "\n")
+    write_text(path, json.dumps(data, indent=2, default=str) + "\n")
 
 
 def manifest(plan, started: datetime, execution, error: str | None) -> dict:
@@ -71,4 +72,4 @@ def write_resolved(path: Path, plan) -> None:
     data = to_dict(plan.scenario)
     data["master"]["order"] = list(plan.order)
     data["output"]["variables"] = [".".join(r) for r in plan.recorded]
-    Path(path).write_text(dump(data))
+    write_text(path, dump(data))

@@ -22,7 +22,7 @@ from .events import EventApplier, SignalDriver
 from .master import Execution
 from .metrics import MetricsObserver
 from .observer import Observer
-from .recorder import Recorder, decimation
+from .recorder import Recorder, decimation, read_trace, structured
 from .results import manifest, write_json, write_resolved
 
 
@@ -40,8 +40,13 @@ class RunResult:
 
     @cached_property
     def trace(self):
-        """Read on first access when it is in trace.csv (a long trace costs memory only when asked for)."""
-        return self.recorder.trace() if self.recorder is not None else None
+        """Read on first access when it is in out_dir/trace.csv (a long trace costs memory only when asked)."""
+        if self.recorder is None:
+            return None
+        if self.recorder.memory is not None or self.out_dir is None:
+            return self.recorder.trace()
+        path = self.out_dir / "trace.csv"
+        return structured(*read_trace(path)) if path.exists() else None
 
 
 class Progress(Observer):

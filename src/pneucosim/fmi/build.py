@@ -25,6 +25,7 @@ from pathlib import Path
 
 from .. import fmu_src
 from ..errors import BuildError, FMUNotFoundError
+from ..files import write_text
 from . import standalone as standalone_binary
 
 FMU_SRC = Path(fmu_src.__file__).resolve().parent
@@ -108,7 +109,7 @@ def build(name: str, out_dir: Path | None = None, standalone: bool = True) -> Pa
             os.replace(staged, out_dir / f"{name}.fmu")
         finally:
             staged.unlink(missing_ok=True)
-    (out_dir / f"{name}.fmu.json").write_text(json.dumps(_stamp(digest, python)) + "\n")
+    write_text(out_dir / f"{name}.fmu.json", json.dumps(_stamp(digest, python)) + "\n")
     return out_dir / f"{name}.fmu"
 
 

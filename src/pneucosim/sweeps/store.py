@@ -20,6 +20,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from ..errors import ScenarioError
+from ..files import atomic_write
 
 STATUSES = ("ok", "failed", "diverged")
 SCHEMA_VERSION = "1"
@@ -145,15 +146,13 @@ class Store:
         rows = self.rows()
         metric_names = list(dict.fromkeys(name for row in rows for name in row["metrics"]))
         header = ["idx", *self.grid_keys, "status", "error", "point_wall_time_s", *metric_names]
-        staged = Path(path).with_name(Path(path).name + ".tmp")
-        with open(staged, "w", newline="") as fh:
+        with atomic_write(path, newline="") as fh:
             writer = csv.writer(fh)
             writer.writerow(header)
             for row in rows:
                 writer.writerow([row["idx"], *(_cell(row["point"][k]) for k in self.grid_keys), row["status"],
                                  row["error"] or "", row["point_wall_time_s"],
                                  *(row["metrics"].get(name, "") for name in metric_names)])
-        staged.replace(path)
         return Path(path)
 
     def close(self) -> None:
