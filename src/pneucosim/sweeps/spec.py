@@ -1,6 +1,6 @@
 """Parameter sweeps: the sweep file, its grid and the validation of every point.
 
-A sweep file is YAML (README, "Sweeps"):
+A sweep file is YAML (docs/sweeps.md):
 
     base: quickstart.yaml                        # the base scenario, relative to this file (required)
     set: {master.stop_time: 3}                   # dotted overrides of the base, as with --set
