@@ -9,7 +9,6 @@ non-Python FMI hosts (see standalone.py and docs/interop.md).
 """
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import json
 import os
@@ -22,6 +21,8 @@ import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+
+from filelock import FileLock
 
 from . import fmu_src, standalone as standalone_binary
 from .errors import BuildError, FMUNotFoundError
@@ -149,12 +150,11 @@ def ensure_built(name: str, out_dir: Path | None = None, standalone: bool | None
     standalone None (on-demand builds, e.g. `pneucosim run`) accepts either kind of build and
     builds a standalone one when the machine can, else one for Python hosts with a warning;
     True or False requires that kind. Safe to call from several processes at once (a lock file
-    serialises the builds).
+    serialises the builds; filelock: the same on every platform).
     """
     out_dir = Path(out_dir or default_fmu_dir())
     out_dir.mkdir(parents=True, exist_ok=True)
-    with open(out_dir / ".lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
+    with FileLock(str(out_dir / ".lock")):
         fmu, stamp = out_dir / f"{name}.fmu", out_dir / f"{name}.fmu.json"
         try:
             current = _is_current(json.loads(stamp.read_text()), BUILTIN[name], standalone)
