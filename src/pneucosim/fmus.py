@@ -4,8 +4,9 @@ The built-in models live in fmu_src/ and are packed with pythonfmu. A built FMU 
 hash of its sources (and of the build recipe) is unchanged, so `pneucosim run` can build on demand and
 a new user never builds by hand. The post-processing step completes what pythonfmu 0.7.0 leaves out
 of modelDescription.xml: ModelStructure/InitialUnknowns, output dependencies, unit definitions and a
-GUID derived from the sources. A standalone build (the default) also makes the linux64 binary load in
-non-Python FMI hosts (see standalone.py and docs/interop.md).
+GUID derived from the sources. A standalone build (the default) also replaces the binaries by loaders
+that find a CPython on the target by themselves, so the FMU runs in non-Python FMI hosts (see
+standalone.py and docs/interop.md).
 """
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ from . import fmu_src, standalone as standalone_binary
 from .errors import BuildError, FMUNotFoundError
 
 FMU_SRC = Path(fmu_src.__file__).resolve().parent
-RECIPE_VERSION = "2"  # bump when the post-processing below changes
+RECIPE_VERSION = "3"  # bump when the post-processing below changes (3: the loader binaries)
 
 
 @dataclass(frozen=True)
@@ -83,18 +84,21 @@ def file_hash(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def build(name: str, out_dir: Path | None = None, standalone: bool = True) -> Path:
+def build(name: str, out_dir: Path | None = None, standalone: bool = True, warn_win64: bool = True) -> Path:
     """Build one built-in model into out_dir/<name>.fmu (atomically) and return its path.
 
-    standalone: also make the linux64 binary run in non-Python FMI hosts (needs a C compiler,
-    patchelf and a shared libpython; BuildError naming what is missing). It costs nothing in
-    Python hosts, where the added shim does nothing.
+    standalone: replace the binaries by the loaders, so the FMU runs in non-Python FMI hosts with
+    any CPython >= 3.10 on the target (needs Linux x86-64, a C compiler and fmpy's FMI headers;
+    BuildError naming what is missing; the win64 loader also needs mingw-w64, else pythonfmu's
+    win64 binary is kept, with a warning unless warn_win64 is False). In Python hosts the loader
+    only passes the calls on.
     """
     model = BUILTIN[name]
     out_dir = Path(out_dir or default_fmu_dir())
     out_dir.mkdir(parents=True, exist_ok=True)
     digest = source_hash(model)
-    python = standalone_binary.check() if standalone else None
+    if standalone:
+        standalone_binary.check()
     with tempfile.TemporaryDirectory(prefix="pneucosim-build-") as tmp:
         cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(FMU_SRC / model.script),
                "-d", tmp, *map(str, model.sources()[1:])]
@@ -104,18 +108,31 @@ def build(name: str, out_dir: Path | None = None, standalone: bool = True) -> Pa
             raise BuildError(f"{name}: pythonfmu build failed: {proc.stderr.strip().splitlines()[-1:]}")
         staged = out_dir / f".{name}.fmu.tmp"
         try:
-            _rewrite(raw, staged, digest, name if standalone else None, Path(tmp))
+            _rewrite(raw, staged, digest, name if standalone else None, Path(tmp), warn_win64)
             os.replace(staged, out_dir / f"{name}.fmu")
         finally:
             staged.unlink(missing_ok=True)
-    (out_dir / f"{name}.fmu.json").write_text(json.dumps(_stamp(digest, python)) + "\n")
+    with zipfile.ZipFile(out_dir / f"{name}.fmu") as z:
+        stamp = _stamp(digest, standalone, z.namelist(), name)
+    (out_dir / f"{name}.fmu.json").write_text(json.dumps(stamp) + "\n")
     return out_dir / f"{name}.fmu"
 
 
-def _stamp(digest: str, python) -> dict:
-    """What a build depends on: sources, and for a standalone build the Python it is tied to."""
-    tied = None if python is None else {"home": python.home, "libpython": str(python.library)}
-    return {"source_hash": digest, "standalone": python is not None, "python": tied}
+def _stamp(digest: str, standalone: bool, names: list[str], model_identifier: str) -> dict:
+    """What a build depends on: the sources, and for a standalone build the loaders' sources.
+
+    The build interpreter is recorded for information (and inside the FMU, as the loader's third
+    choice), but the FMU is not tied to it: any CPython >= 3.10 runs it, so running pneucosim with
+    another Python does not make a cached build stale.
+    """
+    python = standalone_binary.build_python() if standalone else None
+    real_dll = f"{standalone_binary.WIN_DIR}/{model_identifier}{standalone_binary.REAL_SUFFIX}.dll"
+    return {"source_hash": digest, "standalone": standalone,
+            "loader_hash": standalone_binary.loader_hash() if standalone else None,
+            "win64": ("loader" if real_dll in names else "pythonfmu") if standalone else "pythonfmu",
+            "build_python": None if python is None else {"executable": python.executable,
+                                                         "home": python.home,
+                                                         "libpython": str(python.libpython)}}
 
 
 def _is_current(stamp: dict, model: Model, standalone: bool | None) -> bool:
@@ -123,17 +140,16 @@ def _is_current(stamp: dict, model: Model, standalone: bool | None) -> bool:
         return False
     if standalone is not None and stamp.get("standalone") != standalone:
         return False
-    if not stamp.get("standalone"):
-        return True
-    try:  # a standalone FMU is tied to the Python that built it: rebuild for another one
-        python = standalone_binary.build_python()
-    except BuildError:
-        return False
-    return stamp.get("python") == _stamp(stamp["source_hash"], python)["python"]
+    return not stamp.get("standalone") or stamp.get("loader_hash") == standalone_binary.loader_hash()
 
 
 def _build_on_demand(name: str, out_dir: Path, standalone: bool | None) -> Path:
-    """build(); with standalone None, standalone when possible, else Python-only with a warning."""
+    """build(); with standalone None, standalone when possible, else Python-only with a warning.
+
+    Only a build asked for explicitly (standalone True, e.g. `pneucosim build`) warns about a win64
+    binary left as pythonfmu's: pneucosim's own runs need no win64 binary.
+    """
+    explicit = standalone is not None
     if standalone is None:
         try:
             standalone_binary.check()
@@ -141,7 +157,7 @@ def _build_on_demand(name: str, out_dir: Path, standalone: bool | None) -> Path:
         except BuildError as exc:
             warnings.warn(f"{name}: building an FMU for Python hosts only: {exc}", stacklevel=3)
             standalone = False
-    return build(name, out_dir, standalone)
+    return build(name, out_dir, standalone, warn_win64=explicit)
 
 
 def ensure_built(name: str, out_dir: Path | None = None, standalone: bool | None = None) -> Path:
@@ -183,24 +199,24 @@ def resolve(ref: str, base_dir: Path | None = None, fmu_dir: Path | None = None)
 
 
 def _rewrite(src: Path, dst: Path, digest: str, standalone_id: str | None = None,
-             work: Path | None = None) -> None:
+             work: Path | None = None, warn_win64: bool = True) -> None:
     """Copy the FMU archive, replacing modelDescription.xml by its completed form.
 
-    With standalone_id (the model identifier) the linux64 binary is made standalone and the
-    pyhome shim is added next to it (work: a scratch folder).
+    With standalone_id (the model identifier) the binaries become the loaders and pythonfmu's
+    binaries, python.txt and the build record are added (work: a scratch folder).
     """
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
         files = {item.filename: zin.read(item.filename) for item in zin.infolist()}
         extra = {} if standalone_id is None else \
-            standalone_binary.standalone_binaries(files, standalone_id, work)
+            standalone_binary.standalone_binaries(files, standalone_id, work, warn_win64)
         for item in zin.infolist():
             data = extra.pop(item.filename, files[item.filename])
             if item.filename == "modelDescription.xml":
                 data = complete_model_description(data, digest)
             zout.writestr(item, data)
-        for arcname, data in extra.items():  # new files: the shim
+        for arcname, data in extra.items():  # new files: pythonfmu's binaries, python.txt, the record
             item = zipfile.ZipInfo(arcname, zin.getinfo("modelDescription.xml").date_time)
-            item.external_attr = 0o755 << 16
+            item.external_attr = (0o755 if arcname.startswith("binaries/") else 0o644) << 16
             zout.writestr(item, data, zipfile.ZIP_DEFLATED)
 
 

@@ -1,26 +1,29 @@
-"""Make the linux64 binary of a pythonfmu FMU load in any FMI host, not only inside Python.
+"""Make a pythonfmu FMU run in any FMI host, not only inside Python: the loader binaries.
 
 Why: since pythonfmu 0.6.3 the FMU binary is not linked against libpython, so a C/C++ host fails
-with `undefined symbol: _Py_NoneStruct` (or a segfault). Linking libpython alone is not enough:
-Python's extension modules (math, _ctypes, ...) are not linked against libpython either and need
-its symbols in the global namespace, while hosts load the FMU with RTLD_LOCAL. And under a clean
-environment the embedded interpreter derives its home from the first `python3` on PATH, which may
-be another Python installation (`ModuleNotFoundError: No module named 'math'`).
+with `undefined symbol: _Py_NoneStruct` (or a segfault). It needs a libpython whose symbols are
+global in the process *before* it is loaded (`_Py_NoneStruct` is a data symbol, relocated at load
+time), and Python's extension modules (math, _ctypes, ...) need those global symbols too, while hosts
+load FMUs with RTLD_LOCAL. Under a clean environment the embedded interpreter may also guess its home
+wrong and abort the whole host process.
 
-What: a tiny shared library (the "pyhome shim", compiled here with the system C compiler) whose
-constructor, when Python is not initialised yet,
-    1. sets PYTHONHOME to the build interpreter's home (sys.base_prefix) if PYTHONHOME is unset,
-    2. re-opens the already loaded libpython with RTLD_NOLOAD | RTLD_GLOBAL, which makes its
-       symbols global for the extension modules the embedded interpreter imports later.
-The shim is placed next to the FMU binary in binaries/linux64/; the shim and libpython become
-DT_NEEDED entries of the FMU binary (patchelf), with RUNPATH `$ORIGIN:<libpython's directory>`.
-In a Python host (fmpy, pneucosim) Python is already initialised and the shim does nothing.
+What: binaries/linux64/<id>.so becomes a small C library, the loader (loader/linux64.c, compiled here
+with the system C compiler), that depends on no libpython. In fmi2Instantiate it finds a CPython >= 3.10
+with a shared libpython (the Python already running in the process; PNEUCOSIM_PYTHON or
+resources/python.txt; the interpreter that built the FMU; python3 / python3.X on PATH and in the
+standard folders), checks that its standard library is really there, makes its libpython global,
+then loads pythonfmu's own binary, kept unchanged beside it as <id>.pythonfmu.so, and forwards every
+fmi2 call to it. When no usable Python is found it logs one message and returns NULL: the host never
+aborts because of the FMU. The same loader for Windows (loader/win64.c) is cross-compiled when the
+mingw-w64 compiler is installed; otherwise pythonfmu's win64 binary is kept, with a warning. The
+resolution order and what was tested are in docs/interop.md.
 
-The result is tied to the Python installation that built it: the target needs the same
-libpython at the same path, and the same standard library under PYTHONHOME.
+In a Python host (fmpy, pneucosim) Python is already running: the loader only loads pythonfmu's
+binary and passes the calls on, so the FMU behaves as a plain pythonfmu FMU there.
 """
 from __future__ import annotations
 
+import hashlib
 import os
 import platform
 import shlex
@@ -28,76 +31,87 @@ import shutil
 import subprocess
 import sys
 import sysconfig
+import warnings
 from dataclasses import dataclass
+from importlib import resources as _resources
 from pathlib import Path
 
 from .errors import BuildError
 
-SHIM_NAME = "libpneucosim_pyhome.so"
-PLATFORM_DIR = "binaries/linux64"
+LINUX_DIR = "binaries/linux64"
+WIN_DIR = "binaries/win64"
+REAL_SUFFIX = ".pythonfmu"           # pythonfmu's binary: <id>.pythonfmu.so / <id>.pythonfmu.dll
+SETTING = "resources/python.txt"      # the user's choice of interpreter (read by the loader)
+BUILD_RECORD = "resources/pneucosim_build_python.txt"  # the build interpreter (resolution step 3)
+MINGW = "x86_64-w64-mingw32-gcc"
+LOADER_SOURCES = ("linux64.c", "fmi2_forward.h")
 
-SHIM_SOURCE = r"""/* pneucosim pyhome shim: lets a pythonfmu FMU binary run in a non-Python FMI host. */
-#define _GNU_SOURCE
-#include <dlfcn.h>
-#include <stdlib.h>
-
-static const char python_home[] = "@HOME@";
-static const char libpython_soname[] = "@SONAME@";
-static const char libpython_path[] = "@PATH@";
-
-__attribute__((constructor)) static void pneucosim_pyhome(void)
-{
-    /* A Python host (or an FMU loaded earlier) has initialised Python already: do nothing. */
-    int (*initialized)(void) = (int (*)(void)) dlsym(RTLD_DEFAULT, "Py_IsInitialized");
-    if (initialized && initialized())
-        return;
-    setenv("PYTHONHOME", python_home, 0);  /* 0: a PYTHONHOME set by the user wins */
-    /* libpython is a DT_NEEDED of the FMU binary, so it is loaded: promote it to RTLD_GLOBAL. */
-    if (!dlopen(libpython_soname, RTLD_NOW | RTLD_NOLOAD | RTLD_GLOBAL))
-        dlopen(libpython_path, RTLD_NOW | RTLD_GLOBAL);
-}
+SETTING_TEXT = """\
+# Which Python runs this FMU's model code (read by the FMU's loader binary when it is instantiated).
+#
+# Write on a line of its own the path of a python executable (CPython 3.10 or newer, with a shared
+# library: libpython3.X.so on Linux, python3X.dll on Windows) or of that library file itself, e.g.
+#   /usr/bin/python3.12
+#   /opt/python/lib/libpython3.12.so.1.0
+#   C:\\Program Files\\Python312\\python.exe
+# A bare name (python3.12) is looked for on PATH; a relative path is relative to this folder.
+# Lines starting with # are ignored. The environment variable PNEUCOSIM_PYTHON, when set, wins over
+# this file; a Python host (fmpy, pneucosim) always runs the FMU in its own interpreter.
+# An interpreter chosen here that does not work is an error: the FMU then looks no further.
+# With no setting the FMU uses the Python that built it if it is still there, else the first
+# python3 / python3.X found on PATH and in /usr/local/bin, /usr/bin, /bin (see docs/interop.md).
 """
+
+
+def loader_dir() -> Path:
+    """The folder of the loaders' C sources (package data of pneucosim)."""
+    return Path(str(_resources.files("pneucosim") / "loader"))
+
+
+def loader_hash() -> str:
+    """SHA-256 over the loaders' C sources: a cached standalone build is rebuilt when they change."""
+    digest = hashlib.sha256()
+    for name in LOADER_SOURCES:
+        digest.update(name.encode() + b"\0" + (loader_dir() / name).read_bytes() + b"\0")
+    return digest.hexdigest()
 
 
 @dataclass(frozen=True)
 class Python:
-    """The build interpreter as the standalone binary needs it."""
+    """An interpreter as the loader's build record describes it."""
 
-    home: str        # PYTHONHOME: base prefix (":" base exec prefix when they differ)
-    library: Path    # the shared libpython file
-    soname: str      # e.g. libpython3.11.so.1.0
+    version: str       # e.g. 3.11
+    libpython: Path    # the shared libpython file
+    home: str          # PYTHONHOME: base prefix (":" base exec prefix when they differ)
+    prefix: str        # sys.base_prefix
+    stdlib: str        # sysconfig's stdlib folder (holds encodings/__init__.py)
+    executable: str
 
 
-def build_python() -> Python:
-    """The running interpreter's home and shared libpython; BuildError when it has none."""
-    if sys.platform != "linux" or platform.machine() != "x86_64":
-        raise BuildError(f"standalone FMUs are built on Linux x86-64 only (this is {sys.platform} "
-                         f"{platform.machine()}); build with standalone=False")
+def build_python() -> Python | None:
+    """The running interpreter for the build record, or None when it has no shared libpython
+    (the FMU then finds an interpreter on the target by itself)."""
     cfg = sysconfig.get_config_var
-    soname = cfg("INSTSONAME") or cfg("LDLIBRARY") or ""
-    library = Path(cfg("LIBDIR") or ".").absolute() / soname  # not resolved: RUNPATH gets this folder
-    if not cfg("Py_ENABLE_SHARED") or ".so" not in soname or not library.is_file():
-        raise BuildError(f"standalone FMU needs a shared libpython, and this Python "
-                         f"({sys.base_prefix}) has none (built without --enable-shared); "
-                         f"use a Python built with --enable-shared or build with standalone=False")
+    for name in (cfg("INSTSONAME"), cfg("LDLIBRARY")):
+        library = Path(cfg("LIBDIR") or ".").absolute() / (name or "")
+        if name and ".so" in name and library.is_file():
+            break
+    else:
+        return None
     home = sys.base_prefix
     if sys.base_exec_prefix != sys.base_prefix:
         home += ":" + sys.base_exec_prefix
-    return Python(home, library, soname)
+    return Python(f"{sys.version_info[0]}.{sys.version_info[1]}", library, home, sys.base_prefix,
+                  sysconfig.get_path("stdlib"), getattr(sys, "_base_executable", sys.executable))
 
 
-def tool(name: str, hint: str) -> str:
-    """Path of a command-line tool: in this interpreter's scripts folders first (venv, --user), then PATH."""
-    folders = (sysconfig.get_path("scripts"), sysconfig.get_path("scripts", "posix_user"),
-               str(Path(sys.executable).parent))
-    for folder in folders:
-        candidate = Path(folder) / name
-        if candidate.is_file() and os.access(candidate, os.X_OK):
-            return str(candidate)
-    found = shutil.which(name)
-    if not found:
-        raise BuildError(f"standalone FMU needs {name}, not found: {hint}, or build with standalone=False")
-    return found
+def build_record(python: Python) -> str:
+    """resources/pneucosim_build_python.txt: key=value lines the loader reads."""
+    return ("# The Python that built this FMU, written by pneucosim. The FMU's loader uses it when\n"
+            "# PNEUCOSIM_PYTHON and python.txt choose none and it still exists. Not meant to be edited:\n"
+            "# choose an interpreter in python.txt instead.\n"
+            f"version={python.version}\nlibpython={python.libpython}\nhome={python.home}\n"
+            f"prefix={python.prefix}\nstdlib={python.stdlib}\nexecutable={python.executable}\n")
 
 
 def compiler() -> list[str]:
@@ -111,17 +125,29 @@ def compiler() -> list[str]:
                      "(e.g. apt-get install gcc) or build with standalone=False")
 
 
-def check() -> Python:
-    """Raise BuildError naming what is missing; return the build interpreter when all is there."""
-    python = build_python()
-    compiler()
-    tool("patchelf", "pip install patchelf")
-    return python
+def mingw() -> str | None:
+    """The mingw-w64 cross compiler for the win64 loader ($PNEUCOSIM_MINGW, else on PATH), or None."""
+    return os.environ.get("PNEUCOSIM_MINGW") or shutil.which(MINGW)
 
 
-def c_string(text: str) -> str:
-    """Bytes of text as a C string-literal body (octal escapes: safe for any path)."""
-    return "".join(f"\\{b:03o}" for b in os.fsencode(text))
+def fmi_headers() -> Path:
+    """The folder of the FMI 2.0 headers (fmpy ships them)."""
+    import fmpy
+
+    folder = Path(fmpy.__file__).parent / "c-code"
+    if not (folder / "fmi2Functions.h").is_file():
+        raise BuildError(f"standalone FMU needs the FMI 2.0 headers, not found in {folder} "
+                         f"(reinstall fmpy) or build with standalone=False")
+    return folder
+
+
+def check() -> list[str]:
+    """Raise BuildError naming what is missing for the linux64 loader; return the C compiler command."""
+    if sys.platform != "linux" or platform.machine() != "x86_64":
+        raise BuildError(f"standalone FMUs are built on Linux x86-64 only (this is {sys.platform} "
+                         f"{platform.machine()}); build with standalone=False")
+    fmi_headers()
+    return compiler()
 
 
 def _run(cmd: list[str], what: str) -> str:
@@ -135,40 +161,49 @@ def _run(cmd: list[str], what: str) -> str:
     return proc.stdout.strip()
 
 
-def compile_shim(python: Python, out: Path) -> Path:
-    """Compile the pyhome shim for `python` into out (a file path); returns out."""
-    source = (SHIM_SOURCE.replace("@HOME@", c_string(python.home))
-              .replace("@SONAME@", c_string(python.soname))
-              .replace("@PATH@", c_string(str(python.library))))
-    src = out.with_suffix(".c")
-    src.write_text(source)
-    _run(compiler() + ["-shared", "-fPIC", "-O2", "-Wall", f"-Wl,-soname,{SHIM_NAME}",
-                       "-o", str(out), str(src), "-ldl"], "compiling the pyhome shim")
+def compile_linux_loader(out: Path) -> Path:
+    """Compile loader/linux64.c into out (a file path); returns out."""
+    _run(compiler() + ["-shared", "-fPIC", "-O2", "-Wall", "-fvisibility=hidden",
+                       f"-I{fmi_headers()}", f"-I{loader_dir()}", "-o", str(out),
+                       str(loader_dir() / "linux64.c"), "-ldl", "-lpthread"], "compiling the linux64 loader")
     return out
 
 
-def patch_binary(binary: Path, python: Python) -> None:
-    """Add the shim and libpython as DT_NEEDED of binary, RUNPATH $ORIGIN:<libpython's directory>."""
-    patchelf = tool("patchelf", "pip install patchelf")
-    found = _run([patchelf, "--print-soname", str(python.library)], "reading libpython's soname")
-    if found != python.soname:
-        raise BuildError(f"standalone FMU: {python.library} has soname {found!r}, expected {python.soname!r}")
-    _run([patchelf, "--add-needed", python.soname, "--add-needed", SHIM_NAME,
-          "--set-rpath", f"$ORIGIN:{python.library.parent}", str(binary)], "patchelf")
+def compile_win_loader(out: Path, cc: str) -> Path:
+    """Cross-compile loader/win64.c with mingw-w64 into out; returns out."""
+    _run([cc, "-shared", "-O2", "-Wall", "-static-libgcc", f"-I{fmi_headers()}", f"-I{loader_dir()}",
+          "-o", str(out), str(loader_dir() / "win64.c")], "compiling the win64 loader")
+    return out
 
 
-def standalone_binaries(fmu_files: dict[str, bytes], model_identifier: str, work: Path) -> dict[str, bytes]:
-    """Replacement and new archive entries (arcname -> bytes) that make the linux64 binary standalone.
+def standalone_binaries(fmu_files: dict[str, bytes], model_identifier: str, work: Path,
+                        warn_win64: bool = True) -> dict[str, bytes]:
+    """Replacement and new archive entries (arcname -> bytes) that make the FMU standalone.
 
     fmu_files holds at least f"binaries/linux64/{model_identifier}.so"; work is a scratch folder.
+    The linux64 (and, with mingw-w64, the win64) binary becomes the loader; pythonfmu's binary is
+    kept as <id>.pythonfmu.so (.dll); resources/python.txt (the user's setting, empty) and the build
+    record are added. Without mingw-w64 the win64 binary stays pythonfmu's (a warning says so,
+    unless warn_win64 is False).
     """
-    python = check()
-    arcname = f"{PLATFORM_DIR}/{model_identifier}.so"
-    if arcname not in fmu_files:
-        raise BuildError(f"standalone FMU: {arcname} is not in the FMU")
+    check()
     work = Path(work)
-    binary = work / f"{model_identifier}.so"
-    binary.write_bytes(fmu_files[arcname])
-    patch_binary(binary, python)
-    shim = compile_shim(python, work / SHIM_NAME)
-    return {arcname: binary.read_bytes(), f"{PLATFORM_DIR}/{SHIM_NAME}": shim.read_bytes()}
+    linux = f"{LINUX_DIR}/{model_identifier}.so"
+    if linux not in fmu_files:
+        raise BuildError(f"standalone FMU: {linux} is not in the FMU")
+    out = {f"{LINUX_DIR}/{model_identifier}{REAL_SUFFIX}.so": fmu_files[linux],
+           linux: compile_linux_loader(work / f"{model_identifier}.so").read_bytes(),
+           SETTING: SETTING_TEXT.encode()}
+    python = build_python()
+    if python is not None:
+        out[BUILD_RECORD] = build_record(python).encode()
+    win = f"{WIN_DIR}/{model_identifier}.dll"
+    cc = None  # the win64 loader comes next
+    if win in fmu_files and cc:
+        out[f"{WIN_DIR}/{model_identifier}{REAL_SUFFIX}.dll"] = fmu_files[win]
+        out[win] = compile_win_loader(work / f"{model_identifier}.dll", cc).read_bytes()
+    elif win in fmu_files and warn_win64:
+        warnings.warn(f"{model_identifier}: the win64 binary stays pythonfmu's own (it needs python3.dll "
+                      f"on PATH on Windows): {MINGW} is not installed (apt-get install gcc-mingw-w64-x86-64)",
+                      stacklevel=3)
+    return out

@@ -13,8 +13,12 @@
  *       Loads each FMU once, then TIMES times: for each FMU instantiate, set up, initialise, take
  *       STEPS steps of 1 ms, terminate, free. Prints "cycled TIMES".
  *
- * stderr gets the FMUs' log messages and, per loaded FMU, where libpython and Py_IsInitialized
- * resolve from it and the PYTHONHOME the process sees.
+ * stderr gets the FMUs' log messages and, per FMU, before and after its first fmi2Instantiate, where
+ * Py_IsInitialized resolves from in the process's global symbols (absent before any FMU has loaded
+ * a libpython) and the PYTHONHOME the process sees.
+ *
+ * Exit status: 0 done; 3 an fmi2Instantiate returned NULL (the FMU's log message says why);
+ * 1 anything else (usage, dlopen, a failing status).
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -29,6 +33,7 @@
 typedef struct {
     const char *dir, *id, *guid;
     void *lib;
+    int reported;  /* report_python done (at the first fmi2Instantiate) */
     fmi2Component c;
     fmi2InstantiateTYPE *instantiate;
     fmi2FreeInstanceTYPE *free_instance;
@@ -77,15 +82,17 @@ static void *symbol(Fmu *f, const char *name)
     return p;
 }
 
-static void report_python(const Fmu *f)
+static void report_python(const Fmu *f, const char *when)
 {
     Dl_info info;
-    void *p = dlsym(f->lib, "Py_IsInitialized");
+    void *p = dlsym(RTLD_DEFAULT, "Py_IsInitialized");
     const char *home = getenv("PYTHONHOME");
     if (p && dladdr(p, &info))
-        fprintf(stderr, "python %s: Py_IsInitialized=%p in %s (base %p) initialized=%d\n", f->id, p,
-                info.dli_fname, info.dli_fbase, ((int (*)(void)) p)());
-    fprintf(stderr, "pythonhome %s: %s\n", f->id, home ? home : "(unset)");
+        fprintf(stderr, "python %s %s: Py_IsInitialized=%p in %s (base %p) initialized=%d\n", f->id, when,
+                p, info.dli_fname, info.dli_fbase, ((int (*)(void)) p)());
+    else
+        fprintf(stderr, "python %s %s: absent\n", f->id, when);
+    fprintf(stderr, "pythonhome %s %s: %s\n", f->id, when, home ? home : "(unset)");
 }
 
 static void load(Fmu *f, char **spec)
@@ -106,17 +113,23 @@ static void load(Fmu *f, char **spec)
     f->set_real = symbol(f, "fmi2SetReal");
     f->get_real = symbol(f, "fmi2GetReal");
     f->do_step = symbol(f, "fmi2DoStep");
-    report_python(f);
 }
 
 static void instantiate(Fmu *f)
 {
     char resources[4200];
     snprintf(resources, sizeof resources, "file://%s/resources", f->dir);
+    if (!f->reported)
+        report_python(f, "before");
     /* loggingOn: pythonfmu reports a failed instantiation (e.g. an ImportError) only with logging on */
     f->c = f->instantiate(f->id, fmi2CoSimulation, f->guid, resources, &callbacks, fmi2False, fmi2True);
-    if (!f->c)
-        die(f->id, "fmi2Instantiate returned NULL");
+    if (!f->c) {
+        fprintf(stderr, "host: %s: fmi2Instantiate returned NULL\n", f->id);
+        exit(3);
+    }
+    if (!f->reported)
+        report_python(f, "after");
+    f->reported = 1;
 }
 
 static void initialize(Fmu *f, double stop)
