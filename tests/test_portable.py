@@ -277,3 +277,93 @@ print("blocked loaded:", sorted(BLOCKED & set(sys.modules)))
     count, rest = proc.stdout.split(" modules;", 1)
     assert int(count) > 20 and "failed: []" in rest and "blocked loaded: []" in rest, proc.stdout
     assert int(rest.split("subpackage modules:")[1].split()[0]) > 0, proc.stdout  # subpackages walked too
+
+
+# ---------------------------------------------------------------- win64: the loader cross-compiled with
+# mingw-w64, checked statically and under wine (no Windows CPython can be installed here, so only the
+# failing path runs: see docs/interop.md)
+
+MINGW = standalone.mingw()
+OBJDUMP = shutil.which("x86_64-w64-mingw32-objdump")
+WINE = next((w for w in (shutil.which("wine64"), "/usr/lib/wine/wine64", shutil.which("wine"))
+             if w and os.access(w, os.X_OK)), None)
+needs_mingw = pytest.mark.skipif(not (MINGW and OBJDUMP), reason="the mingw-w64 cross compiler is not installed "
+                                                                 "(apt-get install gcc-mingw-w64-x86-64)")
+needs_wine = pytest.mark.skipif(WINE is None, reason="wine is not installed (apt-get install --no-install-recommends wine64)")
+
+
+def pe_exports(path):
+    out = subprocess.run([OBJDUMP, "-p", str(path)], capture_output=True, text=True).stdout
+    table = out.split("[Ordinal/Name Pointer] Table", 1)[1].split("\n\n", 1)[0]
+    return sorted(line.split()[-1] for line in table.splitlines() if line.split() and line.split()[-1].startswith("fmi2"))
+
+
+def pe_imports(path):
+    out = subprocess.run([OBJDUMP, "-p", str(path)], capture_output=True, text=True).stdout
+    return sorted(line.split("DLL Name:")[1].strip() for line in out.splitlines() if "DLL Name:" in line)
+
+
+@needs_mingw
+def test_the_win64_loader_exports_what_pythonfmus_dll_exports_and_imports_no_python(unzipped):
+    folder, model_identifier, _ = unzipped["PneumaticCylinder"][0]
+    binaries = Path(folder) / "binaries" / "win64"
+    loader, real = binaries / f"{model_identifier}.dll", binaries / f"{model_identifier}.pythonfmu.dll"
+    assert real.is_file(), "the build kept no pythonfmu win64 binary: was mingw-w64 found at build time?"
+    assert pe_exports(loader) == pe_exports(real) and len(pe_exports(loader)) == 34
+    assert "python3.dll" in pe_imports(real)
+    assert not [name for name in pe_imports(loader) if name.lower().startswith("python")]
+
+
+@pytest.fixture(scope="module")
+def wine_host(tmp_path_factory):
+    """(run, dll, exports): the Windows test host compiled with mingw-w64, run under wine in a fresh prefix."""
+    folder = tmp_path_factory.mktemp("wine")
+    exe = folder / "win_host.exe"
+    headers = Path(__import__("fmpy").__file__).parent / "c-code"
+    proc = subprocess.run([MINGW, "-O2", "-Wall", f"-I{headers}", "-o", str(exe),
+                           str(Path(__file__).parent / "c_host" / "win_host.c")], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    base = {"WINEPREFIX": str(folder / "prefix"), "WINEDEBUG": "-all", "WINEDLLOVERRIDES": "mscoree,mshtml=",
+            "HOME": str(folder), "PATH": "/usr/bin:/bin"}
+
+    def run_wine(*args, env=None):
+        return subprocess.run([WINE, str(exe), *map(str, args)], env={**base, **(env or {})},
+                              capture_output=True, text=True, timeout=300)
+    return run_wine
+
+
+def windows_path(path):
+    return "Z:" + str(path).replace("/", "\\")
+
+
+@needs_mingw
+@needs_wine
+def test_the_win64_loader_under_wine_without_a_windows_python_fails_cleanly(wine_host, unzipped, tmp_path):
+    source, model_identifier, guid = unzipped["SlidingModeController"][0]
+    folder = tmp_path / "fmu"
+    shutil.copytree(source, folder)
+    dll = folder / "binaries" / "win64" / f"{model_identifier}.dll"
+    names = pe_exports(folder / "binaries" / "win64" / f"{model_identifier}.pythonfmu.dll")
+    uri = "file:///" + windows_path(folder / "resources").replace("\\", "/")
+
+    proc = wine_host(windows_path(dll), guid, uri, *names)  # a Windows without any Python
+    assert proc.stdout.splitlines()[:3] == [f"exports {len(names)}", "version 2.0", "platform default"]
+    assert proc.returncode == 3, proc.stderr[-3000:]
+    messages = [line for line in proc.stderr.splitlines() if "pneucosim: cannot start Python" in line]
+    assert len(messages) == 1 and messages[0].startswith("[instance] logStatusError (3): "), proc.stderr
+    assert "no usable Python found" in messages[0] and "PNEUCOSIM_PYTHON: not set" in messages[0]
+    assert "resources\\python.txt: no setting" in messages[0] and "python.txt." in messages[0]
+    assert "no CPython 3.10 or newer registered" in messages[0] and "Fatal Python error" not in proc.stderr
+
+    # an explicit choice that points at nothing is an error, named in the message
+    proc = wine_host(windows_path(dll), guid, uri, env={"PNEUCOSIM_PYTHON": "C:\\NoPython\\python.exe"})
+    assert proc.returncode == 3 and "PNEUCOSIM_PYTHON=C:\\NoPython\\python.exe: no such file" in proc.stderr
+
+    # a folder that looks like an installation but has no standard library: refused before CPython starts
+    fake = tmp_path / "Python312"
+    fake.mkdir()
+    for name in ("python312.dll", "python3.dll"):
+        (fake / name).write_bytes(b"")
+    (folder / "resources" / "python.txt").write_text(f"# chosen by hand\n{windows_path(fake / 'python312.dll')}\n")
+    proc = wine_host(windows_path(dll), guid, uri)
+    assert proc.returncode == 3 and "no standard library (no " in proc.stderr, proc.stderr

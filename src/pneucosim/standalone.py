@@ -44,7 +44,7 @@ REAL_SUFFIX = ".pythonfmu"           # pythonfmu's binary: <id>.pythonfmu.so / <
 SETTING = "resources/python.txt"      # the user's choice of interpreter (read by the loader)
 BUILD_RECORD = "resources/pneucosim_build_python.txt"  # the build interpreter (resolution step 3)
 MINGW = "x86_64-w64-mingw32-gcc"
-LOADER_SOURCES = ("linux64.c", "fmi2_forward.h")
+LOADER_SOURCES = ("linux64.c", "win64.c", "fmi2_forward.h")
 
 SETTING_TEXT = """\
 # Which Python runs this FMU's model code (read by the FMU's loader binary when it is instantiated).
@@ -163,7 +163,7 @@ def _run(cmd: list[str], what: str) -> str:
 
 def compile_linux_loader(out: Path) -> Path:
     """Compile loader/linux64.c into out (a file path); returns out."""
-    _run(compiler() + ["-shared", "-fPIC", "-O2", "-Wall", "-fvisibility=hidden",
+    _run(compiler() + ["-shared", "-fPIC", "-O2", "-Wall", "-s", "-fvisibility=hidden",
                        f"-I{fmi_headers()}", f"-I{loader_dir()}", "-o", str(out),
                        str(loader_dir() / "linux64.c"), "-ldl", "-lpthread"], "compiling the linux64 loader")
     return out
@@ -171,8 +171,8 @@ def compile_linux_loader(out: Path) -> Path:
 
 def compile_win_loader(out: Path, cc: str) -> Path:
     """Cross-compile loader/win64.c with mingw-w64 into out; returns out."""
-    _run([cc, "-shared", "-O2", "-Wall", "-static-libgcc", f"-I{fmi_headers()}", f"-I{loader_dir()}",
-          "-o", str(out), str(loader_dir() / "win64.c")], "compiling the win64 loader")
+    _run([cc, "-shared", "-O2", "-Wall", "-s", "-static-libgcc", f"-I{fmi_headers()}", f"-I{loader_dir()}",
+          "-o", str(out), str(loader_dir() / "win64.c"), "-ladvapi32"], "compiling the win64 loader")
     return out
 
 
@@ -198,7 +198,7 @@ def standalone_binaries(fmu_files: dict[str, bytes], model_identifier: str, work
     if python is not None:
         out[BUILD_RECORD] = build_record(python).encode()
     win = f"{WIN_DIR}/{model_identifier}.dll"
-    cc = None  # the win64 loader comes next
+    cc = mingw()
     if win in fmu_files and cc:
         out[f"{WIN_DIR}/{model_identifier}{REAL_SUFFIX}.dll"] = fmu_files[win]
         out[win] = compile_win_loader(work / f"{model_identifier}.dll", cc).read_bytes()

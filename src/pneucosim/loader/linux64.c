@@ -41,7 +41,7 @@
  * unchanged (fmi2_forward.h): the fmi2Component is pythonfmu's own.
  *
  * Compiled by pneucosim (standalone.py) with the system C compiler:
- *   cc -shared -fPIC -O2 -fvisibility=hidden -I<FMI 2.0 headers> linux64.c -o <id>.so -ldl
+ *   cc -shared -fPIC -O2 -s -fvisibility=hidden -I<FMI 2.0 headers> linux64.c -o <id>.so -ldl -lpthread
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
