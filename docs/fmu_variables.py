@@ -44,11 +44,11 @@ control law behind them: [model.md](model.md); when each output is valid: [timin
 ## Using the FMUs in other tools
 
 `build/fmus/*.fmu` are ordinary FMI 2.0 co-simulation FMUs. A pythonfmu FMU normally loads only in
-a Python host; the build makes the Linux binaries standalone (a small shim compiled at build time
-sets `PYTHONHOME` and makes libpython's symbols global, so a C/C++ host run with an empty
-environment loads them). They are tied to the Python installation that built them: the target
-machine needs that interpreter's shared libpython and standard library at the same path (the
-`.fmu.json` stamp next to each FMU names them), or you build the FMUs there with `pneucosim build`.
+a Python host; the build replaces each Linux (and, with mingw-w64, Windows) binary by a small C
+loader that finds a CPython >= 3.10 on the target by itself (the host's own, `PNEUCOSIM_PYTHON`,
+`resources/python.txt`, the build interpreter, then `python3`/`python3.X` on PATH), makes its symbols
+global and forwards every fmi2 call to pythonfmu's binary; without a usable Python,
+`fmi2Instantiate` returns NULL with one logged message instead of aborting the host.
 `pneucosim build --no-standalone` gives plain pythonfmu FMUs. A C FMI host in `tests/c_host/` runs
 the coupled loop under `env -i` in the tests. How to import them into OpenModelica, Simulink,
 Dymola and SSP tools, and what was and was not tested: [interop.md](interop.md).
