@@ -11,9 +11,15 @@ and an exactly balanced state stays at rest.
 
 Standard library only: this module runs inside the FMU, in whatever Python hosts it.
 Every function is pure; the FMU class, the reference solver, the theory and the tests all call these.
+
+Dead time τ: the plant applies u(t − τ), the input as the master delivered it τ seconds earlier, held
+over each of its steps (and 0 before the first one). advance_pieces integrates one step across the
+switching instants t_j + τ that fall inside it: the RK4 substep holding a switch is split there.
 """
 from collections import namedtuple
 from math import ceil, exp, sin
+
+SWITCH_TOL = 1e-9  # a switch within SWITCH_TOL·h of a substep boundary is at that boundary
 
 CylinderParams = namedtuple(
     "CylinderParams",
@@ -86,3 +92,44 @@ def advance(t, y, v, u, h, max_step, p):
     for i in range(n):
         y, v = rk4_step(t + i * dt, y, v, u, dt, p)
     return y, v
+
+
+def applied_input(history, s):
+    """u applied at time s from history ((t_j, u_j), ...) ascending: the last u_j with t_j <= s, else 0."""
+    value = 0.0
+    for t_j, u_j in history:
+        if t_j > s:
+            break
+        value = u_j
+    return value
+
+
+def advance_delayed(t, y, v, history, tau, h, max_step, p):
+    """Integrate over [t, t + h] applying u(s − τ) from history, the delivered inputs (t_j, u_j).
+
+    The substeps are those of advance (ceil(h/max_step) equal ones); a substep that holds a switching
+    instant t_j + τ is split into two RK4 steps there, so the held input is integrated exactly. A switch
+    within SWITCH_TOL·h of a substep boundary counts as on it (τ = h, 2h, ... then splits nothing).
+    Over each piece the input is the one applied at its midpoint.
+    """
+    n = substeps(h, max_step)
+    dt = h / n
+    eps = SWITCH_TOL * h
+    switches = sorted(t_j + tau for t_j, _ in history if t + eps < t_j + tau < t + h - eps)
+    for i in range(n):
+        a, b = t + i * dt, t + (i + 1) * dt
+        inside = [s for s in switches if a + eps < s < b - eps]
+        if not inside:
+            y, v = rk4_step(a, y, v, applied_input(history, a + 0.5 * dt - tau), dt, p)
+            continue
+        cuts = [a, *inside, b]
+        for lo, hi in zip(cuts, cuts[1:]):
+            y, v = rk4_step(lo, y, v, applied_input(history, 0.5 * (lo + hi) - tau), hi - lo, p)
+    return y, v
+
+
+def prune_history(history, t, tau):
+    """Drop the inputs that can no longer apply from time t on (keep the one in force at t − τ)."""
+    while len(history) > 1 and history[1][0] <= t - tau:
+        history.popleft()
+    return history

@@ -3,13 +3,17 @@
 Lifecycle (FMI 2.0): instantiate -> set parameters -> enter/exit initialization (the state becomes
 (y0, v0)) -> do_step(t_k, h) ... (integrates [t_k, t_k + h] with the input u held) -> terminate.
 Outputs after do_step(t_k, h) are the values at t_k + h; no output depends directly on u.
+With dead_time τ > 0 the plant applies u(t − τ): each do_step records (t_k, u) and integrates with the
+inputs delivered τ earlier (0 before the first), split exactly at the switching instants t_j + τ.
 The physics is in cylinder.py.
 """
+from collections import deque
 from math import isfinite
 
 from pythonfmu import Fmi2Slave
 
-from cylinder import PAPER_CYLINDER, CylinderParams, advance, disturbance, friction, mass
+from cylinder import (PAPER_CYLINDER, CylinderParams, advance, advance_delayed, disturbance, friction, mass,
+                      prune_history)
 from fmi_support import FastAccess, guarded, register_all
 
 VARIABLES = (
@@ -27,6 +31,7 @@ VARIABLES = (
     ("stribeck_velocity", "Real", "parameter", "tunable", "mm/s", "Stribeck decay velocity"),
     ("disturbance_amplitude", "Real", "parameter", "tunable", None, "amplitude of the disturbance d"),
     ("max_step", "Real", "parameter", "tunable", "s", "largest internal RK4 substep; a step h uses ceil(h/max_step) equal substeps"),
+    ("dead_time", "Real", "parameter", "fixed", "s", "actuator dead time tau >= 0: the plant applies u(t - tau), 0 before the first input"),
     ("y0", "Real", "parameter", "fixed", "mm", "initial position"),
     ("v0", "Real", "parameter", "fixed", "mm/s", "initial velocity"),
 )
@@ -43,6 +48,8 @@ class PneumaticCylinder(FastAccess, Fmi2Slave):
         for field, value in PAPER_CYLINDER._asdict().items():
             setattr(self, field, value)
         self.max_step = 1.0e-4
+        self.dead_time = 0.0
+        self._history = deque()  # (t_j, u_j) delivered inputs still needed with dead time
         self.y0 = self.v0 = 0.0
         self.u = self.y = self.v = 0.0
         self._time = 0.0  # time of the current state, for d(t, y)
@@ -71,14 +78,16 @@ class PneumaticCylinder(FastAccess, Fmi2Slave):
 
     def exit_initialization_mode(self):
         self.y, self.v = self.y0, self.v0
+        self._history.clear()
 
     @guarded
     def do_step(self, current_time, step_size):
         if not self.max_step > 0.0:
             raise ValueError(f"max_step must be > 0, got {self.max_step}")
+        if not 0.0 <= self.dead_time < float("inf"):
+            raise ValueError(f"dead_time must be >= 0 and finite, got {self.dead_time}")
         try:
-            self.y, self.v = advance(current_time, self.y, self.v, self.u, step_size,
-                                     self.max_step, self.params())
+            self.y, self.v = self._advance(current_time, step_size)
         except (ValueError, OverflowError):  # sin(inf), exp overflow: the state has left the reals
             self.y = self.v = float("nan")
         if not (isfinite(self.y) and isfinite(self.v)):
@@ -86,3 +95,11 @@ class PneumaticCylinder(FastAccess, Fmi2Slave):
                                   f"y={self.y}, v={self.v}")
         self._time = current_time + step_size
         return True
+
+    def _advance(self, t, h):
+        if self.dead_time == 0.0:
+            return advance(t, self.y, self.v, self.u, h, self.max_step, self.params())
+        self._history.append((t, self.u))
+        prune_history(self._history, t, self.dead_time)
+        return advance_delayed(t, self.y, self.v, self._history, self.dead_time, h, self.max_step,
+                               self.params())

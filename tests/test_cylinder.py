@@ -51,3 +51,37 @@ def test_rk4_is_fourth_order():
         return abs(y - ref[0]) + abs(v - ref[1])
     order = math.log2(err(0.02) / err(0.01))
     assert 3.7 < order < 4.3
+
+
+def _delayed(history, tau, t=0.3, y=0.4, v=5.0, h=2.5e-4, max_step=1e-4):
+    from collections import deque
+    return c.advance_delayed(t, y, v, deque(history), tau, h, max_step, P)
+
+
+def test_dead_time_zero_is_bit_identical_to_advance():
+    assert _delayed([(0.3, 3.0)], 0.0) == c.advance(0.3, 0.4, 5.0, 3.0, 2.5e-4, 1e-4, P)
+
+
+def test_dead_time_splits_the_substep_at_the_switch_by_hand():
+    """h = 2.5e-4 in 3 substeps; the input of step t = 0.3 - h switches to that of t = 0.3 at 0.3 + τ."""
+    h, tau = 2.5e-4, 0.1e-4  # switch 1e-5 into the first substep (dt = 8.33e-5)
+    y, v = _delayed([(0.3 - h, -2.0), (0.3, 3.0)], tau)
+    dt = h / 3
+    ref = c.rk4_step(0.3, 0.4, 5.0, -2.0, tau, P)
+    ref = c.rk4_step(0.3 + tau, *ref, 3.0, dt - tau, P)
+    for i in (1, 2):
+        ref = c.rk4_step(0.3 + i * dt, *ref, 3.0, dt, P)
+    assert (y, v) == pytest.approx(ref, rel=0, abs=1e-13)
+
+
+def test_dead_time_before_the_first_input_applies_zero():
+    y, v = _delayed([(0.3, 3.0)], 1.0)
+    assert (y, v) == c.advance(0.3, 0.4, 5.0, 0.0, 2.5e-4, 1e-4, P)
+
+
+def test_applied_input_and_pruning():
+    from collections import deque
+    history = deque([(0.0, 1.0), (0.1, 2.0), (0.2, 3.0), (0.3, 4.0)])
+    assert [c.applied_input(history, s) for s in (-0.05, 0.05, 0.15, 0.35)] == [0.0, 1.0, 2.0, 4.0]
+    c.prune_history(history, 0.3, 0.15)  # from t − τ = 0.15 on, the input of 0.1 is the oldest needed
+    assert list(history) == [(0.1, 2.0), (0.2, 3.0), (0.3, 4.0)]

@@ -1,6 +1,8 @@
 """The FMU classes instantiated directly, without building (as PythonFMU's own tests do)."""
 import math
 
+import pytest
+
 from pneucosim.fmu_src import cylinder, smc
 
 
@@ -54,3 +56,29 @@ def test_plant_reports_divergence(slave_classes):
     p.u = math.inf
     assert p.do_step(0.0, 1e-3) is False
     assert _last_log(p).msg.startswith("ArithmeticError: plant state diverged in the step from t=0")
+
+
+def test_plant_with_dead_time_applies_the_input_of_one_step_earlier(slave_classes):
+    Plant, _ = slave_classes
+    p = Plant(instance_name="p")
+    p.dead_time = 1e-3
+    p.y0, p.v0 = 0.5, 1.0
+    p.exit_initialization_mode()
+    p.u = 10.0
+    p.do_step(0.0, 1e-3)
+    y, v = cylinder.advance(0.0, 0.5, 1.0, 0.0, 1e-3, 1e-4, cylinder.PAPER_CYLINDER)  # nothing arrived yet
+    assert (p.y, p.v) == (y, v)
+    p.u = -4.0
+    p.do_step(1e-3, 1e-3)
+    y, v = cylinder.advance(1e-3, y, v, 10.0, 1e-3, 1e-4, cylinder.PAPER_CYLINDER)
+    assert (p.y, p.v) == pytest.approx((y, v), rel=0, abs=1e-12)
+    assert len(p._history) <= 2  # the buffer keeps only what can still apply
+
+
+def test_plant_rejects_a_negative_dead_time_as_a_failed_step(slave_classes):
+    Plant, _ = slave_classes
+    p = Plant(instance_name="p")
+    p.dead_time = -1e-3
+    p.exit_initialization_mode()
+    assert p.do_step(0.0, 1e-3) is False
+    assert _last_log(p).msg == "ValueError: dead_time must be >= 0 and finite, got -0.001"

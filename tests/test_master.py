@@ -1,4 +1,6 @@
 """The master against the plain in-process loop, the time grid and events, on the real FMUs."""
+import copy
+
 import numpy as np
 import pytest
 
@@ -7,6 +9,7 @@ from pneucosim.cosim import runner
 from pneucosim.cosim.recorder import read_trace
 from pneucosim.fmu_src import cylinder, smc
 
+from conftest import PAPER_RAW
 from loops import closed_loop
 
 pytestmark = pytest.mark.integration
@@ -88,3 +91,42 @@ def test_non_multiple_stop_time_ends_with_a_shorter_step(paper_raw, tmp_path):
     assert list(trace["time"]) == pytest.approx([0, 0.003, 0.006, 0.009, 0.01], abs=1e-15)
     assert trace["time"][-1] == 0.01
     assert result.manifest["last_step"] == pytest.approx(0.001, abs=1e-15)
+
+
+def _dead_time_run(paper_raw, tmp_path, algorithm, tau, h=2.5e-4, n=2000):
+    paper_raw["master"].update(algorithm=algorithm, step=h, stop_time=n * h)
+    paper_raw["metrics"]["transient"] = 0.1
+    paper_raw["output"]["interval"] = h
+    paper_raw["fmus"]["plant"]["parameters"] = {"dead_time": tau}
+    return _run(paper_raw, tmp_path)[1]
+
+
+@pytest.mark.parametrize("algorithm,coupling", [("gauss-seidel", "none"), ("jacobi", "delay")])
+@pytest.mark.parametrize("tau_over_h", [0.3, 1.0, 2.5])
+def test_dead_time_equals_the_in_process_loop(paper_raw, tmp_path, algorithm, coupling, tau_over_h):
+    """h = 2.5e-4 in 3 RK4 substeps: τ = 0.3·h and 2.5·h switch inside a substep, τ = h on the step."""
+    h = 2.5e-4
+    trace = _dead_time_run(paper_raw, tmp_path, algorithm, tau_over_h * h)
+    _compare(trace, closed_loop(h, 2000, coupling, ctl=CTL, dead_time=tau_over_h * h))
+
+
+def test_dead_time_zero_is_bit_identical_to_no_dead_time(paper_raw, tmp_path):
+    """dead_time = 0 takes today's path: the traces equal those of a plant without the parameter exactly."""
+    zero = _dead_time_run(paper_raw, tmp_path / "zero", "gauss-seidel", 0.0)
+    raw = copy.deepcopy(PAPER_RAW)
+    raw["master"].update(step=2.5e-4, stop_time=0.5)
+    raw["metrics"]["transient"] = 0.1
+    raw["output"]["interval"] = 2.5e-4
+    plain = _run(raw, tmp_path / "plain")[1]
+    for name in ("plant.y", "plant.v", "controller.u", "controller.S"):
+        assert np.array_equal(zero[name], plain[name])
+    _compare(zero, closed_loop(2.5e-4, 2000, "none", ctl=CTL))
+
+
+def test_gauss_seidel_with_one_step_dead_time_is_jacobi(paper_raw, tmp_path):
+    gs = _dead_time_run(paper_raw, tmp_path / "gs", "gauss-seidel", 2.5e-4)
+    jacobi = _dead_time_run(copy.deepcopy(PAPER_RAW), tmp_path / "jacobi", "jacobi", 0.0)
+    for name in ("plant.y", "controller.u"):
+        assert np.max(np.abs(gs[name] - jacobi[name])) <= 1e-9 * max(1.0, np.max(np.abs(jacobi[name])))
+    assert np.max(np.abs(gs["plant.y"] - _dead_time_run(copy.deepcopy(PAPER_RAW), tmp_path / "gs0", "gauss-seidel",
+                                                       0.0)["plant.y"])) > 1e-6  # the delay matters

@@ -2,7 +2,7 @@
 
 A scenario maps onto the loop as follows: the one PneumaticCylinder and the one SlidingModeController
 instance, their parameters overriding cylinder.PAPER_CYLINDER / smc.PAPER_CONTROLLER (plant y0, v0;
-controller ym0, vm0; max_step is ignored), the signal driving the controller's r, and the events, each
+controller ym0, vm0; max_step is ignored; the plant's dead_time is kept beside them), the signal driving the controller's r, and the events, each
 a new Piece of parameters from its exact time (the master applies it at the first communication point
 at or after it). breakpoints() gives the jumps of step/pulse/table signals, where an integration splits.
 No FMU, no fmpy, no scipy: the parameters are the fmu_src records the FMUs themselves use.
@@ -17,7 +17,7 @@ from ..errors import ScenarioError
 from ..fmu_src import cylinder, smc
 
 PLANT, CONTROLLER = "PneumaticCylinder", "SlidingModeController"
-INITIAL = {PLANT: ("y0", "v0"), CONTROLLER: ("ym0", "vm0")}
+INITIAL = {PLANT: ("y0", "v0", "dead_time"), CONTROLLER: ("ym0", "vm0")}
 IGNORED = {PLANT: ("max_step",), CONTROLLER: ()}
 
 
@@ -41,6 +41,7 @@ class Loop:
     pieces: tuple[Piece, ...]  # in time order, covering the run
     t0: float
     t1: float
+    dead_time: float = 0.0  # the plant's actuator dead time τ [s]
 
 
 def _instance(scenario, fmu):
@@ -77,7 +78,7 @@ def loop(scenario) -> Loop:
     plant_i, ctrl_i = _instance(scenario, PLANT), _instance(scenario, CONTROLLER)
     _check_connections(scenario, plant_i.name, ctrl_i.name)
     values = {plant_i.name: (PLANT, cylinder.PAPER_CYLINDER), ctrl_i.name: (CONTROLLER, smc.PAPER_CONTROLLER)}
-    initial = {"y0": 0.0, "v0": 0.0, "ym0": 0.0, "vm0": 0.0}
+    initial = {"y0": 0.0, "v0": 0.0, "ym0": 0.0, "vm0": 0.0, "dead_time": 0.0}
     params = {}
     for inst in (plant_i, ctrl_i):
         fmu, p = values[inst.name]
@@ -99,7 +100,8 @@ def loop(scenario) -> Loop:
             params[inst], _ = _apply(params[inst], initial, fmu, name, value, f"events[{k}].set.{inst}.{name}")
     pieces.append(Piece(start, m.stop_time, params[plant_i.name], params[ctrl_i.name]))
     x0 = (initial["y0"], initial["v0"], initial["ym0"], initial["vm0"])
-    return Loop(plant_i.name, ctrl_i.name, x0, r, tuple(pieces), m.start_time, m.stop_time)
+    return Loop(plant_i.name, ctrl_i.name, x0, r, tuple(pieces), m.start_time, m.stop_time,
+                initial["dead_time"])
 
 
 def breakpoints(scenario, loop_: Loop) -> list:
