@@ -51,3 +51,38 @@ def test_non_finite_values_are_divergence():
     m = OnlineMetrics(0.0)
     with pytest.raises(DivergenceError, match="diverged at t=0.5"):
         m.update(0.5, math.nan, 0.0, 0.0, 1.0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(S=arrays(float, 30, elements=finite), start=st.integers(0, 28), delta=st.floats(1e-3, 10))
+def test_max_abs_S_is_the_window_maximum_independent_of_delta(S, start, delta):
+    t = np.arange(30) * 0.01
+    m = OnlineMetrics(t[start])
+    for ti, si in zip(t, S):
+        m.update(ti, 0.0, 0.0, si, delta)
+    assert m.result()["max_abs_S"] == np.max(np.abs(S[start:]))
+
+
+def test_burst_window_follows_the_period_of_the_delayed_mode():
+    """The limit mode of a loop with D steps of delay has period 2(2D + 1): 14 steps at D = 3."""
+    from pneucosim.cosim.metrics import burst_steps
+    assert burst_steps(0.0) == burst_steps(1.0) == BURST_STEPS == 16
+    assert burst_steps(3.0) == 38 and burst_steps(2.0) == 27
+    S = np.cos(2 * np.pi * np.arange(400) / 14 + 0.1)  # one sign change every 7 steps
+    results = []
+    for window in (BURST_STEPS, burst_steps(3.0)):
+        m = OnlineMetrics(0.0, window)
+        for k, si in enumerate(S):
+            m.update(k * 1e-3, 0.0, 0.0, si, 1.0)
+        results.append(m.result()["chattering"])
+    assert results == [False, True]
+
+
+@settings(max_examples=60, deadline=None)
+@given(S=arrays(float, 60, elements=st.sampled_from([-1.0, -0.5, 0.0, 0.5, 1.0])), window=st.integers(2, 40))
+def test_batch_burst_count_equals_the_online_one(S, window):
+    from pneucosim.cosim.metrics import burst_sign_changes
+    m = OnlineMetrics(0.0, window)
+    for k, si in enumerate(S):
+        m.update(k * 1e-3, 0.0, 0.0, si, 1.0)
+    assert burst_sign_changes(S, window) == m.result()["s_burst_sign_changes"]

@@ -90,3 +90,30 @@ def test_convergence_steps_that_do_not_divide_exit_2(capsys):
 def test_reference_refuses_the_sign_law_with_one_line(tmp_path, capsys):
     assert main(["reference", str(SCENARIOS / "paper_fig3_sign.yaml"), "--out", str(tmp_path / "r")]) == 2
     assert "sign law (Theorem 3.1) has no classical continuous solution" in capsys.readouterr().err
+
+
+def test_parse_dead_times_in_seconds_and_multiples_of_h():
+    from pneucosim.analysis.deadtime_report import parse_dead_times
+    assert parse_dead_times("0,0.25h,1e-5,2h")(1e-4) == pytest.approx([0.0, 2.5e-5, 1e-5, 2e-4], rel=1e-12)
+    for bad in ("a", "0,-1", "inf", "1hh"):
+        with pytest.raises(ScenarioError, match="--dead-times"):
+            parse_dead_times(bad)
+
+
+def test_report_gives_the_dead_time_ratio(tmp_path):
+    rows = [{**_row(1e-3, "gauss-seidel", 6.0, 6.9), "dead_time": 0.0},
+            {**_row(1e-3, "gauss-seidel", 3.0, 3.45), "dead_time": 2.5e-4}]
+    text = report.write(rows, tmp_path / "report.md", "synthetic", 3.0).read_text()
+    assert "| 0.001 | gauss-seidel | 0.25 | 0.500 | 0.500 | 0.500 |" in text
+
+
+@pytest.mark.integration
+def test_boundary_with_dead_times_halves_delta_min_at_a_quarter_step(tmp_path):
+    """τ = h/4: the frozen theory's (g·h)_crit doubles to 4 (docs/theory.md §10); observed within 10 %."""
+    out = tmp_path / "b"
+    assert main(["boundary", str(SCENARIOS / "boundary_paper.yaml"), "--steps", "1e-3", "--algorithm",
+                 "gauss-seidel", "--dead-times", "0,0.25h", "--out", str(out), "--quiet", "--workers", "1"]) == 0
+    rows = list(csv.DictReader(open(out / "boundary.csv")))
+    assert [float(r["dead_time"]) for r in rows] == [0.0, 2.5e-4]
+    assert float(rows[1]["delta_min_observed"]) / float(rows[0]["delta_min_observed"]) == pytest.approx(0.5, rel=0.1)
+    assert (out / "deadtime.png").exists()

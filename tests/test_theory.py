@@ -147,3 +147,68 @@ def test_bisection_rejects_a_bad_bracket():
         bisect_boundary(lambda d: d < 10.0, 2.0, 4.0)
     with pytest.raises(ValueError, match="lo < hi"):
         bisect_boundary(lambda d: True, 4.0, 2.0)
+
+
+# Dead time: D = coupling delay + τ/h steps (analysis/deadtime.py, docs/theory.md §10)
+
+def _lagged_matrix(G, gamma, h, D):
+    """The one-step matrix written from scratch for a delay D = q + f: state (e, ė, S_k−1 ... S_k−q−1)."""
+    q = math.floor(D + 1e-9)
+    f = D - q if D - q > 1e-9 else 0.0
+    g, c1, alpha = G / h, gamma / h, 1.0 - f
+    n = 3 + q
+    A = np.zeros((n, n))
+    A[0, :2], A[1, :2] = [1.0, h], [0.0, 1.0]
+    for lag, weight_e, weight_v in ((q, h * h / 2 * alpha ** 2, h * alpha), (q + 1, h * h / 2 * (1 - alpha ** 2), h * f)):
+        row_S = np.zeros(n)
+        if lag == 0:
+            row_S[:2] = [c1, 1.0]
+        else:
+            row_S[1 + lag] = 1.0
+        A[0] -= g * weight_e * row_S
+        A[1] -= g * weight_v * row_S
+    A[2, :2] = [c1, 1.0]
+    for j in range(3, n):
+        A[j, j - 1] = 1.0
+    return A
+
+
+@pytest.mark.parametrize("D", [0.0, 0.125, 0.3, 1.0, 1.5, 2.25, 3.0])
+@pytest.mark.parametrize("G,h", [(0.3, 1e-3), (1.2, 1e-2), (0.9, 1e-4)])
+def test_dead_time_polynomial_is_the_recursion(D, G, h):
+    from pneucosim.analysis import deadtime
+    gamma = 2.0 * h
+    p = deadtime.characteristic(G, gamma, D)
+    for A in (_lagged_matrix(G, gamma, h, D), deadtime.step_matrix(G, gamma, h, D)):
+        eig = np.linalg.eigvals(A)
+        # the matrix may carry extra zero eigenvalues (an unused lag); P(z)·z^k has the same spectrum
+        padded = np.concatenate([p, np.zeros(len(eig) + 1 - len(p))])
+        assert np.allclose(np.sort_complex(np.roots(padded)), np.sort_complex(eig), atol=1e-6)
+
+
+@pytest.mark.parametrize("gamma", [1e-6, 2e-3, 0.02])
+def test_dead_time_critical_gain_is_the_jury_limit_and_extends_both_couplings(gamma):
+    from pneucosim.analysis import deadtime
+    assert deadtime.critical_gain(gamma, 0.0) == pytest.approx(theory.critical_gain(gamma, "none"), rel=1e-8)
+    assert deadtime.critical_gain(gamma, 1.0) == pytest.approx(theory.critical_gain(gamma, "delay"), rel=1e-8)
+    for D in (0.125, 0.25, 0.5, 0.75, 1.5, 2.0):
+        G = deadtime.critical_gain(gamma, D)
+        assert deadtime.spectral_radius(G * (1 - 1e-6), gamma, D) < 1.0 < deadtime.spectral_radius(G * (1 + 1e-6), gamma, D)
+        if D < 1:  # the closed form of the first-order approximation, hand-derived
+            hand = 2 / (1 - 2 * D) if D <= 0.25 else 1 / D
+            assert G == pytest.approx(hand, rel=5 * gamma + 1e-6)
+
+
+def test_a_quarter_step_of_dead_time_halves_the_frozen_limit():
+    s = theory.samples(((0.0, PLANT, CTRL),), SINE, 0.0, 3.0, 1e-4)
+    base, _ = theory.delta_min_from(s, 1e-4, "none", (1.0, 3.0))
+    quarter, _ = theory.delta_min_from(s, 1e-4, "none", (1.0, 3.0), dead_time=0.25e-4)
+    assert quarter / base == pytest.approx(0.5, rel=1e-3)
+
+
+def test_model_with_one_step_dead_time_is_the_jacobi_model():
+    s = theory.samples(((2.0, PLANT, CTRL),), SINE, 2.0, 2.6, 1e-4, 0.36408470731519615, -1.4001923912969187)
+    for delta in (1.0, 1.3):
+        gs = theory.surface_model(s, delta, 1e-4, "none", dead_time=1e-4)
+        jacobi = theory.surface_model(s, delta, 1e-4, "delay")
+        assert np.max(np.abs(gs - jacobi)) <= 1e-12 * max(1.0, np.max(np.abs(jacobi)))

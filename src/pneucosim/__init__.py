@@ -6,6 +6,7 @@ The public API (api.py), one function per job:
     validate(scenario, *, set=None)                    check against the FMUs -> Plan
     sweep(sweep_file, *, out=None, workers=None, ...)  a grid of runs -> SweepResult (rows)
     boundary(scenario, steps, *, algorithms=...)       the δ_min(h) study -> BoundaryResult (rows)
+    design(scenario, steps, *, dead_times=None, ...)   recommended δ and predicted error per (h, τ) -> rows
     reference(scenario), convergence(scenario, steps), export_ssp(scenario, out), build(out)
 
 The names are loaded on first use (PEP 562), so `import pneucosim.analysis.theory` or
@@ -13,7 +14,7 @@ The names are loaded on first use (PEP 562), so `import pneucosim.analysis.theor
 """
 __version__ = "0.1.0"
 
-API = ("run", "validate", "sweep", "boundary", "reference", "convergence", "export_ssp", "build", "load")
+API = ("run", "validate", "sweep", "boundary", "design", "reference", "convergence", "export_ssp", "build", "load")
 __all__ = [*API, "__version__"]
 
 

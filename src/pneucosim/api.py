@@ -113,26 +113,60 @@ class BoundaryResult:
 
 
 def boundary(scenario, steps, *, algorithms=ALGORITHMS, set=None, out=None, overwrite=False,  # noqa: A002
-             workers=None, progress=False, fmu_dir=None):
+             workers=None, progress=False, fmu_dir=None, dead_times=None):
     """Measure δ_min(h) by bisection beside the theory for every step in `steps` and algorithm; returns
-    BoundaryResult. out: writes boundary.csv, boundary.png and report.md there."""
-    from .analysis import report, study
+    BoundaryResult. out: writes boundary.csv, boundary.png and report.md there (and deadtime.png with
+    several dead times). dead_times: '0,0.5h,1e-5' (seconds or multiples of h) or a list of seconds;
+    None keeps the scenario's plant.dead_time."""
+    from .analysis import deadtime_report, report, study
     s = load(scenario, set)
     steps = study.parse_steps(steps) if isinstance(steps, str) else [float(h) for h in steps]
+    dead_times = _dead_times(dead_times)
     bad = [a for a in algorithms if a not in ALGORITHMS]
     if bad or not algorithms:
         raise ScenarioError(f"algorithms: expected some of {', '.join(ALGORITHMS)}, got {list(algorithms)}")
     if out is not None:
         check_target(out, overwrite)  # before the study runs, not after
     started = time.perf_counter()
-    rows = study.run_study(s, steps, tuple(algorithms), workers=workers, fmu_dir=fmu_dir, quiet=not progress)
+    rows = study.run_study(s, steps, tuple(algorithms), workers=workers, fmu_dir=fmu_dir, quiet=not progress,
+                           dead_times=dead_times)
     wall = time.perf_counter() - started
     if out is not None:
+        first = min(r.get("dead_time", 0.0) / r["h"] for r in rows)
         with staged_folder(out, overwrite=True) as folder:
             study.write_csv(rows, folder / "boundary.csv")
-            study.figure(rows, folder / "boundary.png", f"{s.name}: smallest chatter-free δ against h")
+            study.figure([r for r in rows if r.get("dead_time", 0.0) / r["h"] == first], folder / "boundary.png",
+                         f"{s.name}: smallest chatter-free δ against h")
+            if deadtime_report.has_dead_times(rows) and deadtime_report.ratio_rows(rows):
+                deadtime_report.figure(rows, folder / "deadtime.png", f"{s.name}: δ_min against the actuator dead time")
             report.write(rows, folder / "report.md", s.name, wall)
     return BoundaryResult(rows, wall, None if out is None else Path(out))
+
+
+def _dead_times(value):
+    """None, a '--dead-times' text or a list of seconds -> None or a function h -> [τ, ...]."""
+    from .analysis import deadtime_report
+    if value is None or callable(value):
+        return value
+    if isinstance(value, str):
+        return deadtime_report.parse_dead_times(value)
+    return deadtime_report.parse_dead_times(",".join(repr(float(x)) for x in value))
+
+
+def design(scenario, steps, *, algorithms=ALGORITHMS, dead_times=None, margin=1.2, verify=False,
+           set=None, fmu_dir=None) -> list[dict]:  # noqa: A002
+    """Recommend δ for every step, dead time and algorithm from the time-varying model (no
+    co-simulation; analysis/design.py): rows with h, algorithm, dead_time, delta_min, delta_recommended
+    = margin·delta_min, predicted_max_abs_error (and predicted_max_abs_S for a sign-law scenario).
+    verify co-simulates each recommendation and adds chattering and the measured error."""
+    from .analysis import design as design_mod
+    from .analysis import study
+    s = load(scenario, set)
+    steps = study.parse_steps(steps) if isinstance(steps, str) else [float(h) for h in steps]
+    bad = [a for a in algorithms if a not in ALGORITHMS]
+    if bad or not algorithms:
+        raise ScenarioError(f"algorithms: expected some of {', '.join(ALGORITHMS)}, got {list(algorithms)}")
+    return design_mod.design(s, steps, tuple(algorithms), _dead_times(dead_times), margin, verify, fmu_dir)
 
 
 def reference(scenario, *, set=None, out=None, overwrite=False, interval=None, plot=True, fmu_dir=None):  # noqa: A002

@@ -52,7 +52,18 @@ def _parser() -> argparse.ArgumentParser:
     bnd.add_argument("--out", type=Path, help="folder (default results/<name>-boundary/)")
     bnd.add_argument("--overwrite", action="store_true", help="replace an existing --out folder whole")
     bnd.add_argument("--workers", type=int, help="worker processes (default 2)")
+    bnd.add_argument("--dead-times", metavar="LIST",
+                     help="plant dead times to study, seconds or multiples of h: 0,0.25h,0.5h,1h,2h")
     _common(bnd)
+    des = sub.add_parser("design", help="recommend delta for each step and dead time from the theory (no co-simulation)")
+    des.add_argument("scenario", type=Path)
+    des.add_argument("--steps", required=True, help="LO:HI:N log-spaced steps, or a list like 1e-4,1e-3")
+    des.add_argument("--algorithm", choices=("gauss-seidel", "jacobi", "both"), default="both")
+    des.add_argument("--dead-times", metavar="LIST", help="plant dead times, seconds or multiples of h: 0,0.5h,1h")
+    des.add_argument("--margin", type=float, default=1.2, help="recommended delta = margin * delta_min (>= 1, default 1.2)")
+    des.add_argument("--verify", action="store_true", help="co-simulate each recommendation and report the measured error")
+    des.add_argument("--json", action="store_true", help="print a JSON array, one object per row")
+    _common(des)
     ref = sub.add_parser("reference", help="solve the loop in continuous time (no sampling) with scipy")
     ref.add_argument("scenario", type=Path)
     ref.add_argument("--out", type=Path, help="folder (default results/<name>-reference/)")
@@ -169,9 +180,24 @@ def cmd_boundary(args) -> int:
     algorithms = api.ALGORITHMS if args.algorithm == "both" else (args.algorithm,)
     out = args.out or Path("results") / f"{s.name}-boundary"
     api.boundary(s, steps, algorithms=algorithms, out=out, overwrite=args.overwrite, workers=args.workers, progress=not args.quiet,
-                 fmu_dir=args.fmu_dir)
+                 fmu_dir=args.fmu_dir, dead_times=args.dead_times)
     if not args.quiet:
         print((out / "report.md").read_text())
+    return 0
+
+
+def cmd_design(args) -> int:
+    import json
+
+    from .analysis import design
+    s = _scenario(args)
+    algorithms = api.ALGORITHMS if args.algorithm == "both" else (args.algorithm,)
+    rows = api.design(s, args.steps, algorithms=algorithms, dead_times=args.dead_times, margin=args.margin,
+                      verify=args.verify, fmu_dir=args.fmu_dir)
+    if args.json:
+        print(json.dumps(rows, indent=1))
+    elif not args.quiet:
+        print("\n".join(design.table(rows)))
     return 0
 
 
@@ -204,7 +230,7 @@ def cmd_export_ssp(args) -> int:
 
 
 COMMANDS = {"run": cmd_run, "validate": cmd_validate, "build": cmd_build, "sweep": cmd_sweep,
-            "export-ssp": cmd_export_ssp, "boundary": cmd_boundary, "reference": cmd_reference,
+            "export-ssp": cmd_export_ssp, "boundary": cmd_boundary, "design": cmd_design, "reference": cmd_reference,
             "convergence": cmd_convergence}
 
 

@@ -7,15 +7,18 @@ import numpy as np
 
 from ..cosim.metrics import CHATTERING_RULE
 from ..files import write_text
+from .deadtime_report import has_dead_times, table as dead_time_table
 from .numerics import fit_order as slope  # least-squares log-log slope
 
 
 def _table(rows) -> list[str]:
-    out = ["| h [s] | algorithm | δ_min observed [lo, hi] | theory (frozen) | obs/frozen | theory (model) "
-           "| obs/model | best max \\|e\\| | best rms e | runs |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+    tau = has_dead_times(rows)
+    out = ["| h [s] | algorithm | " + ("τ/h | " if tau else "") + "δ_min observed [lo, hi] | theory (frozen) "
+           "| obs/frozen | theory (model) | obs/model | best max \\|e\\| | best rms e | runs |",
+           "|---|---|---|---|---|---|---|---|---|---|" + ("---|" if tau else "")]
     for r in rows:
-        out.append(f"| {r['h']:.3g} | {r['algorithm']} | {r['delta_min_observed']:.5g} [{r['delta_lo']:.5g}, "
+        lead = f"| {r['h']:.3g} | {r['algorithm']} | " + (f"{r['dead_time'] / r['h']:.4g} | " if tau else "")
+        out.append(f"{lead}{r['delta_min_observed']:.5g} [{r['delta_lo']:.5g}, "
                    f"{r['delta_hi']:.5g}] | {r['delta_min_theory']:.5g} | {r['ratio']:.3f} | "
                    f"{r['delta_min_model']:.5g} | {r['ratio_model']:.3f} | {r['best_max_abs_error']:.3g} | "
                    f"{r['best_rms_error']:.3g} | {r['runs']} |")
@@ -23,7 +26,7 @@ def _table(rows) -> list[str]:
 
 
 def _ratios(rows) -> list[str]:
-    by = {(r["algorithm"], r["h"]): r for r in rows}
+    by = {(r["algorithm"], r["h"]): r for r in rows if not r.get("dead_time")}
     hs = sorted({h for a, h in by if (("gauss-seidel", h) in by and ("jacobi", h) in by)})
     if not hs:
         return []
@@ -42,11 +45,13 @@ def write(rows, path: Path, scenario_name: str, wall_time_s: float) -> Path:
              f"Chattering rule: {CHATTERING_RULE}. Bisection in log δ to 2 %; the observed value is the",
              "geometric mean of the bracket. 'frozen' is the instantaneous sampled stability limit along the",
              "reference trajectory (the design bound); 'model' is the time-varying recursion along it that a",
-             "finite run can observe (docs/theory.md).", ""] + _table(rows) + _ratios(rows) + [""]
+             "finite run can observe (docs/theory.md).", ""] + _table(rows) + _ratios(rows) + dead_time_table(rows) + [""]
     lines.append("| algorithm | slope of log δ_min vs log h (observed) | (frozen theory) | slope of best max \\|e\\| vs h |")
     lines.append("|---|---|---|---|")
     for algorithm in sorted({r["algorithm"] for r in rows}):
-        mine = [r for r in rows if r["algorithm"] == algorithm]
+        mine = [r for r in rows if r["algorithm"] == algorithm and not r.get("dead_time")]
+        if not mine:
+            continue
         h = [r["h"] for r in mine]
         lines.append(f"| {algorithm} | {slope(h, [r['delta_min_observed'] for r in mine]):.3f} | "
                      f"{slope(h, [r['delta_min_theory'] for r in mine]):.3f} | "

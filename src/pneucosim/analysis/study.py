@@ -26,8 +26,9 @@ from ..files import atomic_write
 from ..fmi import build as fmus, system
 from ..sweeps.executors import LocalPool
 from . import boundary, theory
+from .loop import loop
 
-COLUMNS = ("h", "algorithm", "delta_min_observed", "delta_lo", "delta_hi", "delta_min_theory",
+COLUMNS = ("h", "algorithm", "dead_time", "delta_min_observed", "delta_lo", "delta_hi", "delta_min_theory",
            "delta_min_model", "ratio", "ratio_model", "best_max_abs_error", "best_rms_error", "runs",
            "wall_time_s")
 
@@ -48,14 +49,19 @@ def parse_steps(text: str) -> list[float]:
     return [float(h) for h in steps]
 
 
-def boundary_point(raw: dict, base_dir: str, fmu_dir: str | None, h: float, algorithm: str) -> dict:
-    """One row of the study (module-level and plain data, so pool workers can run it)."""
+def boundary_point(raw: dict, base_dir: str, fmu_dir: str | None, h: float, algorithm: str,
+                   dead_time: float | None = None) -> dict:
+    """One row of the study (module-level and plain data, so pool workers can run it).
+
+    dead_time: the plant's dead time τ [s] for this row (None: the scenario's own)."""
     started = time.perf_counter()
     s = scenario.parse(raw, base_dir=Path(base_dir))
-    found = boundary.delta_min_observed(s, h, algorithm, fmu_dir=fmu_dir and Path(fmu_dir))
-    th = theory.theory_for(boundary.with_step(s, h, algorithm), model=True)
+    extra = () if dead_time is None else (f"{loop(s).plant_name}.dead_time={dead_time!r}",)
+    found = boundary.delta_min_observed(s, h, algorithm, overrides=extra, fmu_dir=fmu_dir and Path(fmu_dir))
+    trial = boundary.with_step(s, h, algorithm, extra)
+    th = theory.theory_for(trial, model=True)
     above = found.above or {}
-    return {"h": h, "algorithm": algorithm, "delta_min_observed": found.value, "delta_lo": found.lo,
+    return {"h": h, "algorithm": algorithm, "dead_time": th["dead_time"], "delta_min_observed": found.value, "delta_lo": found.lo,
             "delta_hi": found.hi, "delta_min_theory": th["delta_min"], "delta_min_model": th["delta_min_model"],
             "ratio": found.value / th["delta_min"], "ratio_model": found.value / th["delta_min_model"],
             "best_max_abs_error": above.get("max_abs_error_after_transient", math.nan),
@@ -63,25 +69,26 @@ def boundary_point(raw: dict, base_dir: str, fmu_dir: str | None, h: float, algo
             "wall_time_s": time.perf_counter() - started}
 
 
-def run_study(s, steps, algorithms, *, workers=None, fmu_dir=None, quiet=True) -> list[dict]:
-    """All rows, sorted by algorithm then h. The FMUs are built once here, before the workers start."""
+def run_study(s, steps, algorithms, *, workers=None, fmu_dir=None, quiet=True, dead_times=None) -> list[dict]:
+    """All rows, sorted by algorithm, dead time, then h. The FMUs are built once here, before the workers
+    start. dead_times: a function h -> list of τ [s] (deadtime_report.parse_dead_times), None: the scenario's."""
     from tqdm import tqdm
 
     system.plan(s, fmu_dir)
     fmu_dir = Path(fmu_dir or fmus.default_fmu_dir()).resolve()
     fmus.build_all(fmu_dir, standalone=None)
-    jobs = [(h, a) for a in algorithms for h in steps]
+    jobs = [(h, a, tau) for a in algorithms for h in steps for tau in (dead_times(h) if dead_times else [None])]
     pool = LocalPool(max(1, min(workers or 2, len(jobs))))
     rows = []
     try:
-        futures = [pool.submit(boundary_point, s.raw, str(s.base_dir), str(fmu_dir), h, a) for h, a in jobs]
+        futures = [pool.submit(boundary_point, s.raw, str(s.base_dir), str(fmu_dir), h, a, tau) for h, a, tau in jobs]
         for future in tqdm(pool.as_completed(futures), total=len(futures), disable=quiet, unit="h"):
             rows.append(future.result())
     except BaseException:
         pool.close(cancel=True)
         raise
     pool.close()
-    return sorted(rows, key=lambda r: (r["algorithm"], r["h"]))
+    return sorted(rows, key=lambda r: (r["algorithm"], r["dead_time"] / r["h"], r["h"]))
 
 
 def write_csv(rows, path: Path) -> Path:

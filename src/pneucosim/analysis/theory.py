@@ -28,8 +28,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..cosim.metrics import OnlineMetrics
+from ..cosim.metrics import burst_sign_changes, burst_steps, chattering
 from ..fmu_src import cylinder, smc
+from . import deadtime
+from .deadtime import jury_stable  # noqa: F401 - part of this module's interface
 from .loop import loop
 from .numerics import bisect_boundary
 
@@ -58,29 +60,6 @@ def characteristic(G: float, gamma: float, coupling: str) -> np.ndarray:
     if coupling_of(coupling) == "none":
         return np.array([1.0, -2.0 + loop[0], 1.0 + loop[1]])
     return np.array([1.0, -2.0, 1.0 + loop[0], loop[1]])
-
-
-def jury_stable(coeffs) -> bool:
-    """Jury's criterion: True iff every root of the real polynomial lies strictly inside |z| = 1.
-
-    coeffs are highest power first with a positive leading coefficient. Conditions: P(1) > 0,
-    (−1)ⁿ·P(−1) > 0, |a0| < an, then in every reduced row of the Jury table |first| > |last|.
-    """
-    a = np.asarray(coeffs, dtype=float)
-    if a[0] < 0:
-        a = -a
-    n = len(a) - 1
-    if n == 0:
-        return True
-    if not (np.polyval(a, 1.0) > 0 and (-1) ** n * np.polyval(a, -1.0) > 0 and abs(a[-1]) < a[0]):
-        return False
-    row = a[::-1]  # ascending: a0 ... an
-    while len(row) > 3:
-        m = len(row) - 1
-        row = np.array([row[0] * row[k] - row[m] * row[m - k] for k in range(m)])
-        if not abs(row[0]) > abs(row[-1]):
-            return False
-    return True
 
 
 def spectral_radius(G, gamma: float, coupling: str) -> np.ndarray:
@@ -119,6 +98,8 @@ class Samples:
     bK: np.ndarray       # b·K = gain/M(ym) · w(ym, vm, r, ė = 0)/q1
     c1: np.ndarray
     sigma: np.ndarray    # S/δ held by the equivalent control: −q1·u_eq/w (see equivalent_surface)
+    w: np.ndarray        # the bound w(ym, vm, r, ė = 0) of eq. 18
+    q2ff: np.ndarray     # q2·ff, the bound's weight on |ẏ|
 
 
 def samples(pieces, r, start: float, stop: float, h: float, ym0=0.0, vm0=0.0) -> Samples:
@@ -128,7 +109,7 @@ def samples(pieces, r, start: float, stop: float, h: float, ym0=0.0, vm0=0.0) ->
     communication point at or after t_from (as the master applies events).
     """
     n = max(1, int(np.ceil((stop - start) / h - 1e-6)))
-    out = np.empty((n + 1, 7))
+    out = np.empty((n + 1, 9))
     ym, vm, j, phi_key, phi = ym0, vm0, 0, None, None
     for k in range(n + 1):
         t = min(start + k * h, stop)
@@ -138,7 +119,7 @@ def samples(pieces, r, start: float, stop: float, h: float, ym0=0.0, vm0=0.0) ->
         rk = r(t)
         w = smc.bound(ym, vm, rk, ym, vm, 0.0, c)
         out[k] = (t, ym, vm, rk, p.gain / cylinder.mass(ym, p) * w / c.q1, c.c1,
-                  equivalent_surface(t, ym, vm, rk, w, p, c))
+                  equivalent_surface(t, ym, vm, rk, w, p, c), w, c.q2 * c.ff)
         if (c.am1, c.am2) != phi_key:
             phi_key, phi = (c.am1, c.am2), smc.transition_matrix(c.am1, c.am2, h)
         ym, vm = smc.reference_step(ym, vm, rk, phi, c.am1, c.bm)
@@ -161,16 +142,30 @@ def _window(s: Samples, window):
     return (s.t >= window[0] - 1e-12) & (s.t <= window[1] + 1e-12)
 
 
-def delta_min_from(s: Samples, h: float, coupling: str, window) -> tuple[float, int]:
+def gain_limit(gamma: float, coupling: str, h: float, dead_time: float = 0.0) -> float:
+    """(g·h)_crit for the coupling plus an actuator dead time τ (deadtime.py; closed forms for τ = 0)."""
+    if dead_time == 0.0:
+        return critical_gain(gamma, coupling)
+    return deadtime.critical_gain(gamma, delay_of(coupling, h, dead_time))
+
+
+def delay_of(coupling: str, h: float, dead_time: float = 0.0) -> float:
+    """D: the feedback delay in steps, the coupling's (0 or 1) plus τ/h."""
+    return deadtime.delay_steps(1 if coupling_of(coupling) == "delay" else 0, dead_time, h)
+
+
+def delta_min_from(s: Samples, h: float, coupling: str, window, dead_time=0.0) -> tuple[float, int]:
     """(δ_min, index of the worst sample) = max over the window of b·K·h/(g·h)_crit(c1·h)."""
     idx = np.nonzero(_window(s, window))[0]
-    crit = np.array([critical_gain(c * h, coupling) for c in s.c1[idx]])
+    limits = {c: gain_limit(c * h, coupling, h, dead_time) for c in set(s.c1[idx].tolist())}
+    crit = np.array([limits[c] for c in s.c1[idx].tolist()])
     values = s.bK[idx] * h / crit
     k = int(np.argmax(values))
     return float(values[k]), int(idx[k])
 
 
-def delta_min_theory(h, plant, controller, coupling, r, window, *, start=None, ym0=0.0, vm0=0.0) -> float:
+def delta_min_theory(h, plant, controller, coupling, r, window, *, start=None, ym0=0.0, vm0=0.0,
+                     dead_time=0.0) -> float:
     """Frozen-coefficient δ_min for step h: no simulation, only the reference-model trajectory.
 
     plant: cylinder.CylinderParams, controller: smc.ControllerParams, coupling: 'none', 'delay',
@@ -179,87 +174,102 @@ def delta_min_theory(h, plant, controller, coupling, r, window, *, start=None, y
     """
     start = window[0] if start is None else start
     s = samples(((start, plant, controller),), r, start, window[1], h, ym0, vm0)
-    return delta_min_from(s, h, coupling, window)[0]
+    return delta_min_from(s, h, coupling, window, dead_time)[0]
 
 
-def growth_exponent(s: Samples, delta: float, h: float, coupling: str, window) -> float:
+def growth_exponent(s: Samples, delta: float, h: float, coupling: str, window, dead_time=0.0) -> float:
     """Λ: Σ ln ρ_k of the frozen loop from the worst sample (M minimum) on, while ρ_k > 1.
 
     The e-folds the sampled mode gains after it is seeded at the M minimum, before the gain falls back
     below the limit; 0 when δ is above the frozen-coefficient limit.
     """
-    _, k0 = delta_min_from(s, h, coupling, window)
+    _, k0 = delta_min_from(s, h, coupling, window, dead_time)
     end = np.nonzero(_window(s, window))[0][-1]
     G = s.bK[k0:end + 1] * h / delta
-    rho = spectral_radius(G, float(s.c1[k0]) * h, coupling)
+    gamma = float(s.c1[k0]) * h
+    if dead_time == 0.0:
+        rho = spectral_radius(G, gamma, coupling)
+    else:
+        D = delay_of(coupling, h, dead_time)
+        rho = []
+        for value in G.tolist():
+            rho.append(deadtime.spectral_radius(value, gamma, D))
+            if rho[-1] <= 1.0:
+                break
+        rho = np.array(rho)
     stop = np.nonzero(rho <= 1.0)[0]
     return float(np.log(rho[:stop[0] if len(stop) else len(rho)]).sum())
 
 
-def surface_model(s: Samples, delta: float, h: float, coupling: str) -> np.ndarray:
+def surface_model(s: Samples, delta: float, h: float, coupling: str, dead_time=0.0, sign_law=False) -> np.ndarray:
     """S_k of the sampled layer loop linearised about perfect tracking, along the trajectory s.
 
     The error obeys the ZOH recursion of the module docstring with the held acceleration
     a_k = −b_k·K_k·(sat(S_j/δ) − σ̄_k), σ̄_k = (σ_k + σ_(k+1))/2 the equivalent surface value over
-    the step (j = k, or k − 1 with delay); e = ė = 0 at the first sample. No plant, no FMU: the
-    time-varying gain b·K, the drift of the equivalent control and the saturation are all it keeps.
+    the step (j = k, or k − 1 with delay; a dead time splits the step, deadtime.recursion); e = ė = 0
+    at the first sample. No plant, no FMU: the time-varying gain b·K, the drift of the equivalent
+    control and the saturation are all it keeps. sign_law: the discontinuous law of Theorem 3.1.
     """
-    delay = coupling_of(coupling) == "delay"
-    bK, sigma, c1 = s.bK.tolist(), s.sigma.tolist(), s.c1.tolist()
-    out = np.empty(len(bK))
-    e = de = S_old = 0.0
-    half = 0.5 * h * h
-    for k in range(len(bK) - 1):
-        S = c1[k] * e + de
-        out[k] = S
-        x = (S_old if delay else S) / delta
-        a = -bK[k] * ((1.0 if x > 1.0 else -1.0 if x < -1.0 else x) - 0.5 * (sigma[k] + sigma[k + 1]))
-        e, de, S_old = e + h * de + half * a, de + h * a, S
-    out[-1] = c1[-1] * e + de
-    return out
+    return model_run(s, delta, h, coupling, dead_time, sign_law)[0]
 
 
-def model_chatters(s: Samples, delta: float, h: float, coupling: str, window) -> bool:
+def model_run(s: Samples, delta, h, coupling, dead_time=0.0, sign_law=False):
+    """(S_k, e_k) of surface_model's recursion."""
+    return deadtime.recursion(s.bK, s.sigma, s.c1, delta, h, delay_of(coupling, h, dead_time), sign_law,
+                              *((s.w, s.vm, s.q2ff) if sign_law else ()))
+
+
+def model_chatters(s: Samples, delta: float, h: float, coupling: str, window, dead_time=0.0) -> bool:
     """The metrics' chattering rule applied to surface_model's S over the window."""
-    S = surface_model(s, delta, h, coupling)
-    online = OnlineMetrics(window[0])
-    for t, value in zip(s.t.tolist(), S.tolist()):
-        online.update(t, 0.0, 0.0, value, delta)
-    return online.result()["chattering"]
+    S = surface_model(s, delta, h, coupling, dead_time)
+    return chattering(burst_sign_changes(S[s.t >= window[0]], burst_steps(delay_of(coupling, h, dead_time))))
 
 
-def delta_min_model(s: Samples, h: float, coupling: str, window, rel_tol=0.005) -> float:
+def delta_min_model(s: Samples, h: float, coupling: str, window, rel_tol=0.005, dead_time=0.0) -> float:
     """δ_min of the linearised time-varying model: bisection of model_chatters below the frozen limit."""
-    frozen, _ = delta_min_from(s, h, coupling, window)
+    frozen, _ = delta_min_from(s, h, coupling, window, dead_time)
+    chatters = lambda d: model_chatters(s, d, h, coupling, window, dead_time)
     lo = frozen / 2
-    while not model_chatters(s, lo, h, coupling, window):
+    for _ in range(40):
+        if chatters(lo):
+            break
         lo /= 2
+    else:
+        raise ValueError(f"delta_min_model: no chattering even at delta={lo:g} (h={h:g}, {coupling}, dead time {dead_time:g})")
     hi = frozen * 1.05
-    return bisect_boundary(lambda d: model_chatters(s, d, h, coupling, window), lo, hi, rel_tol,
-                           check=False).value
+    while chatters(hi):
+        hi *= 1.5
+    return bisect_boundary(chatters, lo, hi, rel_tol, check=False).value
 
 
-def theory_for(scenario, h: float | None = None, coupling: str | None = None, model=False) -> dict:
-    """The frozen-coefficient δ_min for a validated Scenario (parameters, events, r, window from it).
-
-    h defaults to master.step, coupling to the master's algorithm and order. The window is
-    [start + metrics.transient, stop]; parameter events apply from the first sample at or after them.
-    With model, also the time-varying model's δ_min ("delta_min_model") and the e-folds the frozen
-    loop gains at it ("efolds"): slower, a Python loop over the samples per bisection step.
-    """
+def scenario_samples(scenario, h: float | None = None):
+    """(Samples, window, loop) of a validated scenario at step h (default master.step)."""
     lp = loop(scenario)
     m = scenario.master
     h = m.step if h is None else h
-    coupling = coupling_of(coupling or m.algorithm)
     transient = scenario.metrics.transient if scenario.metrics is not None else 0.0
     window = (m.start_time + transient, m.stop_time)
     pieces = tuple((piece.start, piece.plant, piece.controller) for piece in lp.pieces)
-    s = samples(pieces, lp.r, m.start_time, m.stop_time, h, lp.x0[2], lp.x0[3])
-    delta, k = delta_min_from(s, h, coupling, window)
+    return samples(pieces, lp.r, m.start_time, m.stop_time, h, lp.x0[2], lp.x0[3]), window, lp
+
+
+def theory_for(scenario, h: float | None = None, coupling: str | None = None, model=False, dead_time=None) -> dict:
+    """The frozen-coefficient δ_min for a validated Scenario (parameters, events, r, window from it).
+
+    h defaults to master.step, coupling to the master's algorithm and order, dead_time to the plant's.
+    The window is [start + metrics.transient, stop]; parameter events apply from the first sample at or
+    after them. With model, also the time-varying model's δ_min ("delta_min_model") and the e-folds the
+    frozen loop gains at it ("efolds"): slower, a Python loop over the samples per bisection step.
+    """
+    h = scenario.master.step if h is None else h
+    coupling = coupling_of(coupling or scenario.master.algorithm)
+    s, window, lp = scenario_samples(scenario, h)
+    tau = lp.dead_time if dead_time is None else dead_time
+    delta, k = delta_min_from(s, h, coupling, window, tau)
     extra = {}
     if model:
-        d_model = delta_min_model(s, h, coupling, window)
-        extra = {"delta_min_model": d_model, "efolds": growth_exponent(s, d_model, h, coupling, window)}
-    return {**extra, "delta_min": delta, "h": h, "coupling": coupling, "window": window,
+        d_model = delta_min_model(s, h, coupling, window, dead_time=tau)
+        extra = {"delta_min_model": d_model, "efolds": growth_exponent(s, d_model, h, coupling, window, tau)}
+    return {**extra, "delta_min": delta, "h": h, "coupling": coupling, "window": window, "dead_time": tau,
             "t_worst": float(s.t[k]), "ym_worst": float(s.ym[k]), "bK_worst": float(s.bK[k]),
-            "gh_crit": critical_gain(float(s.c1[k]) * h, coupling)}
+            "gh_crit": gain_limit(float(s.c1[k]) * h, coupling, h, tau)}

@@ -9,7 +9,8 @@ Samples with t >= start + transient form the window "after the transient".
     tv_u_per_s                     Σ|u_k − u_(k−1)| over the window, per second
     s_sign_change_rate             fraction of window steps where S changes sign (S_k·S_(k−1) < 0)
     max_abs_S_over_delta           max |S|/δ in the window
-    s_burst_sign_changes           most sign changes of S within any BURST_STEPS consecutive window steps
+    max_abs_S                      max |S| in the window (the sign law's quasi-sliding band, docs/theory.md §11)
+    s_burst_sign_changes           most sign changes of S within any burst_steps(D) consecutive window steps
     chattering                     see CHATTERING_RULE
 """
 from __future__ import annotations
@@ -17,13 +18,28 @@ from __future__ import annotations
 import math
 from collections import deque
 
+import numpy as np
+
 from ..errors import DivergenceError
 from .observer import Observer
 
 BURST_STEPS = 16
 BURST_CHANGES = 4
 CHATTERING_RULE = (f"chattering = s_burst_sign_changes >= {BURST_CHANGES}: after the transient, S changes "
-                   f"sign at least {BURST_CHANGES} times within some {BURST_STEPS} consecutive steps")
+                   f"sign at least {BURST_CHANGES} times within some {BURST_STEPS} consecutive steps "
+                   f"(ceil({BURST_STEPS}·(2D + 1)/3) steps with a feedback delay of D > 1 steps)")
+
+
+def burst_steps(delay_steps: float = 0.0) -> int:
+    """The burst window for a feedback delay of D steps (the coupling's 0 or 1 plus dead time / h).
+
+    The layer loop's unstable mode at its limit has a period of 2·(2D + 1) steps (2 without delay, 6
+    with one step, 14 with three; docs/theory.md §10). BURST_STEPS = 16 holds 4 sign changes of it up to
+    D = 1; beyond, the window grows with the period, so that it holds the same ~5 changes.
+    """
+    if delay_steps <= 1.0 + 1e-9:
+        return BURST_STEPS
+    return math.ceil(BURST_STEPS * (2.0 * delay_steps + 1.0) / 3.0 - 1e-9)
 
 
 def chattering(s_burst_sign_changes: int) -> bool:
@@ -39,11 +55,22 @@ def chattering(s_burst_sign_changes: int) -> bool:
     return bool(s_burst_sign_changes >= BURST_CHANGES)
 
 
+def burst_sign_changes(S, burst_window: int = BURST_STEPS) -> int:
+    """s_burst_sign_changes of a whole window of samples at once (numpy array), as OnlineMetrics counts it."""
+    S = np.asarray(S, dtype=float)
+    flips = np.nonzero(S[1:] * S[:-1] < 0.0)[0] + 1  # pair index of each sign change
+    if not len(flips):
+        return 0
+    counts = np.arange(1, len(flips) + 1) - np.searchsorted(flips, flips - burst_window, side="right")
+    return int(counts.max())
+
+
 class OnlineMetrics:
     """Accumulates the metrics one sample at a time; O(1) memory."""
 
-    def __init__(self, window_start: float):
+    def __init__(self, window_start: float, burst_window: int = BURST_STEPS):
         self.window_start = window_start
+        self.burst_window = burst_window
         self.max_abs_error = 0.0
         self.max_abs_error_after = 0.0
         self.sum_e2 = 0.0
@@ -52,6 +79,7 @@ class OnlineMetrics:
         self.sign_changes = 0
         self.tv_u = 0.0
         self.max_s_over_delta = 0.0
+        self.max_abs_S = 0.0
         self.t_first = self.t_last = None
         self.prev = None  # (u, S) of the previous window sample
         self.recent = deque()  # window-pair indices of the sign changes in the last BURST_STEPS pairs
@@ -70,6 +98,7 @@ class OnlineMetrics:
         self.sum_e2 += e * e
         self.max_abs_error_after = max(self.max_abs_error_after, abs(e))
         self.max_s_over_delta = max(self.max_s_over_delta, abs(S) / delta)
+        self.max_abs_S = max(self.max_abs_S, abs(S))
         if self.prev is not None:
             u0, S0 = self.prev
             self.pairs += 1
@@ -77,7 +106,7 @@ class OnlineMetrics:
             if S * S0 < 0.0:
                 self.sign_changes += 1
                 self.recent.append(self.pairs)
-                while self.recent[0] <= self.pairs - BURST_STEPS:
+                while self.recent[0] <= self.pairs - self.burst_window:
                     self.recent.popleft()
                 self.burst = max(self.burst, len(self.recent))
         self.prev = (u, S)
@@ -92,6 +121,7 @@ class OnlineMetrics:
             "tv_u_per_s": self.tv_u / duration if duration > 0 else 0.0,
             "s_sign_change_rate": rate,
             "max_abs_S_over_delta": self.max_s_over_delta,
+            "max_abs_S": self.max_abs_S,
             "s_burst_sign_changes": self.burst,
             "chattering": chattering(self.burst),
         }
@@ -106,7 +136,7 @@ class MetricsObserver(Observer):
 
     def post_init(self, ex, t):
         m = ex.plan.scenario.metrics
-        self.online = OnlineMetrics(ex.grid.start + m.transient)
+        self.online = OnlineMetrics(ex.grid.start + m.transient, burst_steps(feedback_delay(ex.plan)))
         self.slots = [ex.buffer(r) for r in (m.error, m.command, m.surface, m.boundary)]
 
     def post_step(self, ex, k, t):
@@ -115,3 +145,10 @@ class MetricsObserver(Observer):
 
     def result(self) -> dict:
         return self.online.result()
+
+
+def feedback_delay(plan) -> float:
+    """D in steps: 1 for Jacobi (0 Gauss-Seidel) plus every instance's `dead_time` parameter / h."""
+    s = plan.scenario
+    tau = sum(float(value) for values in plan.parameters.values() for name, value in values if name == "dead_time")
+    return (1.0 if s.master.algorithm == "jacobi" else 0.0) + tau / s.master.step

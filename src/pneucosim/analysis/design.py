@@ -1,0 +1,115 @@
+"""`pneucosim design`: which boundary layer δ to use for a step h and a dead time τ, and what error it gives.
+
+For every (h, τ, algorithm), without co-simulation (docs/theory.md §12):
+    delta_min                 the time-varying model's δ_min (theory.delta_min_model), the boundary a
+                              run of this scenario would observe (within 1.5 % in the studies)
+    delta_min_frozen          the frozen-coefficient limit (the bound for a run that holds the worst instant)
+    delta_recommended         margin·delta_min
+    predicted_max_abs_error   max |e| after the transient of the model at delta_recommended
+    predicted_max_abs_S       (law: sign) the sign law's quasi-sliding band, model (band.model_band)
+verify co-simulates each recommendation (law sat at delta_recommended; for a sign-law scenario also the
+scenario itself) and adds the measured values beside the predictions.
+"""
+from __future__ import annotations
+
+import time
+
+from ..config import scenario as scenario_mod
+from ..cosim import runner
+from ..errors import DivergenceError, ScenarioError
+from ..fmu_src import smc
+from . import band, theory
+from .loop import loop
+
+KEYS = ("h", "algorithm", "dead_time", "delta_min", "delta_recommended", "predicted_max_abs_error")
+
+
+def check_margin(margin: float) -> float:
+    if not (isinstance(margin, (int, float)) and margin >= 1.0 and margin < float("inf")):
+        raise ScenarioError(f"--margin {margin}: must be a number >= 1 (a margin below 1 recommends a "
+                            "chattering δ)")
+    return float(margin)
+
+
+def _variant(s, h, algorithm, values):
+    base = {"master.step": h, "master.algorithm": algorithm}
+    if s.output.interval is not None and s.output.interval < h:
+        base["output.interval"] = h
+    return scenario_mod.with_values(s, {**base, **values})
+
+
+def design_point(s, h: float, algorithm: str, dead_time: float | None, margin: float) -> dict:
+    """One row: the model's δ_min, the recommendation and the predicted error (no co-simulation)."""
+    lp = loop(s)
+    tau = lp.dead_time if dead_time is None else float(dead_time)
+    started = time.perf_counter()
+    samples, window, _ = theory.scenario_samples(s, h)
+    d_model = theory.delta_min_model(samples, h, algorithm, window, dead_time=tau)
+    frozen, _ = theory.delta_min_from(samples, h, algorithm, window, tau)
+    recommended = margin * d_model
+    row = {"h": h, "algorithm": algorithm, "dead_time": tau, "delta_min": d_model, "delta_min_frozen": frozen,
+           "delta_recommended": recommended,
+           "predicted_max_abs_error": band.model_error(samples, recommended, h, algorithm, window, tau)}
+    if any(p.controller.law == smc.LAW_SIGN for p in lp.pieces):
+        sign = band.model_band(samples, h, algorithm, window, tau)
+        row.update(predicted_max_abs_S=sign["max_abs_S"], predicted_max_abs_error_sign=sign["max_abs_error"],
+                   simple_band_S=band.simple_band(samples, h, algorithm, window, tau))
+    row["design_time_s"] = time.perf_counter() - started
+    return row
+
+
+def _measure(s, fmu_dir):
+    try:
+        return runner.run(s, None, trace=False, plot=False, fmu_dir=fmu_dir).metrics
+    except DivergenceError as exc:
+        return {"chattering": True, "diverged": str(exc), "max_abs_error_after_transient": float("nan"),
+                "max_abs_S": float("nan"), "wall_time_s": float("nan")}
+
+
+def verify_point(s, row: dict, fmu_dir=None) -> dict:
+    """Co-simulate the recommendation (law sat) and, for a sign-law scenario, the scenario as it is."""
+    lp = loop(s)
+    ctl, plant = lp.controller_name, lp.plant_name
+    values = {f"{plant}.dead_time": row["dead_time"]}
+    m = _measure(_variant(s, row["h"], row["algorithm"], {**values, f"{ctl}.law": "sat",
+                                                          f"{ctl}.delta": row["delta_recommended"]}), fmu_dir)
+    out = {"chattering": bool(m["chattering"]), "measured_max_abs_error": m["max_abs_error_after_transient"],
+           "run_time_s": m.get("wall_time_s", float("nan"))}
+    if "predicted_max_abs_S" in row:
+        sign = _measure(_variant(s, row["h"], row["algorithm"], values), fmu_dir)
+        out.update(measured_max_abs_S=sign["max_abs_S"], measured_max_abs_error_sign=sign["max_abs_error_after_transient"])
+    return {**row, **out}
+
+
+def design(s, steps, algorithms, dead_times=None, margin=1.2, verify=False, fmu_dir=None) -> list[dict]:
+    """All rows, by algorithm, dead time, then h. dead_times: a function h -> [τ] or None (the scenario's)."""
+    margin = check_margin(margin)
+    if s.metrics is None:
+        raise ScenarioError("design: the scenario needs a metrics section (its transient sets the window)")
+    rows = []
+    for algorithm in algorithms:
+        for h in steps:
+            for tau in (dead_times(h) if dead_times else [None]):
+                row = design_point(_variant(s, h, algorithm, {}), h, algorithm, tau, margin)
+                rows.append(verify_point(s, row, fmu_dir) if verify else row)
+    return sorted(rows, key=lambda r: (r["algorithm"], r["dead_time"] / r["h"], r["h"]))
+
+
+def table(rows) -> list[str]:
+    """A plain-text table of the rows (the CLI's output without --json)."""
+    sign = any("predicted_max_abs_S" in r for r in rows)
+    verified = any("chattering" in r for r in rows)
+    head = ["h", "algorithm", "tau/h", "delta_min", "delta_rec", "pred max|e|"]
+    head += ["pred max|S| (sign)", "simple band"] if sign else []
+    head += ["chatters", "meas max|e|"] + (["meas max|S| (sign)"] if sign else []) if verified else []
+    lines = ["  ".join(f"{x:>12s}" for x in head)]
+    for r in rows:
+        cells = [f"{r['h']:.3g}", r["algorithm"], f"{r['dead_time'] / r['h']:.4g}", f"{r['delta_min']:.5g}",
+                 f"{r['delta_recommended']:.5g}", f"{r['predicted_max_abs_error']:.4g}"]
+        if sign:
+            cells += [f"{r['predicted_max_abs_S']:.4g}", f"{r['simple_band_S']:.4g}"]
+        if verified:
+            cells += [str(r["chattering"]), f"{r['measured_max_abs_error']:.4g}"]
+            cells += [f"{r['measured_max_abs_S']:.4g}"] if sign else []
+        lines.append("  ".join(f"{x:>12s}" for x in cells))
+    return lines
