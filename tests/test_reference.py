@@ -12,6 +12,8 @@ from pneucosim.config import scenario
 from pneucosim.errors import ScenarioError
 from pneucosim.fmu_src import cylinder, smc
 
+from conftest import SCENARIOS
+
 
 def _scenario(raw, *overrides):
     for item in overrides:
@@ -98,3 +100,12 @@ def test_zoh_coupling_is_first_order(paper_raw, fmu_dir, tmp_path):
     assert all(b < a for a, b in zip(result.errors[::-1], result.errors[-2::-1]))
     assert (tmp_path / "order.png").stat().st_size > 1000
     assert math.isclose(convergence.fit_order([1e-3, 1e-2], [2e-4, 2e-3]), 1.0)
+
+
+@pytest.mark.integration
+def test_reference_refuses_a_dead_time_with_one_line(tmp_path, capsys):
+    from pneucosim.cli import main
+    code = main(["reference", str(SCENARIOS / "quickstart.yaml"), "--set", "plant.dead_time=1e-4", "--out", str(tmp_path / "r")])
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "plant.dead_time = 0.0001" in err[0] and "allowed is 0" in err[0]

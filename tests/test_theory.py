@@ -212,3 +212,13 @@ def test_model_with_one_step_dead_time_is_the_jacobi_model():
         gs = theory.surface_model(s, delta, 1e-4, "none", dead_time=1e-4)
         jacobi = theory.surface_model(s, delta, 1e-4, "delay")
         assert np.max(np.abs(gs - jacobi)) <= 1e-12 * max(1.0, np.max(np.abs(jacobi)))
+
+
+def test_theory_for_reads_the_plants_dead_time(paper_raw):
+    paper_raw["fmus"]["plant"]["parameters"] = {"dead_time": 2.5e-4}
+    s = scenario.parse(paper_raw)
+    result = theory.theory_for(s)
+    samples = theory.samples(((0.0, PLANT, CTRL._replace(delta=25.0)),), SINE, 0.0, 2.0, 1e-3)
+    assert result["dead_time"] == 2.5e-4
+    assert result["delta_min"] == theory.delta_min_from(samples, 1e-3, "none", (0.5, 2.0), dead_time=2.5e-4)[0]
+    assert result["gh_crit"] == pytest.approx(4.0, rel=2e-3)  # a quarter step: the flip limit doubles
