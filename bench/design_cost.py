@@ -26,7 +26,7 @@ def main():
     print(f"{'h':>8s} {'algorithm':>13s} {'design [s]':>11s} {'one run [s]':>12s} {'ratio':>6s}")
     for h in (float(x) for x in args.steps.split(",")):
         for algorithm in ("gauss-seidel", "jacobi"):
-            s = design._variant(s0, h, algorithm, {})
+            s = design.variant(s0, h, algorithm, {})
             runner.run(s, None, trace=False, plot=False)  # warm: FMUs built and loaded once
             started = time.perf_counter()
             design.design_point(s, h, algorithm, None, 1.2)

@@ -71,3 +71,9 @@ def test_design_bad_input_is_one_line_exit_2(args, message, capsys):
 def test_design_api_rejects_an_unknown_algorithm():
     with pytest.raises(ScenarioError, match="algorithms"):
         pneucosim.design(PAPER, [1e-3], algorithms=["euler"])
+
+
+def test_design_refuses_a_negative_dead_time_from_set_with_one_line(capsys):
+    assert main(["design", str(PAPER), "--steps", "1e-3", "--set", "plant.dead_time=-1e-4"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "dead_time must be a number of seconds >= 0, got -0.0001" in err[0]

@@ -31,7 +31,8 @@ def check_margin(margin: float) -> float:
     return float(margin)
 
 
-def _variant(s, h, algorithm, values):
+def variant(s, h, algorithm, values):
+    """A copy of scenario s at step h with the algorithm and further dotted values set."""
     base = {"master.step": h, "master.algorithm": algorithm}
     if s.output.interval is not None and s.output.interval < h:
         base["output.interval"] = h
@@ -71,12 +72,12 @@ def verify_point(s, row: dict, fmu_dir=None) -> dict:
     lp = loop(s)
     ctl, plant = lp.controller_name, lp.plant_name
     values = {f"{plant}.dead_time": row["dead_time"]}
-    m = _measure(_variant(s, row["h"], row["algorithm"], {**values, f"{ctl}.law": "sat",
+    m = _measure(variant(s, row["h"], row["algorithm"], {**values, f"{ctl}.law": "sat",
                                                           f"{ctl}.delta": row["delta_recommended"]}), fmu_dir)
     out = {"chattering": bool(m["chattering"]), "measured_max_abs_error": m["max_abs_error_after_transient"],
            "run_time_s": m.get("wall_time_s", float("nan"))}
     if "predicted_max_abs_S" in row:
-        sign = _measure(_variant(s, row["h"], row["algorithm"], values), fmu_dir)
+        sign = _measure(variant(s, row["h"], row["algorithm"], values), fmu_dir)
         out.update(measured_max_abs_S=sign["max_abs_S"], measured_max_abs_error_sign=sign["max_abs_error_after_transient"])
     return {**row, **out}
 
@@ -90,7 +91,7 @@ def design(s, steps, algorithms, dead_times=None, margin=1.2, verify=False, fmu_
     for algorithm in algorithms:
         for h in steps:
             for tau in (dead_times(h) if dead_times else [None]):
-                row = design_point(_variant(s, h, algorithm, {}), h, algorithm, tau, margin)
+                row = design_point(variant(s, h, algorithm, {}), h, algorithm, tau, margin)
                 rows.append(verify_point(s, row, fmu_dir) if verify else row)
     return sorted(rows, key=lambda r: (r["algorithm"], r["dead_time"] / r["h"], r["h"]))
 

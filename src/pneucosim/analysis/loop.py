@@ -56,6 +56,8 @@ def _apply(params, initial, fmu, name, value, where):
     if name in IGNORED[fmu]:
         return params, initial
     if name in INITIAL[fmu]:
+        if name == "dead_time" and not 0.0 <= float(value) < math.inf:
+            raise ScenarioError(f"{where}: dead_time must be a number of seconds >= 0, got {value}")
         return params, {**initial, name: float(value)}
     if name not in params._fields:
         raise ScenarioError(f"{where}: reference cannot map '{name}' of {fmu}")

@@ -237,8 +237,12 @@ def delta_min_model(s: Samples, h: float, coupling: str, window, rel_tol=0.005, 
     else:
         raise ValueError(f"delta_min_model: no chattering even at delta={lo:g} (h={h:g}, {coupling}, dead time {dead_time:g})")
     hi = frozen * 1.05
-    while chatters(hi):
+    for _ in range(40):
+        if not chatters(hi):
+            break
         hi *= 1.5
+    else:
+        raise ValueError(f"delta_min_model: still chattering at delta={hi:g} (h={h:g}, {coupling}, dead time {dead_time:g})")
     return bisect_boundary(chatters, lo, hi, rel_tol, check=False).value
 
 
