@@ -4,7 +4,10 @@
   unit, text). pythonfmu 0.7.0 has no unit attribute; UnitReal adds it to the <Real> element and the
   build step adds the matching <UnitDefinitions>.
 - FastAccess replaces pythonfmu's get_real/set_real, which test every variable with isinstance
-  against an ABC, by lookups in tables built once by register_all (3x less time per call).
+  against an ABC, by lookups in tables built once by register_all. Per call they only copy: get_real
+  keeps one operator.attrgetter per distinct list of value references (the host asks for the same
+  lists on every step) and returns the attributes as a list (pythonfmu's bridge accepts only a list;
+  it converts each item with PyFloat_AsDouble), set_real assigns by name.
 - guarded turns an exception in do_step into a logged error and an unsuccessful step. An exception
   escaping into pythonfmu 0.7.0 is reported as fmi2Fatal, but its handler releases the instance's
   Python objects without forgetting them, and fmi2FreeInstance then releases them a second time: the
@@ -14,6 +17,7 @@
 Standard library and pythonfmu only: this module ships in the FMU.
 """
 import functools
+import operator
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
@@ -51,23 +55,35 @@ def register_all(slave, table):
         else:
             slave.register_variable({"Integer": Integer, "Boolean": Boolean}[kind](name, **options))
     reals = [(vr, var) for vr, var in slave.vars.items() if isinstance(var, Real)]
-    slave._real_getters = {vr: var.getter for vr, var in reals}
-    slave._real_setters = {vr: var.setter for vr, var in reals if var.setter is not None}
+    slave._real_names = {vr: var.name for vr, var in reals}
+    slave._real_settable = {vr: var.name for vr, var in reals if var.setter is not None}
+    slave._real_readers = {}  # tuple of value references -> operator.attrgetter of their names
 
 
 class FastAccess:
     """Mixin for an Fmi2Slave whose variables were declared with register_all."""
 
     def get_real(self, vrs):
+        key = tuple(vrs)
+        if not key:
+            return []
+        read = self._real_readers.get(key) or self._reader(key)
+        return [float(read(self))] if len(key) == 1 else list(map(float, read(self)))
+
+    def _reader(self, key):
+        """The attrgetter of those Reals, built once per distinct tuple of value references."""
         try:
-            return [float(self._real_getters[vr]()) for vr in vrs]
+            names = [self._real_names[vr] for vr in key]
         except KeyError as exc:
             raise TypeError(f"Variable with valueReference={exc.args[0]} is not of type Real!") from None
+        read = self._real_readers[key] = operator.attrgetter(*names)
+        return read
 
     def set_real(self, vrs, values):
+        names = self._real_settable
         try:
             for vr, value in zip(vrs, values):
-                self._real_setters[vr](value)
+                setattr(self, names[vr], value)
         except KeyError as exc:
             raise TypeError(f"Variable with valueReference={exc.args[0]} is not a settable Real!") from None
 

@@ -13,6 +13,8 @@ the feedback path: the controller's step from t_(k-1) already sees the plant at 
 reference model are one step late.)
 The law and the reference model are in smc.py.
 """
+from operator import attrgetter
+
 from pythonfmu import Fmi2Slave
 
 from fmi_support import FastAccess, guarded, register_all
@@ -44,6 +46,8 @@ VARIABLES = (
     ("vm0", "Real", "parameter", "fixed", "mm/s", "initial reference velocity"),
 )
 
+_PARAMS = attrgetter(*ControllerParams._fields)  # one C-level call per step, not twelve getattr
+
 
 class SlidingModeController(FastAccess, Fmi2Slave):
     """Samples (y, v, r) at the start of each step and holds u = law(sample) over the step."""
@@ -64,8 +68,7 @@ class SlidingModeController(FastAccess, Fmi2Slave):
 
     def params(self):
         """The current (possibly retuned) controller parameters."""
-        return ControllerParams(self.q1, self.q2, self.ff, self.fp, self.fs, self.p, self.c1,
-                                self.delta, self.am1, self.am2, self.bm, self.law)
+        return ControllerParams._make(_PARAMS(self))
 
     def _null_sample(self):
         self.ym, self.vm = self._state
@@ -94,6 +97,8 @@ class SlidingModeController(FastAccess, Fmi2Slave):
 
 def check(c):
     """Reject parameter values for which the law or the reference model is undefined."""
+    if (c.law == 0 or c.law == 1) and c.q1 > 0.0 and c.delta > 0.0 and c.am1 > 0.0 and c.am2 > 0.0:
+        return  # the common case, tested without a loop (this runs on every step)
     if c.law not in (0, 1):
         raise ValueError(f"law must be 0 (sat) or 1 (sign), got {c.law}")
     for name in ("q1", "delta", "am1", "am2"):

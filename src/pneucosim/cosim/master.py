@@ -12,9 +12,15 @@ Algorithms (both fixed-step, zero-order hold on every connection):
                   set them, do_step, read its outputs. A later instance sees the new outputs of an
                   earlier one within the same step.
     jacobi        copy and set every instance's inputs from the outputs at t_k, then step all.
+
+The step functions are the hot loop: each instance's three FMI calls are prepared once
+(FMUInstance.prepared: fmi2 function pointers with fixed argument tuples) and called directly, with the
+status checked inline; only a failing call goes through the instance's error path (fail). An
+instance without prepared() (the test fakes) is driven through set_reals/do_step/get_reals instead.
 """
 from __future__ import annotations
 
+import ctypes
 import time as wallclock
 from typing import NamedTuple
 
@@ -33,12 +39,32 @@ class Link(NamedTuple):
 
 
 class Unit(NamedTuple):
-    """One instance in stepping order with its input and output ports and the links into it."""
+    """One instance in stepping order: the links into it and its prepared calls (fmi.instance.Calls)."""
 
     fmu: object
-    port_in: tuple
-    port_out: tuple
-    links: list
+    links: tuple
+    set_real: object
+    set_args: tuple
+    do_step: object
+    component: object
+    get_real: object
+    get_args: tuple
+
+
+def _method_calls(fmu, port_in, port_out):
+    """Calls-shaped adapters over set_reals/do_step/get_reals, for instances without prepared()."""
+    def set_real():
+        fmu.set_reals(port_in)
+        return 0
+
+    def do_step(component, t, h, flag):
+        fmu.do_step(t.value, h.value)
+        return 0
+
+    def get_real():
+        fmu.get_reals(port_out)
+        return 0
+    return set_real, (), do_step, None, get_real, ()
 
 
 class Execution:
@@ -92,19 +118,20 @@ class Execution:
                     inst[n].get_reals(self._out[n])
                 for o in self.observers:
                     o.post_init(self, self.grid.time(0))
-                pre = [o for o in self.observers if overrides(o, "pre_step")]
-                post = [o for o in self.observers if overrides(o, "post_step")]
+                pre = [o.pre_step for o in self.observers if overrides(o, "pre_step")]
+                post = [o.post_step for o in self.observers if overrides(o, "post_step")]
                 grid, n, h = self.grid, self.grid.n, self.grid.h
-                t0, last = grid.start, grid.step(n - 1)
-                for k in range(n):
+                t0 = grid.start
+                for k in range(n - 1):
                     self.k = k
                     t = t0 + k * h
-                    for o in pre:
-                        o.pre_step(self, k, t)
-                    step(t, h if k < n - 1 else last)
-                    for o in post:
-                        o.post_step(self, k + 1, grid.time(k + 1))
-                self.k = n
+                    for hook in pre:
+                        hook(self, k, t)
+                    step(t, h)
+                    t = t0 + (k + 1) * h  # grid.time(k + 1) for k + 1 < n
+                    for hook in post:
+                        hook(self, k + 1, t)
+                self._last_step(step, pre, post)
         except BaseException as exc:
             error = exc
             raise
@@ -114,30 +141,61 @@ class Execution:
                 o.post_terminate(self, error)
         return self
 
+    def _last_step(self, step, pre, post):
+        """Step n - 1: it may be shorter (grid.step) and ends exactly at stop_time."""
+        grid, k = self.grid, self.grid.n - 1
+        self.k = k
+        t = grid.time(k)
+        for hook in pre:
+            hook(self, k, t)
+        step(t, grid.step(k))
+        for hook in post:
+            hook(self, k + 1, grid.time(k + 1))
+        self.k = k + 1
+
     def _prepare(self, inst):
         """Build the step function of the chosen algorithm over preallocated buffers."""
         s = self.plan.scenario
         links = {n: [] for n in inst}  # target instance -> [Link]
         for src, dst in s.connections:
             links[dst[0]].append(Link(*self.buffer(dst), *self.buffer(src)))
-        units = [Unit(inst[n], self._in[n], self._out[n], links[n]) for n in self.plan.order]
+        units = []
+        for n in self.plan.order:
+            fmu, ports = inst[n], (self._in[n], self._out[n])
+            calls = fmu.prepared(*ports) if hasattr(fmu, "prepared") else _method_calls(fmu, *ports)
+            units.append(Unit(fmu, tuple(links[n]), *calls))
+        double = ctypes.c_double
 
         def gauss_seidel(t, h):
-            for fmu, port_in, port_out, links in units:
+            ct, ch = double(t), double(h)
+            for fmu, links, set_real, set_args, do_step, component, get_real, get_args in units:
                 for dst, i, src, j in links:
                     dst[i] = src[j]
-                fmu.set_reals(port_in)
-                fmu.do_step(t, h)
-                fmu.get_reals(port_out)
+                status = set_real(*set_args)
+                if status > 1:
+                    fmu.fail("fmi2SetReal", status, t)
+                status = do_step(component, ct, ch, 1)
+                if status > 1:
+                    fmu.fail("fmi2DoStep", status, t)
+                status = get_real(*get_args)
+                if status > 1:
+                    fmu.fail("fmi2GetReal", status, t)
 
         def jacobi(t, h):
-            for fmu, port_in, _, links in units:
+            ct, ch = double(t), double(h)
+            for fmu, links, set_real, set_args, _, _, _, _ in units:
                 for dst, i, src, j in links:
                     dst[i] = src[j]
-                fmu.set_reals(port_in)
-            for fmu, _, _, _ in units:
-                fmu.do_step(t, h)
-            for fmu, _, port_out, _ in units:
-                fmu.get_reals(port_out)
+                status = set_real(*set_args)
+                if status > 1:
+                    fmu.fail("fmi2SetReal", status, t)
+            for fmu, _, _, _, do_step, component, _, _ in units:
+                status = do_step(component, ct, ch, 1)
+                if status > 1:
+                    fmu.fail("fmi2DoStep", status, t)
+            for fmu, _, _, _, _, _, get_real, get_args in units:
+                status = get_real(*get_args)
+                if status > 1:
+                    fmu.fail("fmi2GetReal", status, t)
 
         return gauss_seidel if s.master.algorithm == "gauss-seidel" else jacobi

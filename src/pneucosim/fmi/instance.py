@@ -12,6 +12,13 @@ Lifecycle, in this order (FMI 2.0 co-simulation state machine):
 
 Every FMI call is checked in one place (_check): a status of error or fatal raises FMUError naming
 the instance, the function, the simulation time and the FMU's last log message.
+
+The master's loop does not go through set_reals/do_step/get_reals: prepared(port_in, port_out) gives it
+the three fmi2 function pointers with their argument tuples prepared once (fmi2SetReal and
+fmi2GetReal take only constant arguments: the component, the value-reference array, its length, the
+value buffer). These pointers are separate ctypes objects without argtypes, so ctypes converts
+nothing per call; measured on this machine 1.2-1.3 µs per call instead of 1.8 (fmpy's pointers with
+argtypes) and 2.0 (set_reals). The loop checks the returned status itself and calls fail() on error.
 """
 from __future__ import annotations
 
@@ -20,6 +27,7 @@ import ctypes
 import shutil
 import tempfile
 from collections import deque
+from typing import NamedTuple
 
 from fmpy import calloc, extract, free
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
@@ -47,6 +55,26 @@ def _unzipped(info: ModelInfo) -> str:
 def _cleanup():
     for folder in _EXTRACTED.values():
         shutil.rmtree(folder, ignore_errors=True)
+
+
+class Calls(NamedTuple):
+    """The prepared hot-loop calls of one instance; each returns the fmi2Status as an int.
+
+        set_real(*set_args)                       fmi2SetReal of the input port
+        do_step(component, c_double(t), c_double(h), 1)   fmi2DoStep
+        get_real(*get_args)                       fmi2GetReal of the output port
+    """
+
+    set_real: object
+    set_args: tuple
+    do_step: object
+    component: object
+    get_real: object
+    get_args: tuple
+
+
+def _no_call(*args):
+    return 0
 
 
 class FMUInstance:
@@ -116,6 +144,27 @@ class FMUInstance:
     def do_step(self, t: float, h: float):
         self.time = t
         self._check("fmi2DoStep", self._do_step(self.component, t, h, 1))
+
+    def prepared(self, port_in, port_out) -> Calls:
+        """The hot-loop calls over two ports of real_port (see the module docstring)."""
+        def raw(function):  # a new pointer object: fmpy's own keep their argtypes
+            f = self._fmu.dll[function]
+            f.restype = ctypes.c_int
+            return f
+        component = ctypes.c_void_p(self.component)
+
+        def port(function, vrs, values):
+            if not len(vrs):
+                return _no_call, ()
+            return raw(function), (component, vrs, ctypes.c_size_t(len(vrs)), values)
+        set_real, set_args = port("fmi2SetReal", *port_in)
+        get_real, get_args = port("fmi2GetReal", *port_out)
+        return Calls(set_real, set_args, raw("fmi2DoStep"), component, get_real, get_args)
+
+    def fail(self, function: str, status: int, t: float):
+        """Raise the error of a failed hot-loop call (status > 1) made at simulation time t."""
+        self.time = t
+        self._check(function, status)
 
     def terminate(self):
         self._call("fmi2Terminate")
