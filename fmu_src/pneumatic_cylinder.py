@@ -9,6 +9,7 @@ The physics is in cylinder.py.
 """
 from collections import deque
 from math import isfinite
+from operator import attrgetter
 
 from pythonfmu import Fmi2Slave
 
@@ -36,6 +37,8 @@ VARIABLES = (
     ("v0", "Real", "parameter", "fixed", "mm/s", "initial velocity"),
 )
 
+_PARAMS = attrgetter(*CylinderParams._fields)  # one C-level call per step
+
 
 class PneumaticCylinder(FastAccess, Fmi2Slave):
     """M(y)*y'' + F(M, y') = gain*(u + d(t, y)), integrated by fixed-step RK4 inside each step."""
@@ -57,8 +60,7 @@ class PneumaticCylinder(FastAccess, Fmi2Slave):
 
     def params(self):
         """The current (possibly retuned) physical parameters."""
-        return CylinderParams(self.M0, self.M1, self.gain, self.friction_coulomb,
-                              self.friction_stribeck, self.stribeck_velocity, self.disturbance_amplitude)
+        return CylinderParams._make(_PARAMS(self))
 
     # M, F and d are computed when read, not on every step.
     @property

@@ -113,32 +113,56 @@ class BoundaryResult:
 
 
 def boundary(scenario, steps, *, algorithms=ALGORITHMS, set=None, out=None, overwrite=False,  # noqa: A002
-             workers=None, progress=False, fmu_dir=None, dead_times=None):
-    """Measure δ_min(h) by bisection beside the theory for every step in `steps` and algorithm; returns
-    BoundaryResult. out: writes boundary.csv, boundary.png and report.md there (and deadtime.png with
-    several dead times). dead_times: '0,0.5h,1e-5' (seconds or multiples of h) or a list of seconds;
-    None keeps the scenario's plant.dead_time."""
+             resume=False, workers=None, scheduler=None, progress=False, fmu_dir=None, dead_times=None):
+    """Measure δ_min(h) beside the theory for every step in `steps` and algorithm; returns BoundaryResult.
+
+    out: the study folder. Its store (boundary.db) is written there while the study runs, one result
+    at a time, and boundary.csv, boundary.png and report.md (and deadtime.png with several dead times)
+    when it ends. An existing folder is refused unless overwrite (it is then removed before the study
+    starts) or resume (the study in it continues: finished pairs and stored trials are not run
+    again). None keeps nothing on disk. workers/scheduler: as for sweep (default: the number of
+    cores; one worker runs in this process). dead_times: '0,0.5h,1e-5' (seconds or multiples of h)
+    or a list of seconds; None keeps the scenario's plant.dead_time.
+    """
+    import shutil
+
     from .analysis import deadtime_report, report, study
+    from .analysis.study_store import StudyStore
     s = load(scenario, set)
     steps = study.parse_steps(steps) if isinstance(steps, str) else [float(h) for h in steps]
     dead_times = _dead_times(dead_times)
     bad = [a for a in algorithms if a not in ALGORITHMS]
     if bad or not algorithms:
         raise ScenarioError(f"algorithms: expected some of {', '.join(ALGORITHMS)}, got {list(algorithms)}")
-    if out is not None:
-        check_target(out, overwrite)  # before the study runs, not after
-    started = time.perf_counter()
-    rows = study.run_study(s, steps, tuple(algorithms), workers=workers, fmu_dir=fmu_dir, quiet=not progress,
-                           dead_times=dead_times)
-    wall = time.perf_counter() - started
-    if out is not None:
-        first = min(r.get("dead_time", 0.0) / r["h"] for r in rows)
-        with staged_folder(out, overwrite=True) as folder:
+    if resume and out is None:
+        raise ScenarioError("--resume: needs the --out folder of the study to continue")
+    definition = study.definition(s)
+    with tempfile.TemporaryDirectory(prefix="pneucosim-boundary-") as tmp:
+        folder = Path(out) if out is not None else Path(tmp)
+        if out is not None and resume:
+            store = StudyStore.open(folder / "boundary.db", definition)
+        else:
+            if out is not None:
+                check_target(folder, overwrite)  # before the study runs, not after
+                if folder.exists():
+                    shutil.rmtree(folder)
+            folder.mkdir(parents=True, exist_ok=True)
+            store = StudyStore.create(folder / "boundary.db", definition)
+        started = time.perf_counter()
+        try:
+            rows = study.run_study(s, steps, tuple(algorithms), workers=workers, scheduler=scheduler,
+                                   fmu_dir=fmu_dir, quiet=not progress, store=store, dead_times=dead_times)
+        finally:
+            store.close()
+        wall = time.perf_counter() - started
+        if out is not None:
+            ok = [r for r in rows if r["status"] == "ok"]
+            first = min((r["dead_time"] / r["h"] for r in ok), default=0.0)
             study.write_csv(rows, folder / "boundary.csv")
-            study.figure([r for r in rows if r.get("dead_time", 0.0) / r["h"] == first], folder / "boundary.png",
-                         f"{s.name}: smallest chatter-free δ against h")
-            if deadtime_report.has_dead_times(rows) and deadtime_report.ratio_rows(rows):
-                deadtime_report.figure(rows, folder / "deadtime.png", f"{s.name}: δ_min against the actuator dead time")
+            report.figure([r for r in ok if r["dead_time"] / r["h"] == first], folder / "boundary.png",
+                          f"{s.name}: smallest chatter-free δ against h")
+            if deadtime_report.has_dead_times(ok) and deadtime_report.ratio_rows(ok):
+                deadtime_report.figure(ok, folder / "deadtime.png", f"{s.name}: δ_min against the actuator dead time")
             report.write(rows, folder / "report.md", s.name, wall)
     return BoundaryResult(rows, wall, None if out is None else Path(out))
 

@@ -51,7 +51,11 @@ def _parser() -> argparse.ArgumentParser:
     bnd.add_argument("--algorithm", choices=("gauss-seidel", "jacobi", "both"), default="both")
     bnd.add_argument("--out", type=Path, help="folder (default results/<name>-boundary/)")
     bnd.add_argument("--overwrite", action="store_true", help="replace an existing --out folder whole")
-    bnd.add_argument("--workers", type=int, help="worker processes (default 2)")
+    bnd.add_argument("--workers", type=int, help="worker processes (default: the number of cores; 1 runs in this process)")
+    bnd.add_argument("--scheduler", metavar="local|ADDRESS",
+                     help="run the trials on Dask: 'local' starts a LocalCluster, else the address of a running scheduler")
+    bnd.add_argument("--resume", action="store_true",
+                     help="continue the study in --out: finished pairs and stored trials are not run again")
     bnd.add_argument("--dead-times", metavar="LIST",
                      help="plant dead times to study, seconds or multiples of h: 0,0.25h,0.5h,1h,2h")
     _common(bnd)
@@ -179,8 +183,9 @@ def cmd_boundary(args) -> int:
     steps = study.parse_steps(args.steps)
     algorithms = api.ALGORITHMS if args.algorithm == "both" else (args.algorithm,)
     out = args.out or Path("results") / f"{s.name}-boundary"
-    api.boundary(s, steps, algorithms=algorithms, out=out, overwrite=args.overwrite, workers=args.workers, progress=not args.quiet,
-                 fmu_dir=args.fmu_dir, dead_times=args.dead_times)
+    api.boundary(s, steps, algorithms=algorithms, out=out, overwrite=args.overwrite, resume=args.resume,
+                 workers=args.workers, scheduler=args.scheduler, progress=not args.quiet, fmu_dir=args.fmu_dir,
+                 dead_times=args.dead_times)
     if not args.quiet:
         print((out / "report.md").read_text())
     return 0

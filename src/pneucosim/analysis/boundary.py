@@ -2,15 +2,18 @@
 
 delta_min_observed runs the co-simulation (runner.run, no files) at each trial δ and
 judges it with the metrics' chattering rule (metrics.CHATTERING_RULE); a run that diverges counts as
-chattering (the bisection itself is numerics.bisect_boundary). The bracket defaults to a band around the frozen-coefficient theory (theory.py) and is
-widened until it really brackets the boundary.
+chattering. Without a bracket it starts from the time-varying model's prediction (theory.theory_for,
+model=True: within 1.5 % of the observation) and searches around it (numerics.BracketSearch: 2-4
+runs for a good prediction). With an explicit bracket [lo, hi] it widens that until it brackets the
+boundary and bisects (numerics.bisect_boundary), as before. The study (study.py) drives the same
+search over many (h, algorithm) pairs at once, on the sweeps' executors.
 """
 from __future__ import annotations
 
 from ..config import scenario as scenario_mod
 from ..cosim import runner
 from ..errors import DivergenceError
-from .numerics import Boundary, bisect_boundary
+from .numerics import Boundary, BracketSearch, bisect_boundary
 from .theory import theory_for
 
 
@@ -56,17 +59,14 @@ def _bracket(predicate, lo, hi, widen=2.0, tries=6):
 
 
 def delta_min_observed(s, h: float, algorithm: str | None = None, *, lo=None, hi=None, rel_tol=0.02,
-                       overrides=(), fmu_dir=None) -> Boundary:
-    """The observed δ_min of scenario s at step h (and algorithm), by co-simulation and bisection.
+                       overrides=(), fmu_dir=None, guess=None) -> Boundary:
+    """The observed δ_min of scenario s at step h (and algorithm), by co-simulation, one run at a time.
 
-    The default bracket is [0.5, 1.1] x the frozen-coefficient theory for this h and coupling
-    (theory.theory_for); it is widened when it does not bracket the boundary.
+    Without lo and hi: a search around `guess` (default: the time-varying model's δ_min for this h
+    and coupling). With either: the bracket [lo, hi] (the missing end 0.5 or 1.1 x the frozen theory),
+    widened until it brackets the boundary, then bisected.
     """
     trial = with_step(s, h, algorithm, overrides)
-    if lo is None or hi is None:
-        guess = theory_for(trial)["delta_min"]
-        lo = 0.5 * guess if lo is None else lo
-        hi = 1.1 * guess if hi is None else hi
     cache = {}  # δ -> metrics of that run
 
     def predicate(delta):
@@ -74,7 +74,17 @@ def delta_min_observed(s, h: float, algorithm: str | None = None, *, lo=None, hi
             cache[delta] = trial_metrics(trial, delta, fmu_dir)
         return bool(cache[delta]["chattering"])
 
-    lo, hi = _bracket(predicate, lo, hi)
-    result = bisect_boundary(predicate, lo, hi, rel_tol)
+    if lo is None and hi is None:
+        search = BracketSearch(guess or theory_for(trial, model=True)["delta_min_model"], rel_tol)
+        while not search.done:
+            for delta in search.propose(1):
+                search.record(delta, predicate(delta))
+        result = Boundary(*search.bracket(), len(cache))
+    else:
+        guess = theory_for(trial)["delta_min"]
+        lo = 0.5 * guess if lo is None else lo
+        hi = 1.1 * guess if hi is None else hi
+        lo, hi = _bracket(predicate, lo, hi)
+        result = bisect_boundary(predicate, lo, hi, rel_tol)
     trials = tuple((d, bool(m["chattering"])) for d, m in cache.items())
     return Boundary(result.lo, result.hi, len(cache), trials, above=cache[result.hi])

@@ -65,3 +65,71 @@ def fit_order(steps, errors) -> float:
     x, y = np.asarray(steps, float), np.asarray(errors, float)
     ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
     return float(np.polyfit(np.log(x[ok]), np.log(y[ok]), 1)[0]) if ok.sum() >= 2 else float("nan")
+
+
+class BracketSearch:
+    """The boundary of a monotone predicate near a prediction, found a round of k trials at a time.
+
+        search = BracketSearch(guess)                   # e.g. the time-varying model's δ_min
+        while not search.done:
+            for δ in search.propose(k): search.record(δ, chatters(δ))
+        lo, hi = search.bracket()                       # lo chatters, hi does not, hi/lo <= 1 + rel_tol
+
+    The first round tries the k points nearest the guess on the grid guess·q^(m + 1/2), q just below
+    1 + rel_tol, so two neighbours already meet the tolerance: a guess within ±1 % needs 2 trials.
+    While one side of the boundary is unknown the next round steps away from the known side with a
+    stride that doubles each round (1, 2, 4 ... grid cells); once bracketed, a round splits the bracket
+    log-uniformly with as few of its k points as finish it. The bracket is always the lowest δ that did
+    not chatter and the highest chattering δ below it, so a non-monotone trial cannot invert it.
+    Widening stops with ValueError beyond `reach` times the guess either way.
+    """
+
+    def __init__(self, guess: float, rel_tol: float = 0.02, reach: float = 64.0):
+        if not (guess > 0 and rel_tol > 0 and reach > 1):
+            raise ValueError(f"BracketSearch: need guess > 0, rel_tol > 0, reach > 1; got {guess!r}, "
+                             f"{rel_tol!r}, {reach!r}")
+        self.guess, self.rel_tol, self.reach = guess, rel_tol, reach
+        self.q = (1.0 + rel_tol) * (1.0 - 1e-9)  # a grid cell, a hair inside the tolerance
+        self.results = {}  # δ -> chatters, in call order
+        self.stride = 1
+
+    def record(self, delta: float, chatters: bool) -> None:
+        self.results[float(delta)] = bool(chatters)
+
+    def bracket(self) -> tuple:
+        """(lo, hi): hi the lowest δ that did not chatter, lo the highest chattering δ below it (or None)."""
+        hi = min((d for d, c in self.results.items() if not c), default=None)
+        lo = max((d for d, c in self.results.items() if c and (hi is None or d < hi)), default=None)
+        return lo, hi
+
+    @property
+    def done(self) -> bool:
+        lo, hi = self.bracket()
+        return lo is not None and hi is not None and hi / lo <= 1.0 + self.rel_tol
+
+    def propose(self, k: int = 1) -> list[float]:
+        """The next round: up to k new δ to try (ascending); [] when done."""
+        k = max(1, int(k))
+        lo, hi = self.bracket()
+        if lo is not None and hi is not None:
+            ratio = hi / lo
+            if ratio <= 1.0 + self.rel_tol:
+                return []
+            needed = max(1, math.ceil(math.log(ratio) / math.log(self.q) - 1e-9) - 1)
+            n = min(k, needed)
+            step = ratio ** (1.0 / (n + 1))
+            return [lo * step ** i for i in range(1, n + 1)]
+        if lo is None and hi is None:
+            ms = sorted(range(-k, k), key=lambda m: (abs(m + 0.5), -m))[:k]  # 0, -1, 1, -2, ...
+            return sorted(self.guess * self.q ** (m + 0.5) for m in ms)
+        base, sign = (lo, 1) if hi is None else (hi, -1)
+        points = [base * self.q ** (sign * self.stride * i) for i in range(1, k + 1)]
+        self.stride *= 2
+        far = points[-1] / self.guess
+        if far > self.reach:
+            raise ValueError(f"still chattering at delta={base:g} ({base / self.guess:.3g} x the prediction "
+                             f"{self.guess:g}); no boundary within {self.reach:g} x of it")
+        if far < 1.0 / self.reach:
+            raise ValueError(f"no chattering even at delta={base:g} ({base / self.guess:.3g} x the "
+                             f"prediction {self.guess:g}); no boundary within 1/{self.reach:g} of it")
+        return points

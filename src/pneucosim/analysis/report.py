@@ -40,12 +40,44 @@ def _ratios(rows) -> list[str]:
     return out
 
 
+def _failed(rows) -> list[str]:
+    failed = [r for r in rows if r.get("status", "ok") != "ok"]
+    if not failed:
+        return []
+    return ["", f"Failed pairs ({len(failed)}; not in the table, the slopes or the figure):", ""] + \
+           [f"- h = {r['h']:.3g}, {r['algorithm']}: {r['error']}" for r in failed]
+
+
+def figure(rows, path: Path, title: str) -> Path:
+    """Observed δ_min (points) and both theories (lines) against h, log-log, one colour per algorithm."""
+    from ..figures import save, subplots
+    fig, ax = subplots(figsize=(6.5, 4.6))
+    rows = [r for r in rows if r.get("status", "ok") == "ok"]
+    for color, algorithm in zip(("C0", "C3"), sorted({r["algorithm"] for r in rows})):
+        mine = [r for r in rows if r["algorithm"] == algorithm]
+        h = [r["h"] for r in mine]
+        ax.loglog(h, [r["delta_min_theory"] for r in mine], "-", color=color, lw=1,
+                  label=f"{algorithm}: theory, frozen (max b·K·h/(gh)crit)")
+        ax.loglog(h, [r["delta_min_model"] for r in mine], "--", color=color, lw=1,
+                  label=f"{algorithm}: theory, time-varying model")
+        ax.loglog(h, [r["delta_min_observed"] for r in mine], "o", color=color, label=f"{algorithm}: observed")
+    ax.set_xlabel("communication step h [s]")
+    ax.set_ylabel("smallest chatter-free δ")
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    return save(fig, path, dpi=120)
+
 def write(rows, path: Path, scenario_name: str, wall_time_s: float) -> Path:
+    failed = _failed(rows)
+    rows = [r for r in rows if r.get("status", "ok") == "ok"]
     lines = [f"# δ_min(h) for {scenario_name}", "",
-             f"Chattering rule: {CHATTERING_RULE}. Bisection in log δ to 2 %; the observed value is the",
-             "geometric mean of the bracket. 'frozen' is the instantaneous sampled stability limit along the",
+             f"Chattering rule: {CHATTERING_RULE}. Search in log δ around the time-varying model's δ_min to",
+             "2 %; the observed value is the geometric mean of the bracket (runs: co-simulations of the pair).",
+             "'frozen' is the instantaneous sampled stability limit along the",
              "reference trajectory (the design bound); 'model' is the time-varying recursion along it that a",
-             "finite run can observe (docs/theory.md).", ""] + _table(rows) + _ratios(rows) + dead_time_table(rows) + [""]
+             "finite run can observe (docs/theory.md).", ""] + _table(rows) + failed + _ratios(rows) \
+        + dead_time_table(rows) + [""]
     lines.append("| algorithm | slope of log δ_min vs log h (observed) | (frozen theory) | slope of best max \\|e\\| vs h |")
     lines.append("|---|---|---|---|")
     for algorithm in sorted({r["algorithm"] for r in rows}):
@@ -57,6 +89,8 @@ def write(rows, path: Path, scenario_name: str, wall_time_s: float) -> Path:
                      f"{slope(h, [r['delta_min_theory'] for r in mine]):.3f} | "
                      f"{slope(h, [r['best_max_abs_error'] for r in mine]):.3f} |")
     worst = max((abs(r["ratio_model"] - 1) for r in rows), default=np.nan)
-    lines += ["", f"Largest |observed/model − 1|: {worst:.3f}. Study wall time {wall_time_s:.0f} s.", ""]
+    runs = [r["runs"] for r in rows]
+    lines += ["", f"Largest |observed/model − 1|: {worst:.3f}. Runs per pair: mean {np.mean(runs) if runs else np.nan:.1f}, "
+              f"max {max(runs, default=0)}. Study wall time {wall_time_s:.0f} s (this invocation).", ""]
     write_text(path, "\n".join(lines))
     return Path(path)

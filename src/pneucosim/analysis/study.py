@@ -1,15 +1,27 @@
 """The boundary study: δ_min(h) measured by co-simulation beside the theory, for both couplings.
 
     pneucosim boundary SCENARIO --steps 1e-6:1e-3:7 [--algorithm gauss-seidel|jacobi|both] [--out DIR]
+                       [--workers N] [--scheduler local|ADDRESS] [--resume] [--overwrite]
 
-For every (h, algorithm) pair, in parallel over a local process pool:
-    observed   boundary.delta_min_observed: bisection in log δ to 2 % with the chattering rule of
-               metrics.py (the same rule as metrics.json's `chattering`)
+For every pair (h, algorithm, and the plant's dead time τ with --dead-times):
     theory     theory.theory_for: the frozen-coefficient limit max b·K·h/(g·h)_crit (the design bound)
                and the time-varying model of the same recursion (what a finite run can observe)
+    observed   a search around the model's δ_min (numerics.BracketSearch) to 2 % with the chattering
+               rule of metrics.py (the same rule as metrics.json's `chattering`): most pairs take 2-4 runs
     best error max and rms |e| after the transient at the smallest δ found not to chatter
+
+Every theory and every trial is one task on the sweeps' executors (sweeps/executors.py: a local
+process pool, or Dask with --scheduler; one worker runs in this process). The parent keeps the
+workers busy: one trial per pair while other pairs wait, several trials of one pair at once (a k-ary
+round) when fewer pairs than workers remain. Each result is stored as it arrives (study_store.py), so
+--resume redoes neither a finished pair nor a stored trial. A pair that fails (a bad trial, no
+boundary within reach) is a row with status failed and its one-line error; the others go on.
 Writes boundary.csv, boundary.png (log-log) and report.md (the table, the fitted slope of log δ_min
 against log h, the delayed/undelayed ratio and the slope of the best error against h).
+
+A pair is a dict of keys ({"h", "algorithm", "dead_time"}, dead_time None for the scenario's own);
+pair_scenario turns it into the scenario of its trials and the rows start with its keys, so a study
+over a further key adds it in those two places.
 """
 from __future__ import annotations
 
@@ -21,16 +33,19 @@ from pathlib import Path
 import numpy as np
 
 from ..config import scenario
-from ..errors import ScenarioError
+from ..errors import PneucosimError, ScenarioError, SimulationError
 from ..files import atomic_write
 from ..fmi import build as fmus, system
-from ..sweeps.executors import LocalPool
+from ..sweeps import executors
+from ..sweeps.store import canonical
 from . import boundary, theory
 from .loop import loop
+from .numerics import BracketSearch
 
 COLUMNS = ("h", "algorithm", "dead_time", "delta_min_observed", "delta_lo", "delta_hi", "delta_min_theory",
            "delta_min_model", "ratio", "ratio_model", "best_max_abs_error", "best_rms_error", "runs",
-           "wall_time_s")
+           "wall_time_s", "status", "error")
+REL_TOL = 0.02
 
 
 def parse_steps(text: str) -> list[float]:
@@ -49,46 +64,220 @@ def parse_steps(text: str) -> list[float]:
     return [float(h) for h in steps]
 
 
-def boundary_point(raw: dict, base_dir: str, fmu_dir: str | None, h: float, algorithm: str,
-                   dead_time: float | None = None) -> dict:
-    """One row of the study (module-level and plain data, so pool workers can run it).
+def definition(s) -> dict:
+    """What --resume compares: the scenario after `set` (without name and description), the tolerance,
+    and the source hash of each built-in FMU (or the file hash of an FMU given by path)."""
+    raw = {k: v for k, v in s.raw.items() if k not in ("name", "description")}
+    models = {}
+    for inst in s.instances:
+        if inst.fmu in fmus.BUILTIN:
+            models[inst.fmu] = fmus.source_hash(fmus.BUILTIN[inst.fmu])
+        elif (Path(s.base_dir) / inst.fmu).is_file():
+            models[inst.fmu] = fmus.file_hash(Path(s.base_dir) / inst.fmu)
+    return {"scenario": raw, "rel_tol": REL_TOL, "models": models}
 
-    dead_time: the plant's dead time τ [s] for this row (None: the scenario's own)."""
+
+def pair_scenario(s, pair: dict):
+    """The scenario of a pair's trials (the plant's dead_time set when the pair names one)."""
+    tau = pair.get("dead_time")
+    extra = () if tau is None else (f"{loop(s).plant_name}.dead_time={tau!r}",)
+    return boundary.with_step(s, pair["h"], pair["algorithm"], extra)
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc) if isinstance(exc, PneucosimError) else f"{type(exc).__name__}: {exc}"
+    return " ".join(text.split())
+
+
+def theory_task(raw: dict, base_dir: str, pair: dict) -> dict:
+    """Worker task: the frozen and the model δ_min of a pair (plain data in and out)."""
     started = time.perf_counter()
-    s = scenario.parse(raw, base_dir=Path(base_dir))
-    extra = () if dead_time is None else (f"{loop(s).plant_name}.dead_time={dead_time!r}",)
-    found = boundary.delta_min_observed(s, h, algorithm, overrides=extra, fmu_dir=fmu_dir and Path(fmu_dir))
-    trial = boundary.with_step(s, h, algorithm, extra)
-    th = theory.theory_for(trial, model=True)
-    above = found.above or {}
-    return {"h": h, "algorithm": algorithm, "dead_time": th["dead_time"], "delta_min_observed": found.value, "delta_lo": found.lo,
-            "delta_hi": found.hi, "delta_min_theory": th["delta_min"], "delta_min_model": th["delta_min_model"],
-            "ratio": found.value / th["delta_min"], "ratio_model": found.value / th["delta_min_model"],
+    try:
+        th = theory.theory_for(pair_scenario(scenario.parse(raw, base_dir=Path(base_dir)), pair), model=True)
+        result = {"delta_min": th["delta_min"], "delta_min_model": th["delta_min_model"],
+                  "dead_time": th["dead_time"]}
+        error = None
+    except Exception as exc:  # noqa: BLE001 - a failed pair is a result
+        result, error = None, _one_line(exc)
+    return {"theory": result, "error": error, "wall_time_s": time.perf_counter() - started}
+
+
+def trial_task(raw: dict, base_dir: str, fmu_dir: str, pair: dict, delta: float) -> dict:
+    """Worker task: one co-simulation at δ; its metrics (a divergence counts as chattering)."""
+    started = time.perf_counter()
+    try:
+        trial = pair_scenario(scenario.parse(raw, base_dir=Path(base_dir)), pair)
+        metrics, error = boundary.trial_metrics(trial, delta, Path(fmu_dir)), None
+    except Exception as exc:  # noqa: BLE001 - a failed pair is a result
+        metrics, error = None, _one_line(exc)
+    return {"metrics": metrics, "error": error, "wall_time_s": time.perf_counter() - started}
+
+
+def ok_row(pair: dict, th: dict, lo: float, hi: float, runs: int, above: dict, wall: float) -> dict:
+    value = math.sqrt(lo * hi)
+    return {**pair, "dead_time": th["dead_time"], "delta_min_observed": value, "delta_lo": lo, "delta_hi": hi,
+            "delta_min_theory": th["delta_min"], "delta_min_model": th["delta_min_model"],
+            "ratio": value / th["delta_min"], "ratio_model": value / th["delta_min_model"],
             "best_max_abs_error": above.get("max_abs_error_after_transient", math.nan),
-            "best_rms_error": above.get("rms_error_after_transient", math.nan), "runs": found.calls,
-            "wall_time_s": time.perf_counter() - started}
+            "best_rms_error": above.get("rms_error_after_transient", math.nan), "runs": runs,
+            "wall_time_s": wall, "status": "ok", "error": ""}
 
 
-def run_study(s, steps, algorithms, *, workers=None, fmu_dir=None, quiet=True, dead_times=None) -> list[dict]:
-    """All rows, sorted by algorithm, dead time, then h. The FMUs are built once here, before the workers
-    start. dead_times: a function h -> list of τ [s] (deadtime_report.parse_dead_times), None: the scenario's."""
+def failed_row(pair: dict, error: str, runs: int = 0, wall: float = math.nan) -> dict:
+    tau = pair.get("dead_time")
+    return {**{c: math.nan for c in COLUMNS}, **pair, "dead_time": math.nan if tau is None else tau, "runs": runs,
+            "wall_time_s": wall, "status": "failed", "error": error}
+
+
+def _order(r):
+    """Rows sorted by algorithm, dead time (in steps), then h; an unknown dead time last."""
+    ratio = r["dead_time"] / r["h"]
+    return r["algorithm"], ratio if ratio == ratio else math.inf, r["h"]
+
+
+class _Pair:
+    """One pair in progress: its theory, its search, the metrics of its trials."""
+
+    def __init__(self, pair: dict):
+        self.pair, self.key = pair, canonical(pair)
+        self.theory = self.search = self.row = None
+        self.metrics, self.wall, self.outstanding, self.asked = {}, 0.0, 0, False
+
+    def start(self, th: dict):
+        self.theory = th
+        self.search = BracketSearch(th["delta_min_model"], REL_TOL)
+
+    def idle(self) -> bool:
+        return self.row is None and self.search is not None and not self.outstanding
+
+    def record(self, delta: float, metrics: dict, wall: float):
+        self.metrics[delta], self.wall = metrics, self.wall + wall
+        self.search.record(delta, metrics["chattering"])
+
+    def finish(self) -> dict | None:
+        """The ok row once the search is done (None before)."""
+        if self.row is None and self.search is not None and self.search.done and not self.outstanding:
+            lo, hi = self.search.bracket()
+            self.row = ok_row(self.pair, self.theory, lo, hi, len(self.metrics), self.metrics[hi], self.wall)
+        return self.row
+
+    def fail(self, error: str) -> dict:
+        self.row = failed_row(self.pair, error, len(self.metrics), self.wall)
+        return self.row
+
+
+
+def run_study(s, steps, algorithms, *, workers=None, scheduler=None, fmu_dir=None, quiet=True,
+              store=None, dead_times=None) -> list[dict]:
+    """All rows (ok and failed), sorted by algorithm, dead time, then h. The FMUs are built once here,
+    before any worker starts. store: a study_store.StudyStore to resume from and write to (None keeps
+    nothing). dead_times: a function h -> list of τ [s] (deadtime_report.parse_dead_times), None: the
+    scenario's own."""
     from tqdm import tqdm
 
     system.plan(s, fmu_dir)
+    executors.validate(scheduler, workers)
     fmu_dir = Path(fmu_dir or fmus.default_fmu_dir()).resolve()
     fmus.build_all(fmu_dir, standalone=None)
-    jobs = [(h, a, tau) for a in algorithms for h in steps for tau in (dead_times(h) if dead_times else [None])]
-    pool = LocalPool(max(1, min(workers or 2, len(jobs))))
-    rows = []
-    try:
-        futures = [pool.submit(boundary_point, s.raw, str(s.base_dir), str(fmu_dir), h, a, tau) for h, a, tau in jobs]
-        for future in tqdm(pool.as_completed(futures), total=len(futures), disable=quiet, unit="h"):
-            rows.append(future.result())
-    except BaseException:
-        pool.close(cancel=True)
-        raise
-    pool.close()
-    return sorted(rows, key=lambda r: (r["algorithm"], r["dead_time"] / r["h"], r["h"]))
+    pairs = [_Pair({"h": h, "algorithm": a, "dead_time": tau}) for a in algorithms for h in steps
+             for tau in (dead_times(h) if dead_times else [None])]
+    if store is not None:
+        _restore(pairs, store)
+    todo = [p for p in pairs if p.row is None]
+    todo.sort(key=lambda p: p.pair["h"])  # the longest runs first
+    if todo:
+        executor = executors.make(scheduler, workers, len(todo), inline=True)
+        bar = tqdm(total=len(pairs), initial=len(pairs) - len(todo), disable=quiet, unit="pair")
+        cancel = True
+        try:
+            _drive(todo, executor, (s.raw, str(Path(s.base_dir).resolve()), str(fmu_dir)), store, bar)
+            cancel = False
+        finally:
+            bar.close()
+            executor.close(cancel=cancel)
+    return sorted((p.row for p in pairs), key=_order)
+
+
+def _restore(pairs, store) -> None:
+    """Finished pairs take their stored row; the others their stored theory and trials."""
+    finished, theories, trials = store.pairs(), store.theory(), store.trials()
+    for p in pairs:
+        if p.key in finished:
+            status, error, row = finished[p.key]
+            p.row = row if status == "ok" else failed_row(p.pair, error)
+            continue
+        if p.key in theories:
+            p.start(theories[p.key])
+            for delta, _, metrics, wall in trials.get(p.key, ()):
+                p.record(delta, metrics, wall)
+
+
+def _name(pair) -> str:
+    tau = pair.get("dead_time")
+    return f"h={pair['h']:g} {pair['algorithm']}" + ("" if tau is None else f" dead_time={tau:g}")
+
+
+def _drive(todo, executor, data, store, bar) -> None:
+    """Keep the workers busy until every pair has a row; store each result as it arrives."""
+    raw, base_dir, fmu_dir = data
+    width = max(1, getattr(executor, "workers", 1))
+    pending = {}  # future -> (pair, δ or None for the theory)
+    waiting = [p for p in todo if p.theory is None]
+
+    def done(p, row):
+        if store is not None:
+            store.write_pair(p.pair, row["status"], row["error"] or None, row if row["status"] == "ok" else None)
+        bar.update(1)
+
+    for p in todo:  # a resumed search may already be finished
+        if p.theory is not None and p.finish():
+            done(p, p.row)
+    while True:
+        free = width - len(pending)
+        idle = [p for p in todo if p.idle()]
+        for p in idle:
+            if free <= 0:
+                break
+            k = 1 if waiting else max(1, free // len(idle))
+            try:
+                points = p.search.propose(min(k, free))
+            except ValueError as exc:
+                done(p, p.fail(f"{_name(p.pair)}: {exc}"))
+                continue
+            for delta in points:
+                pending[executor.submit(trial_task, raw, base_dir, fmu_dir, p.pair, delta)] = (p, delta)
+            p.outstanding, free = len(points), free - len(points)
+        while free > 0 and waiting:
+            p = waiting.pop(0)
+            pending[executor.submit(theory_task, raw, base_dir, p.pair)] = (p, None)
+            free -= 1
+        if not pending:
+            return
+        future = next(iter(executor.as_completed(list(pending))))
+        p, delta = pending.pop(future)
+        try:
+            result = future.result()
+        except Exception as exc:  # noqa: BLE001 - the executor itself failed (a worker died)
+            raise SimulationError(f"boundary: a worker failed ({type(exc).__name__}: {exc}); the finished "
+                                  f"pairs and trials are stored, continue with --resume") from None
+        if p.row is not None:  # the pair failed meanwhile
+            continue
+        if result["error"] is not None:
+            done(p, p.fail(f"{_name(p.pair)}: {result['error']}"))
+            p.outstanding = 0
+            continue
+        if delta is None:
+            if store is not None:
+                store.write_theory(p.pair, result["theory"])
+            p.wall += result["wall_time_s"]
+            p.start(result["theory"])
+            continue
+        if store is not None:
+            store.write_trial(p.pair, delta, result["metrics"]["chattering"], result["metrics"], result["wall_time_s"])
+        p.outstanding -= 1
+        p.record(delta, result["metrics"], result["wall_time_s"])
+        if p.finish():
+            done(p, p.row)
 
 
 def write_csv(rows, path: Path) -> Path:
@@ -97,23 +286,3 @@ def write_csv(rows, path: Path) -> Path:
         writer.writeheader()
         writer.writerows(rows)
     return Path(path)
-
-
-def figure(rows, path: Path, title: str) -> Path:
-    """Observed δ_min (points) and both theories (lines) against h, log-log, one colour per algorithm."""
-    from ..figures import save, subplots
-    fig, ax = subplots(figsize=(6.5, 4.6))
-    for color, algorithm in zip(("C0", "C3"), sorted({r["algorithm"] for r in rows})):
-        mine = [r for r in rows if r["algorithm"] == algorithm]
-        h = [r["h"] for r in mine]
-        ax.loglog(h, [r["delta_min_theory"] for r in mine], "-", color=color, lw=1,
-                  label=f"{algorithm}: theory, frozen (max b·K·h/(gh)crit)")
-        ax.loglog(h, [r["delta_min_model"] for r in mine], "--", color=color, lw=1,
-                  label=f"{algorithm}: theory, time-varying model")
-        ax.loglog(h, [r["delta_min_observed"] for r in mine], "o", color=color, label=f"{algorithm}: observed")
-    ax.set_xlabel("communication step h [s]")
-    ax.set_ylabel("smallest chatter-free δ")
-    ax.set_title(title, fontsize=10)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
-    return save(fig, path, dpi=120)

@@ -10,7 +10,9 @@ LocalPool is concurrent.futures.ProcessPoolExecutor with the 'spawn' start metho
 Python: forking a process that has loaded one is unsafe); its workers ignore SIGINT so that Ctrl-C
 reaches only the parent, which then stops them, and they exit when the parent is killed.
 DaskExecutor is a dask.distributed Client, on a LocalCluster it starts (processes, one thread each)
-or on a running scheduler at an address.
+or on a running scheduler at an address. Inline runs each task in this process when it is submitted
+(one worker without a process to start: the boundary study with --workers 1).
+Every executor has `workers`, the number of tasks it runs at once; the default is the number of cores.
 Dask is the optional extra `cluster` (pip install -e '.[cluster]').
 """
 from __future__ import annotations
@@ -102,6 +104,26 @@ class LocalPool:
             process.join(timeout=5)
 
 
+class Inline:
+    """Runs fn(*args) at submit, in this process; the futures are already done."""
+
+    workers = 1
+
+    def submit(self, fn, *args):
+        future = cf.Future()
+        try:
+            future.set_result(fn(*args))
+        except Exception as exc:  # noqa: BLE001 - delivered through future.result(), as a pool does
+            future.set_exception(exc)
+        return future
+
+    def as_completed(self, futures):
+        return iter(futures)
+
+    def close(self, cancel: bool = False) -> None:
+        pass
+
+
 class DaskExecutor:
     """A dask.distributed Client; with address 'local' it owns a LocalCluster of `workers` processes."""
 
@@ -153,10 +175,18 @@ def validate(scheduler: str | None, workers: int | None) -> None:
             raise ScenarioError(f"--scheduler: Dask is not installed; {INSTALL_HINT}") from None
 
 
-def make(scheduler: str | None, workers: int | None, points: int):
-    """A LocalPool (scheduler None) or a DaskExecutor; workers default to the number of cores."""
+def default_workers() -> int:
+    """The one default worker count of sweeps and studies: the number of cores."""
+    return os.cpu_count() or 1
+
+
+def make(scheduler: str | None, workers: int | None, points: int, inline: bool = False):
+    """A LocalPool (scheduler None) or a DaskExecutor; workers default to the number of cores.
+
+    inline: with one worker and no scheduler, an Inline executor instead of a one-process pool."""
     validate(scheduler, workers)
-    workers = workers or os.cpu_count() or 1
+    workers = workers or default_workers()
     if scheduler is None:
-        return LocalPool(max(1, min(workers, points)))
+        workers = max(1, min(workers, points))
+        return Inline() if inline and workers == 1 else LocalPool(workers)
     return DaskExecutor(scheduler, workers)
