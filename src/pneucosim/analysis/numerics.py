@@ -81,7 +81,7 @@ class BracketSearch:
     stride that doubles each round (1, 2, 4 ... grid cells); once bracketed, a round splits the bracket
     log-uniformly with as few of its k points as finish it. The bracket is always the lowest δ that did
     not chatter and the highest chattering δ below it, so a non-monotone trial cannot invert it.
-    Widening stops with ValueError beyond `reach` times the guess either way.
+    Widening stops at `reach` times the guess either way (ValueError once that δ has been tried).
     """
 
     def __init__(self, guess: float, rel_tol: float = 0.02, reach: float = 64.0):
@@ -123,13 +123,12 @@ class BracketSearch:
             ms = sorted(range(-k, k), key=lambda m: (abs(m + 0.5), -m))[:k]  # 0, -1, 1, -2, ...
             return sorted(self.guess * self.q ** (m + 0.5) for m in ms)
         base, sign = (lo, 1) if hi is None else (hi, -1)
+        limit = self.guess * self.reach ** sign  # the farthest δ tried on this side
+        if (base - limit) * sign >= -1e-12 * limit:
+            what = "still chattering" if sign > 0 else "no chattering even"
+            raise ValueError(f"{what} at delta={base:g} ({base / self.guess:.3g} x the prediction "
+                             f"{self.guess:g}); no boundary within {self.reach:g} x of it")
         points = [base * self.q ** (sign * self.stride * i) for i in range(1, k + 1)]
         self.stride *= 2
-        far = points[-1] / self.guess
-        if far > self.reach:
-            raise ValueError(f"still chattering at delta={base:g} ({base / self.guess:.3g} x the prediction "
-                             f"{self.guess:g}); no boundary within {self.reach:g} x of it")
-        if far < 1.0 / self.reach:
-            raise ValueError(f"no chattering even at delta={base:g} ({base / self.guess:.3g} x the "
-                             f"prediction {self.guess:g}); no boundary within 1/{self.reach:g} of it")
-        return points
+        clipped = sorted({min(d, limit) if sign > 0 else max(d, limit) for d in points})
+        return clipped

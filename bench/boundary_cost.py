@@ -1,0 +1,63 @@
+"""Cost of one boundary search (one (h, algorithm) pair) against one run of the same scenario.
+
+    python bench/boundary_cost.py [--h 1e-5] [--workers 1,2] [--repeat 2]
+
+On scenarios/boundary_paper.yaml at step h, for each algorithm, the fastest of R repeats of
+    one run        a co-simulation at the model's δ_min (runner.run, no trace), as a trial runs
+    one pair       analysis.study.run_study for that single pair with W workers: the theory task,
+                   then the search around its prediction (W = 1 runs in this process; W > 1 starts a
+                   local pool, whose start-up is included)
+and prints runs per pair, the wall time per pair and the ratio pair / run (target <= 4.5 with 1
+worker). The old bisection needed 8 runs plus the theory after it.
+"""
+import argparse
+import math
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from pneucosim import api
+from pneucosim.analysis import boundary, study, theory
+from pneucosim.fmi import build as fmus
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--h", type=float, default=1e-5)
+    ap.add_argument("--workers", default="1,2")
+    ap.add_argument("--repeat", type=int, default=2)
+    args = ap.parse_args()
+    workers = [int(w) for w in args.workers.split(",")]
+    s = api.load(ROOT / "scenarios/boundary_paper.yaml")
+    with tempfile.TemporaryDirectory() as tmp:
+        fmu_dir = Path(tmp) / "fmus"
+        fmus.build_all(fmu_dir, standalone=None)
+        os.environ["PNEUCOSIM_FMU_DIR"] = str(fmu_dir)
+        print(f"boundary_paper, h = {args.h:g}, fastest of {args.repeat}")
+        print("| algorithm | workers | runs | one run [s] | theory [s] | pair wall [s] | pair / run |")
+        print("|---|---|---|---|---|---|---|")
+        for algorithm in ("gauss-seidel", "jacobi"):
+            trial = boundary.with_step(s, args.h, algorithm)
+            t0 = time.perf_counter()
+            guess = theory.theory_for(trial, model=True)["delta_min_model"]
+            theory_s = time.perf_counter() - t0
+            run, pair, runs = math.inf, {w: math.inf for w in workers}, {}
+            for _ in range(max(1, args.repeat)):
+                t0 = time.perf_counter()
+                boundary.trial_metrics(trial, guess, fmu_dir)
+                run = min(run, time.perf_counter() - t0)
+                for w in workers:
+                    t0 = time.perf_counter()
+                    (row,) = study.run_study(s, [args.h], (algorithm,), workers=w, fmu_dir=fmu_dir)
+                    pair[w] = min(pair[w], time.perf_counter() - t0)
+                    runs[w] = row["runs"]
+            for w in workers:
+                print(f"| {algorithm} | {w} | {runs[w]} | {run:.2f} | {theory_s:.2f} | {pair[w]:.2f} | "
+                      f"{pair[w] / run:.2f} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,88 @@
+"""Sweep scaling: scenarios/sweep_quick.yaml with 1 and 2 workers, on the local pool and on Dask.
+
+    python bench/sweep_scaling.py [--repeat 2] [--no-dask]
+
+For each executor (local spawn pool; Dask LocalCluster, processes, one thread each) and worker count,
+the fastest of R runs of pneucosim.sweep(sweep_quick, workers=W) without an out folder (no
+heatmaps), with the speed-up wall(1) / wall(2). Then what limits it, measured in the same run:
+    work         the sum of the points' own times in their workers (point_wall_time_s)
+    ideal        max(work / W, the longest point): the wall time of perfect scheduling
+    start-up     a fresh pool's first result of a trivial task (spawn, interpreter, imports)
+    first point  the extra time of a worker's first run over its second of the same point (imports of
+                 fmpy and the runner, extracting and loading both FMUs)
+The FMUs are built before the clock starts (in a temporary folder).
+"""
+import argparse
+import math
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import pneucosim
+from pneucosim.fmi import build as fmus
+from pneucosim.sweeps import executors, spec
+
+ROOT = Path(__file__).resolve().parent.parent
+SWEEP = ROOT / "scenarios/sweep_quick.yaml"
+
+
+def startup():
+    t0 = time.perf_counter()
+    pool = executors.LocalPool(1)
+    try:
+        pool.submit(os.getpid).result()
+        return time.perf_counter() - t0
+    finally:
+        pool.close()
+
+
+def first_point(fmu_dir):
+    point = spec.check(spec.read(SWEEP), fmu_dir)[0]
+    pool = executors.LocalPool(1)
+    try:
+        args = (executors.run_point, point.raw, str(SWEEP.parent), str(fmu_dir))
+        first = pool.submit(*args).result()["point_wall_time_s"]
+        second = pool.submit(*args).result()["point_wall_time_s"]
+        return first - second
+    finally:
+        pool.close()
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--no-dask", action="store_true")
+    args = ap.parse_args()
+    kinds = [None] + ([] if args.no_dask else ["local"])
+    with tempfile.TemporaryDirectory() as tmp:
+        fmu_dir = Path(tmp) / "fmus"
+        fmus.build_all(fmu_dir, standalone=None)
+        os.environ["PNEUCOSIM_FMU_DIR"] = str(fmu_dir)
+        wall, work, longest = {}, {}, {}
+        for _ in range(max(1, args.repeat)):
+            for scheduler in kinds:
+                for w in (1, 2):
+                    t0 = time.perf_counter()
+                    result = pneucosim.sweep(SWEEP, workers=w, scheduler=scheduler, fmu_dir=fmu_dir)
+                    key = (scheduler, w)
+                    wall[key] = min(wall.get(key, math.inf), time.perf_counter() - t0)
+                    times = [r["point_wall_time_s"] for r in result.rows]
+                    work[key], longest[key] = sum(times), max(times)
+        up, first = startup(), first_point(fmu_dir)
+    print(f"sweep_quick ({len(result.rows)} points), fastest of {args.repeat}")
+    print("| executor | workers | wall [s] | work [s] | ideal [s] | wall - ideal [s] | speed-up |")
+    print("|---|---|---|---|---|---|---|")
+    for scheduler in kinds:
+        for w in (1, 2):
+            key = (scheduler, w)
+            ideal = max(work[key] / w, longest[key])
+            name = "local pool" if scheduler is None else "Dask LocalCluster"
+            print(f"| {name} | {w} | {wall[key]:.2f} | {work[key]:.2f} | {ideal:.2f} | {wall[key] - ideal:.2f} | "
+                  f"{wall[(scheduler, 1)] / wall[key]:.2f} |")
+    print(f"pool start-up to a first trivial result: {up:.2f} s; a worker's first point costs {first:.2f} s "
+          f"more than its second (imports, FMU extraction and loading)")
+
+
+if __name__ == "__main__":
+    main()
