@@ -2,10 +2,11 @@
 
     python bench/step_floor.py [--steps N] [--h H] [--repeat R]
 
-Measured in one process, the fastest of R interleaved repeats each, on the quickstart scenario
-(Gauss-Seidel [controller, plant], metrics on, no trace):
+Measured in one process in CPU time (time.process_time, as step_cost.py), the fastest of R
+interleaved repeats each, on the quickstart scenario (Gauss-Seidel [controller, plant], metrics
+on, no trace):
 
-    co-simulation            pneucosim's run (runner.run, as step_cost.py's "no trace")
+    co-simulation            pneucosim's stepping loop (step_cost.py's "no trace")
     FMU classes in-process   the same six calls made from Python straight on the two Fmi2Slave
                              objects (set_real, do_step, get_real), no FMI: our FMU-side Python
     physics only             smc.control + reference_step + cylinder.advance, nothing else
@@ -26,13 +27,17 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT / "fmu_src"))
+sys.path.insert(0, str(ROOT / "bench"))
 
 from pneucosim.config import scenario  # noqa: E402
-from pneucosim.cosim import runner  # noqa: E402
 from pneucosim.cosim.master import Execution  # noqa: E402
 from pneucosim.fmi import build as fmus  # noqa: E402
 from pneucosim.fmi.system import plan as make_plan  # noqa: E402
 from pneucosim.fmu_src import cylinder, smc  # noqa: E402
+
+from step_cost import cosim as cosim_loop  # noqa: E402
+
+clock = time.process_time
 
 
 def quickstart(h, n):
@@ -47,14 +52,14 @@ def physics(h, n):
     ctl, cyl = smc.PAPER_CONTROLLER._replace(delta=25.0), cylinder.PAPER_CYLINDER
     phi = smc.transition_matrix(ctl.am1, ctl.am2, h)
     y = v = ym = vm = 0.0
-    t0 = time.perf_counter()
+    t0 = clock()
     for k in range(n):
         t = k * h
         r = math.sin(0.5 * math.pi * t)
         u = smc.control(y, v, r, ym, vm, ctl)[0]
         ym, vm = smc.reference_step(ym, vm, r, phi, ctl.am1, ctl.bm)
         y, v = cylinder.advance(t, y, v, u, h, 1e-4, cyl)
-    return (time.perf_counter() - t0) / n
+    return (clock() - t0) / n
 
 
 def classes(h, n):
@@ -68,7 +73,7 @@ def classes(h, n):
     c_in, c_out = [vr["c"][x] for x in ("y", "v", "r")], [vr["c"][x] for x in ("u", "e", "S", "delta")]
     p_in, p_out = [vr["p"]["u"]], [vr["p"][x] for x in ("y", "v")]
     y = v = 0.0
-    t0 = time.perf_counter()
+    t0 = clock()
     for k in range(n):
         t = k * h
         c.set_real(c_in, [y, v, math.sin(0.5 * math.pi * t)])
@@ -77,7 +82,7 @@ def classes(h, n):
         p.set_real(p_in, [u])
         p.do_step(t, h)
         y, v = p.get_real(p_out)
-    return (time.perf_counter() - t0) / n
+    return (clock() - t0) / n
 
 
 def bridge_floor(s, h, n):
@@ -94,10 +99,10 @@ def bridge_floor(s, h, n):
             klass.do_step = lambda self, t, dt: True
             klass.set_real = lambda self, vrs, values: None
             klass.get_real = lambda self, vrs: [0.0] * len(vrs)
-        t0 = time.perf_counter()
+        t0 = clock()
         for k in range(n):
             step(k * h, h)
-        return (time.perf_counter() - t0) / n
+        return (clock() - t0) / n
 
 
 def main():
@@ -113,7 +118,7 @@ def main():
         s = quickstart(h, n)
         cosim = fmu = phys = math.inf
         for _ in range(max(1, args.repeat)):
-            cosim = min(cosim, runner.run(s, None, trace=False, fmu_dir=fmu_dir).metrics["wall_time_s"] / n)
+            cosim = min(cosim, cosim_loop(s, None, fmu_dir) / n)
             fmu = min(fmu, classes(h, n))
             phys = min(phys, physics(h, n))
         import os

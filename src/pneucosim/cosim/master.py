@@ -164,10 +164,10 @@ class Execution:
             fmu, ports = inst[n], (self._in[n], self._out[n])
             calls = fmu.prepared(*ports) if hasattr(fmu, "prepared") else _method_calls(fmu, *ports)
             units.append(Unit(fmu, tuple(links[n]), *calls))
-        double = ctypes.c_double
+        ct, ch = ctypes.c_double(), ctypes.c_double()  # reused: every call returns before the next
 
         def gauss_seidel(t, h):
-            ct, ch = double(t), double(h)
+            ct.value, ch.value = t, h
             for fmu, links, set_real, set_args, do_step, component, get_real, get_args in units:
                 for dst, i, src, j in links:
                     dst[i] = src[j]
@@ -182,7 +182,7 @@ class Execution:
                     fmu.fail("fmi2GetReal", status, t)
 
         def jacobi(t, h):
-            ct, ch = double(t), double(h)
+            ct.value, ch.value = t, h
             for fmu, links, set_real, set_args, _, _, _, _ in units:
                 for dst, i, src, j in links:
                     dst[i] = src[j]
