@@ -10,6 +10,8 @@ heatmaps), with the speed-up wall(1) / wall(2). Then what limits it, measured in
     start-up     a fresh pool's first result of a trivial task (spawn, interpreter, imports)
     first point  the extra time of a worker's first run over its second of the same point (imports of
                  fmpy and the runner, extracting and loading both FMUs)
+    heatmaps     drawing the two heatmaps of a finished sweep (serial, in the parent; the CLI draws
+                 them, pneucosim.sweep without out does not)
 The FMUs are built before the clock starts (in a temporary folder).
 """
 import argparse
@@ -70,6 +72,10 @@ def main():
                     times = [r["point_wall_time_s"] for r in result.rows]
                     work[key], longest[key] = sum(times), max(times)
         up, first = startup(), first_point(fmu_dir)
+        from pneucosim.sweeps.heatmaps import sweep_heatmaps
+        t0 = time.perf_counter()
+        sweep_heatmaps(spec.read(SWEEP), result.rows, Path(tmp), None)
+        heat = time.perf_counter() - t0
     print(f"sweep_quick ({len(result.rows)} points), fastest of {args.repeat}")
     print("| executor | workers | wall [s] | work [s] | ideal [s] | wall - ideal [s] | speed-up |")
     print("|---|---|---|---|---|---|---|")
@@ -81,7 +87,7 @@ def main():
             print(f"| {name} | {w} | {wall[key]:.2f} | {work[key]:.2f} | {ideal:.2f} | {wall[key] - ideal:.2f} | "
                   f"{wall[(scheduler, 1)] / wall[key]:.2f} |")
     print(f"pool start-up to a first trivial result: {up:.2f} s; a worker's first point costs {first:.2f} s "
-          f"more than its second (imports, FMU extraction and loading)")
+          f"more than its second (imports, FMU extraction and loading); the heatmaps take {heat:.2f} s")
 
 
 if __name__ == "__main__":

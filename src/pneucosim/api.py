@@ -96,7 +96,8 @@ def sweep(sweep_file, *, out=None, resume=False, workers=None, scheduler=None, p
     with tempfile.TemporaryDirectory(prefix="pneucosim-sweep-") as tmp:
         folder = Path(out) if out is not None else Path(tmp)
         done = sweep_run.run(spec, folder, resume=resume, workers=workers, scheduler=scheduler,
-                             quiet=not progress, fmu_dir=fmu_dir, overlay=theory_line if out is not None else None)
+                             quiet=not progress, fmu_dir=fmu_dir, overlay=theory_line if out is not None else None,
+                             figures=out is not None)
         with Store.open(folder / "sweep.db", spec.definition()) as store:
             rows = store.rows()
     return SweepResult(rows, done.counts, done.total, done.ran, done.wall_time_s,

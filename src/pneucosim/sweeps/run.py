@@ -28,10 +28,11 @@ class Outcome:
 
 
 def run(sweep: Sweep, out_dir: Path, *, resume=False, workers=None, scheduler=None, quiet=False,
-        fmu_dir=None, overlay=None) -> Outcome:
+        fmu_dir=None, overlay=None, figures=True) -> Outcome:
     """Check every point, then run the missing ones; sweep.db, sweep.csv and heatmaps in out_dir.
 
     overlay: the curve drawn over each heatmap (see heatmaps.sweep_heatmaps), e.g. the theory line.
+    figures: False draws no heatmaps (matplotlib takes seconds, serially after the points).
     """
     started = time.perf_counter()
     points = check(sweep, fmu_dir)
@@ -58,9 +59,11 @@ def run(sweep: Sweep, out_dir: Path, *, resume=False, workers=None, scheduler=No
             store.export_csv(out_dir / "sweep.csv")
             counts, rows = store.counts(), store.rows()
             store.close()
-    from .heatmaps import sweep_heatmaps
-    figures = sweep_heatmaps(sweep, rows, out_dir, overlay)
-    return Outcome(out_dir, len(points), len(todo), counts, time.perf_counter() - started, tuple(figures))
+    drawn = ()
+    if figures:
+        from .heatmaps import sweep_heatmaps
+        drawn = sweep_heatmaps(sweep, rows, out_dir, overlay)
+    return Outcome(out_dir, len(points), len(todo), counts, time.perf_counter() - started, tuple(drawn))
 
 
 def _dispatch(sweep, todo, store, total, scheduler, workers, quiet, fmu_dir):
