@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/scenario.schema.json
 name: boundary_paper
 description: >
   The window of the delta_min(h) study (pneucosim boundary): the paper's loop (Sec. 4 parameters,

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/scenario.schema.json
 name: paper_fig3_sign
 description: >
   Fig. 3 of the paper: the discontinuous law u = -(1/q1)*sign(S)*w of Theorem 3.1, sampled at

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/scenario.schema.json
 name: paper_fig4_boundary
 description: >
   Fig. 4 of the paper: the boundary-layer law of Theorem 3.2 with delta = 0.005, which the paper

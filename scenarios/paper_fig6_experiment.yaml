@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/scenario.schema.json
 name: paper_fig6_experiment
 description: >
   Fig. 6 of the paper (the experiment of Sec. 5): delta = 2, p = 500, c1 = 2, reference model

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/scenario.schema.json
 name: quickstart
 description: >
   The paper's simulation (Sec. 4) with the boundary-layer law (Theorem 3.2), sampled at h = 1 ms.

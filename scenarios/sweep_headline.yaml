@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/sweep.schema.json
 description: >
   The paper's Sec. 5 remark as a map: the quickstart's loop over the communication step h from 10 us
   to 10 ms and the boundary layer delta from 0.01 to 1000, with both couplings (gauss-seidel, no

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/sweep.schema.json
 description: >
   A small (h, delta) sweep of the quickstart over both couplings on a 3 s horizon: 3 steps x 4
   boundary layers x 2 algorithms = 24 runs, well under a minute on 2 cores. Small delta chatters at

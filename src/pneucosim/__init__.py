@@ -8,13 +8,15 @@ The public API (api.py), one function per job:
     boundary(scenario, steps, *, algorithms=...)       the δ_min(h) study -> BoundaryResult (rows)
     design(scenario, steps, *, dead_times=None, ...)   recommended δ and predicted error per (h, τ) -> rows
     reference(scenario), convergence(scenario, steps), export_ssp(scenario, out), build(out)
+    schema('scenario' | 'sweep')                       the JSON Schema of a file format -> dict
 
 The names are loaded on first use (PEP 562), so `import pneucosim.analysis.theory` or
 `import pneucosim.cosim.metrics` loads neither fmpy nor scipy's integrators.
 """
 __version__ = "0.1.0"
 
-API = ("run", "validate", "sweep", "boundary", "design", "reference", "convergence", "export_ssp", "build", "load")
+API = ("run", "validate", "sweep", "boundary", "design", "reference", "convergence", "export_ssp", "build", "load",
+       "schema")
 __all__ = [*API, "__version__"]
 
 

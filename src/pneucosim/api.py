@@ -46,6 +46,16 @@ def _with(raw, values, **where) -> Scenario:
     return scenario_mod.parse(raw, **where)
 
 
+def schema(kind: str = "scenario") -> dict:
+    """The JSON Schema (draft 2020-12) of the scenario or sweep format, from config/models.py."""
+    from .config import models
+    classes = {"scenario": models.ScenarioModel, "sweep": models.SweepModel}
+    if kind not in classes:
+        raise ScenarioError(f"schema: '{kind}' is not allowed; allowed: {', '.join(classes)}")
+    out = {"$schema": "https://json-schema.org/draft/2020-12/schema"}
+    return {**out, **classes[kind].model_json_schema()}
+
+
 def validate(scenario, *, set=None, fmu_dir=None):  # noqa: A002
     """Check a scenario against its FMUs without running it; returns the fmi.system.Plan."""
     from .fmi import system

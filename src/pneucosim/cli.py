@@ -6,6 +6,7 @@ User mistakes get one line on stderr, never a traceback.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import warnings
 from pathlib import Path
@@ -85,6 +86,8 @@ def _parser() -> argparse.ArgumentParser:
     ssp.add_argument("scenario", type=Path)
     ssp.add_argument("-o", "--out", type=Path, help="archive to write (default <name>.ssp)")
     _common(ssp)
+    sch = sub.add_parser("schema", help="print the JSON Schema of the scenario or sweep format (schemas/)")
+    sch.add_argument("kind", nargs="?", default="scenario", choices=("scenario", "sweep"))
     return p
 
 
@@ -234,7 +237,12 @@ def cmd_export_ssp(args) -> int:
     return 0
 
 
-COMMANDS = {"run": cmd_run, "validate": cmd_validate, "build": cmd_build, "sweep": cmd_sweep,
+def cmd_schema(args) -> int:
+    print(json.dumps(api.schema(args.kind), indent=2))
+    return 0
+
+
+COMMANDS = {"schema": cmd_schema, "run": cmd_run, "validate": cmd_validate, "build": cmd_build, "sweep": cmd_sweep,
             "export-ssp": cmd_export_ssp, "boundary": cmd_boundary, "design": cmd_design, "reference": cmd_reference,
             "convergence": cmd_convergence}
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 
 from ..errors import ScenarioError
 
@@ -75,3 +76,91 @@ def varref(value, path) -> tuple[str, str]:
     if not dot or not instance or not variable:
         raise ScenarioError(f"{path}: '{text}' is not of the form instance.variable")
     return instance, variable
+
+
+def file_name(value, path="name") -> str:
+    """A name that becomes a file or folder name: no separator, no '..', no leading dot, no control
+    characters (so that a scenario cannot choose where its files go)."""
+    text = string(value, path)
+    problem = file_name_problem(text)
+    if problem:
+        raise ScenarioError(f"{path}: {problem}")
+    return text
+
+
+def file_name_problem(text: str) -> str | None:
+    if text and not text.startswith(".") and "/" not in text and "\\" not in text \
+            and not any(ord(c) < 32 or ord(c) == 127 for c in text):
+        return None
+    return f"{text!r} is not a plain file name (no /, \\, leading dot or control characters)"
+
+
+_TYPES = {"float_type": "a number", "int_type": "an integer", "string_type": "a string", "bool_type": "a boolean",
+          "list_type": "a list", "dict_type": "a mapping", "model_type": "a mapping", "model_attributes_type": "a mapping",
+          "tuple_type": "a list", "literal_error": None}
+
+
+def from_validation_error(exc, root: str, tags=()) -> ScenarioError:
+    """The first error of a pydantic ValidationError as one line: '<dotted key path>: <what is allowed>'."""
+    err = exc.errors(include_url=False)[0]
+    loc = [part for part in err["loc"] if not (isinstance(part, str) and part.endswith("Signal"))]
+    loc = [part for part in loc if not (isinstance(part, str) and "[" in part and "]" in part)]  # validator tags
+    if len(loc) >= 3 and loc[0] == "signals" and loc[2] in tags:  # the discriminated union's tag
+        del loc[2]
+    scalar = False
+    while loc and loc[-1] in ("bool", "int", "float", "str"):  # a union of scalar types
+        loc, scalar = loc[:-1], True
+    kind, value, ctx = err["type"], err.get("input"), err.get("ctx") or {}
+    cause = ctx.get("error")
+    if isinstance(cause, ScenarioError):
+        return ScenarioError(str(cause))
+    if scalar:
+        what = "a number, boolean or name" if loc and loc[0] == "fmus" else "a number or name"
+        message = f"expected {what}, got {type_name(value)}"
+    elif kind == "union_tag_invalid" or kind == "union_tag_not_found":
+        tags = re.findall(r"'([^']*)'", str(ctx.get("expected_tags", "")))
+        loc, tag = loc + ["type"], ctx.get("tag")
+        message = f"'{tag}' is not allowed{suggest(tag, tags)}; allowed: {', '.join(tags)}" if tag is not None \
+            else "required key is missing"
+    elif isinstance(cause, UnknownKeyLike):
+        loc, message = loc + [cause.key], str(cause)
+    elif kind == "missing":
+        message = "required key is missing"
+    elif kind == "extra_forbidden":
+        message = "unknown key"
+    elif kind == "literal_error":
+        allowed = re.findall(r"'([^']*)'", str(ctx.get("expected", "")))
+        message = f"{value!r} is not allowed{suggest(value, allowed)}; allowed: {', '.join(allowed)}"
+    elif kind in ("finite_number",):
+        message = f"expected a finite number, got {value}"
+    elif kind in _TYPES:
+        shown = f" {value!r}" if isinstance(value, (str, int, float, bool)) and len(repr(value)) < 60 else ""
+        message = f"expected {_TYPES[kind]}, got {type_name(value)}{shown}"
+    elif kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}[kind]
+        bound = next(iter(ctx.values()))
+        message = f"must be {op} {bound}, got {value:g}" if isinstance(value, float) else f"must be {op} {bound}, got {value!r}"
+    elif kind in ("too_short", "too_long"):
+        message = (f"give at least {ctx.get('min_length')} item(s)" if kind == "too_short"
+                   else f"give at most {ctx.get('max_length')} item(s)")
+    elif kind == "value_error" and cause is not None:
+        message = str(cause)
+    else:
+        message = err["msg"]
+    top = not loc or (len(loc) == 1 and kind in ("missing", "extra_forbidden")) or isinstance(cause, UnknownKeyLike) and len(loc) == 1
+    return ScenarioError(f"{_dotted(loc, root if top else '')}: {message}".replace("\n", " "))
+
+
+class UnknownKeyLike(ValueError):
+    """A ValueError that names the unknown `key` under the location it is raised at."""
+
+    def __init__(self, key, message):
+        super().__init__(message)
+        self.key = key
+
+
+def _dotted(loc, root: str) -> str:
+    out = root
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out

@@ -31,6 +31,7 @@ class EventApplier(Observer):
 
     def __init__(self):
         self.log = []  # dicts: requested_time, applied_time, step, target, value
+        self.pending = {}  # step -> [Event], from post_init (empty when a run stops before it)
 
     def post_init(self, ex, t):
         self.pending = {}

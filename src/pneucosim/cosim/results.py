@@ -42,14 +42,15 @@ def write_json(path: Path, data) -> None:
     write_text(path, json.dumps(data, indent=2, default=str) + "\n")
 
 
-def manifest(plan, started: datetime, execution, error: str | None) -> dict:
+def manifest(plan, started: datetime, execution, error: str | None, status: str | None = None) -> dict:
+    """status: ok without an error, else failed unless given (interrupted)."""
     grid = execution.grid
     return {
         "scenario": plan.scenario.name,
         "started": started.isoformat(timespec="seconds"),
         "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "wall_time_s": execution.wall_time,
-        "status": "ok" if error is None else "failed",
+        "status": status or ("ok" if error is None else "failed"),
         "error": error,
         "algorithm": plan.scenario.master.algorithm,
         "order": list(plan.order),

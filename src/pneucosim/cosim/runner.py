@@ -7,8 +7,9 @@
     out/manifest.json           versions, FMU hashes, git commit, times, steps, status
     out/figure.png              y and ym, e, u, S/δ against time
 
-A failed run keeps everything written so far (the partial trace, the error in manifest.json)
-and re-raises the error.
+A failed or interrupted run keeps everything written so far (the partial trace, the error in
+manifest.json, whose status is ok, failed or interrupted) and re-raises the error; an interrupted run
+draws no figure, to stop at once.
 """
 from __future__ import annotations
 
@@ -90,18 +91,20 @@ def run(scenario, out_dir: Path | None, *, trace=True, plot=True, quiet=True, fm
     error = None
     try:
         execution.run()
-    except Exception as exc:
+    except BaseException as exc:  # also KeyboardInterrupt: the manifest says "interrupted"
         error = exc
         raise
     finally:
         values = metrics.result() if metrics and hasattr(metrics, "online") else {}
         values.update(steps=execution.k, wall_time_s=execution.wall_time)
-        info = manifest(plan, started, execution, None if error is None else str(error))
+        interrupted = isinstance(error, KeyboardInterrupt)
+        info = manifest(plan, started, execution, None if error is None else str(error) or type(error).__name__,
+                        status="interrupted" if interrupted else None)
         if out_dir is not None:
             write_json(out_dir / "metrics.json", values)
             write_json(out_dir / "manifest.json", info)
             events.write(out_dir / "events.csv")
-            if plot and trace and (out_dir / "trace.csv").exists():
+            if plot and trace and not interrupted and (out_dir / "trace.csv").exists():
                 _figure(plan, out_dir)
     return RunResult(out_dir, values, info, events.log, recorder)
 

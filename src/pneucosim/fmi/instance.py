@@ -11,7 +11,11 @@ Lifecycle, in this order (FMI 2.0 co-simulation state machine):
     inst.free()                         # always, also after an error (see System.started)
 
 Every FMI call is checked in one place (_check): a status of error or fatal raises FMUError naming
-the instance, the function, the simulation time and the FMU's last log message.
+the instance, the function, the simulation time and the FMU's last log message. A KeyboardInterrupt
+that arrived while the FMU's Python code ran (same interpreter: Ctrl-C) comes back as a failed status
+(its log says "KeyboardInterrupt()" or only "unknown error"); _check raises KeyboardInterrupt when a
+SIGINT arrived since the instance was made (counted by _note_sigint, installed over Python's default
+handler) or the log names it.
 
 The master's loop does not go through set_reals/do_step/get_reals: prepared(port_in, port_out) gives it
 the three fmi2 function pointers with their argument tuples prepared once (fmi2SetReal and
@@ -25,7 +29,9 @@ from __future__ import annotations
 import atexit
 import ctypes
 import shutil
+import signal
 import tempfile
+import threading
 from collections import deque
 from typing import NamedTuple
 
@@ -40,6 +46,20 @@ STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 
 _EXTRACTED: dict = {}
+_SIGINTS = [0]  # SIGINTs received since the process started (_note_sigint)
+
+
+def _note_sigint(signum, frame):
+    """Python's own SIGINT handler that also counts: a KeyboardInterrupt raised inside an FMU's Python
+    code comes back as a failed status whose log may say only "unknown error" (pythonfmu's setReal)."""
+    _SIGINTS[0] += 1
+    signal.default_int_handler(signum, frame)
+
+
+def _watch_sigint():
+    if threading.current_thread() is threading.main_thread() and \
+            signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _note_sigint)
 
 
 def _unzipped(info: ModelInfo) -> str:
@@ -93,6 +113,8 @@ class FMUInstance:
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         self.component = None
+        self._sigints = _SIGINTS[0]
+        _watch_sigint()
 
     def _logger(self, env, instance, status, category, message):
         text = (message or b"").decode("utf-8", "replace").strip()
@@ -101,6 +123,9 @@ class FMUInstance:
     def _check(self, function, status):
         if status > 1:
             label = STATUS[status] if status < len(STATUS) else status
+            if _SIGINTS[0] > self._sigints or any("KeyboardInterrupt" in line for line in self.log):
+                self._sigints = _SIGINTS[0]
+                raise KeyboardInterrupt  # Ctrl-C landed in the FMU's Python code (see _note_sigint)
             diverged = bool(self.log) and "diverged" in self.log[-1]
             raise (FMUDivergenceError if diverged else FMUError)(self.name, function, self.time, label, self.log)
 

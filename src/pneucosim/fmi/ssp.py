@@ -27,6 +27,7 @@ from pathlib import Path
 
 from lxml import etree
 
+from ..config import checks
 from ..config.scenario import Scenario
 from ..config.signals import source_parameters
 from ..errors import BuildError, ScenarioError
@@ -122,8 +123,10 @@ def _source_name(target, taken) -> str:
 def _resources(components) -> dict:
     """FMU file -> archive name under resources/, one entry per distinct file."""
     names = {}
-    for _, info, _, _ in components:
+    for component, info, _, _ in components:
+        checks.file_name(component, f"SSP component {component!r}")  # names of .ssv files in the archive
         path = str(info.path)
+        checks.file_name(info.path.stem, f"fmu {path!r}: its archive name")
         if path not in names:
             stem, n = info.path.stem, 1
             while f"resources/{stem}.fmu" in names.values():

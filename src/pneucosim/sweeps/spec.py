@@ -23,8 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
+from pydantic import ValidationError
+
 from ..config import checks as v
-from ..config import scenario
+from ..config import models, scenario
 from ..config.yamlio import load
 from ..cosim.metrics import OnlineMetrics
 from ..errors import ScenarioError
@@ -32,7 +34,6 @@ from ..fmi import build as fmus
 from ..fmi import system
 from .store import canonical
 
-SWEEP_KEYS = ("base", "name", "description", "set", "grid", "metric", "heatmap")
 SPACINGS = ("logspace", "linspace")
 DEFAULT_METRIC = "max_abs_error_after_transient"
 DEFAULT_HEATMAP = ("master.step", "controller.delta")
@@ -111,28 +112,29 @@ def read(path: Path) -> Sweep:
 
 
 def parse(raw, path: Path) -> Sweep:
-    """Validate a sweep mapping read from `path` (the base is read relative to it)."""
-    raw = v.mapping(raw, "sweep", SWEEP_KEYS, required=("base", "grid"))
-    base_path = Path(path).parent / v.string(raw["base"], "base")
+    """Validate a sweep mapping (config.models.SweepModel) read from `path` (the base is read relative to it)."""
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"sweep: expected a mapping at the top level, got {v.type_name(raw)}")
+    try:
+        model = models.SweepModel.model_validate(raw)
+    except ValidationError as exc:
+        raise v.from_validation_error(exc, "sweep") from None
+    name = model.name if model.name is not None else v.file_name(Path(path).stem, "name")
+    base_path = Path(path).parent / model.base
     base = load(base_path)
     if not isinstance(base, dict):
         raise ScenarioError(f"base: {base_path} does not hold a scenario mapping")
-    changes = raw.get("set") or {}
-    changes = v.mapping(changes, "set", list(changes) if isinstance(changes, dict) else ())
+    changes = model.set or {}
     for key, value in changes.items():
         base = _set(base, key, value, f"set.{key}")
-    grid = raw["grid"]
-    grid = v.mapping(grid, "grid", list(grid) if isinstance(grid, dict) else ())
-    if not grid:
+    if not model.grid:
         raise ScenarioError("grid: give at least one key with its values, e.g. controller.delta: [5, 25]")
-    for key in grid:
-        if not isinstance(key, str) or key in changes:
-            raise ScenarioError(f"grid.{key}: " + ("is also in set; give it in one place" if key in changes
-                                                  else "keys are dotted paths such as master.step"))
-    axes = tuple((key, axis_values(spec, f"grid.{key}")) for key, spec in grid.items())
-    return Sweep(Path(path), v.string(raw.get("name", Path(path).stem), "name"),
-                 v.string(raw.get("description", ""), "description"), base_path.parent, base, axes,
-                 v.string(raw.get("metric", DEFAULT_METRIC), "metric", METRICS), _heatmap(raw, axes))
+    for key in model.grid:
+        if key in changes:
+            raise ScenarioError(f"grid.{key}: is also in set; give it in one place")
+    axes = tuple((key, axis_values(spec, f"grid.{key}")) for key, spec in model.grid.items())
+    return Sweep(Path(path), name, model.description, base_path.parent, base, axes,
+                 v.string(model.metric, "metric", METRICS), _heatmap(model, axes))
 
 
 def _set(raw, key, value, where):
@@ -180,14 +182,13 @@ def _spaced(kind, args, where) -> list:
     return [float(f"{x:.{SIGNIFICANT}g}") for x in values]
 
 
-def _heatmap(raw, axes):
+def _heatmap(model, axes):
     keys, values = [k for k, _ in axes], dict(axes)
-    if "heatmap" not in raw:
+    if "heatmap" not in model.model_fields_set:
         return DEFAULT_HEATMAP if all(k in keys for k in DEFAULT_HEATMAP) else None
-    if raw["heatmap"] is None:
+    if model.heatmap is None:
         return None
-    spec = v.mapping(raw["heatmap"], "heatmap", ("x", "y"), required=("x", "y"))
-    x, y = (v.string(spec[axis], f"heatmap.{axis}", keys) for axis in ("x", "y"))
+    x, y = (v.string(getattr(model.heatmap, axis), f"heatmap.{axis}", keys) for axis in ("x", "y"))
     if x == y:
         raise ScenarioError(f"heatmap.y: must differ from heatmap.x ({x})")
     for axis, key in (("x", x), ("y", y)):
