@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import warnings
 from pathlib import Path
@@ -15,13 +16,24 @@ from . import api
 from .config import overrides
 from .errors import BuildError, ScenarioError, SimulationError
 
+MAX_STEPS = 1000  # --steps: a study of more steps than this is a typo, not a plan
 SUMMARY = ("max_abs_error_after_transient", "rms_error_after_transient", "tv_u_per_s",
            "s_sign_change_rate", "max_abs_S_over_delta", "chattering", "steps", "wall_time_s")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors on one line ('pneucosim: error: ...'), exit 2, without the usage block."""
+
+    def error(self, message):
+        message = " ".join(message.split())
+        message = _line(message)
+        self.exit(2, f"pneucosim: error: {message} (see pneucosim {self.prog.split()[-1]} --help)\n"
+                  if " " in self.prog else f"pneucosim: error: {message} (see pneucosim --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="pneucosim", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    p = _Parser(prog="pneucosim", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
     run = sub.add_parser("run", help="co-simulate a scenario and write its results folder")
     run.add_argument("scenario", type=Path)
     run.add_argument("--out", type=Path, help="results folder (default results/<name>/)")
@@ -40,7 +52,7 @@ def _parser() -> argparse.ArgumentParser:
     sweep = sub.add_parser("sweep", help="run a grid of scenarios (a sweep file) into an SQLite store")
     sweep.add_argument("sweep", type=Path, metavar="SWEEP.yaml")
     sweep.add_argument("--out", type=Path, help="sweep folder (default results/<name>/)")
-    sweep.add_argument("--workers", type=int, help="worker processes (default: the number of cores)")
+    sweep.add_argument("--workers", type=_workers, help="worker processes (default: the number of cores)")
     sweep.add_argument("--scheduler", metavar="local|ADDRESS",
                        help="run on Dask: 'local' starts a LocalCluster, else the address of a running scheduler")
     sweep.add_argument("--resume", action="store_true", help="continue the store in --out: run only missing points")
@@ -52,7 +64,7 @@ def _parser() -> argparse.ArgumentParser:
     bnd.add_argument("--algorithm", choices=("gauss-seidel", "jacobi", "both"), default="both")
     bnd.add_argument("--out", type=Path, help="folder (default results/<name>-boundary/)")
     bnd.add_argument("--overwrite", action="store_true", help="replace an existing --out folder whole")
-    bnd.add_argument("--workers", type=int, help="worker processes (default: the number of cores; 1 runs in this process)")
+    bnd.add_argument("--workers", type=_workers, help="worker processes (default: the number of cores; 1 runs in this process)")
     bnd.add_argument("--scheduler", metavar="local|ADDRESS",
                      help="run the trials on Dask: 'local' starts a LocalCluster, else the address of a running scheduler")
     bnd.add_argument("--resume", action="store_true",
@@ -65,7 +77,7 @@ def _parser() -> argparse.ArgumentParser:
     des.add_argument("--steps", required=True, help="LO:HI:N log-spaced steps, or a list like 1e-4,1e-3")
     des.add_argument("--algorithm", choices=("gauss-seidel", "jacobi", "both"), default="both")
     des.add_argument("--dead-times", metavar="LIST", help="plant dead times, seconds or multiples of h: 0,0.5h,1h")
-    des.add_argument("--margin", type=float, default=1.2, help="recommended delta = margin * delta_min (>= 1, default 1.2)")
+    des.add_argument("--margin", type=_margin, default=1.2, help="recommended delta = margin * delta_min (>= 1, default 1.2)")
     des.add_argument("--verify", action="store_true", help="co-simulate each recommendation and report the measured error")
     des.add_argument("--json", action="store_true", help="print a JSON array, one object per row")
     _common(des)
@@ -73,7 +85,7 @@ def _parser() -> argparse.ArgumentParser:
     ref.add_argument("scenario", type=Path)
     ref.add_argument("--out", type=Path, help="folder (default results/<name>-reference/)")
     ref.add_argument("--overwrite", action="store_true", help="replace an existing --out folder whole")
-    ref.add_argument("--interval", type=float, help="output interval (default output.interval or 1 ms)")
+    ref.add_argument("--interval", type=_interval, help="output interval (default output.interval or 1 ms)")
     ref.add_argument("--no-plot", action="store_true")
     _common(ref)
     conv = sub.add_parser("convergence", help="error of the co-simulation against the reference over h")
@@ -102,28 +114,78 @@ def _one_line_warning(message, category, filename, lineno, line=None):
     return f"pneucosim: warning: {message}\n"
 
 
+def _line(text) -> str:
+    """One printable line: line breaks and other control characters in user values shown escaped."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in " ".join(str(text).split("\n")))
+
+
 def main(argv=None) -> int:
     warnings.formatwarning = _one_line_warning  # e.g. an FMU built for Python hosts only
-    args = _parser().parse_args(argv)
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error, already printed on one line (2)
+        return exc.code if isinstance(exc.code, int) else 2
     try:
         return COMMANDS[args.command](args)
     except ScenarioError as exc:
-        print(f"pneucosim: error: {exc}", file=sys.stderr)
+        print(f"pneucosim: error: {_line(exc)}", file=sys.stderr)
         return 2
     except (SimulationError, BuildError) as exc:
-        print(f"pneucosim: failed: {exc}", file=sys.stderr)
+        print(f"pneucosim: failed: {_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("pneucosim: interrupted", file=sys.stderr)
         return 130
     except OSError as exc:  # e.g. an output folder that cannot be written
-        print(f"pneucosim: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        print(_line(f"pneucosim: error: {exc.filename or ''}: {exc.strerror or exc}"), file=sys.stderr)
         return 2
 
 
 def _values(args) -> dict:
     """The --set KEY=VALUE items as a mapping for the API (values read as YAML)."""
     return dict(overrides.parse_override(item) for item in args.overrides)
+
+
+def _steps(text: str) -> list[float]:
+    """--steps LO:HI:N or a list: at most MAX_STEPS finite steps (study.parse_steps does the parsing)."""
+    from .analysis import study
+    parts = text.split(":")
+    if len(parts) == 3 and parts[2].strip().lstrip("+").isdigit() and int(parts[2]) > MAX_STEPS:
+        raise ScenarioError(f"--steps {text}: at most {MAX_STEPS} steps, got N = {int(parts[2])}")
+    steps = study.parse_steps(text)
+    if len(steps) > MAX_STEPS or not all(math.isfinite(h) for h in steps):
+        raise ScenarioError(f"--steps {text}: give at most {MAX_STEPS} finite steps > 0")
+    return steps
+
+
+def _interval(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def _margin(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= 1):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 1, got {text!r}")
+    return value
+
+
+def _workers(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1 (an integer), got {text!r}")
+    return value
 
 
 def _scenario(args):
@@ -181,9 +243,8 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_boundary(args) -> int:
-    from .analysis import study
     s = _scenario(args)
-    steps = study.parse_steps(args.steps)
+    steps = _steps(args.steps)
     algorithms = api.ALGORITHMS if args.algorithm == "both" else (args.algorithm,)
     out = args.out or Path("results") / f"{s.name}-boundary"
     api.boundary(s, steps, algorithms=algorithms, out=out, overwrite=args.overwrite, resume=args.resume,
@@ -220,10 +281,9 @@ def cmd_reference(args) -> int:
 
 
 def cmd_convergence(args) -> int:
-    from .analysis import study
     s = _scenario(args)
     out = args.out or Path("results") / f"{s.name}-convergence"
-    conv = api.convergence(s, study.parse_steps(args.steps), out=out, overwrite=args.overwrite, fmu_dir=args.fmu_dir)
+    conv = api.convergence(s, _steps(args.steps), out=out, overwrite=args.overwrite, fmu_dir=args.fmu_dir)
     if not args.quiet:
         print(f"{s.name}: fitted order {conv.order:.3f} over h = {conv.steps[0]:g} .. {conv.steps[-1]:g} -> {out}/")
     return 0

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from ..config import scenario as scenario_mod
 from ..cosim import runner
-from ..errors import DivergenceError
+from ..errors import DivergenceError, SimulationError
 from .numerics import Boundary, BracketSearch, bisect_boundary
 from .theory import theory_for
 
@@ -48,13 +48,14 @@ def _bracket(predicate, lo, hi, widen=2.0, tries=6):
             break
         lo /= widen
     else:
-        raise ValueError(f"delta_min_observed: no chattering even at delta={lo:g}")
+        raise SimulationError(f"boundary: no chattering even at delta={lo:g}; the scenario may be too short "
+                              f"or its metrics window too small to chatter (master.stop_time, metrics.transient)")
     for _ in range(tries):
         if not predicate(hi):
             break
         hi *= widen
     else:
-        raise ValueError(f"delta_min_observed: still chattering at delta={hi:g}")
+        raise SimulationError(f"boundary: still chattering at delta={hi:g}; no chatter-free boundary layer found")
     return lo, hi
 
 

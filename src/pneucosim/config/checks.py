@@ -42,7 +42,10 @@ def number(value, path, *, positive=False, nonnegative=False) -> float:
     """A finite int or float (not a bool), optionally > 0 or >= 0."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(f"{path}: expected a number, got {type_name(value)} {value!r}")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:
+        raise ScenarioError(f"{path}: expected a finite number, got an integer of {len(str(value))} digits") from None
     if not math.isfinite(value):
         raise ScenarioError(f"{path}: expected a finite number, got {value}")
     if positive and not value > 0:
@@ -116,7 +119,8 @@ def from_validation_error(exc, root: str, tags=()) -> ScenarioError:
         return ScenarioError(str(cause))
     if scalar:
         what = "a number, boolean or name" if loc and loc[0] == "fmus" else "a number or name"
-        message = f"expected {what}, got {type_name(value)}"
+        message = f"expected {what}, got {type_name(value)}" if not isinstance(value, float) \
+            else f"expected a finite number, got {value}"
     elif kind == "union_tag_invalid" or kind == "union_tag_not_found":
         tags = re.findall(r"'([^']*)'", str(ctx.get("expected_tags", "")))
         loc, tag = loc + ["type"], ctx.get("tag")
@@ -133,6 +137,8 @@ def from_validation_error(exc, root: str, tags=()) -> ScenarioError:
         message = f"{value!r} is not allowed{suggest(value, allowed)}; allowed: {', '.join(allowed)}"
     elif kind in ("finite_number",):
         message = f"expected a finite number, got {value}"
+    elif kind == "float_type" and isinstance(value, int) and not isinstance(value, bool):
+        message = f"expected a finite number, got an integer of {len(str(abs(value)))} digits"
     elif kind in _TYPES:
         shown = f" {value!r}" if isinstance(value, (str, int, float, bool)) and len(repr(value)) < 60 else ""
         message = f"expected {_TYPES[kind]}, got {type_name(value)}{shown}"

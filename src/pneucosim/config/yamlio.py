@@ -43,19 +43,28 @@ def loads(text: str, what: str = "input"):
     """Parse YAML text; syntax errors become one-line ScenarioErrors naming `what`."""
     try:
         return yaml.load(text, Loader=Loader)
+    except yaml.reader.ReaderError as exc:  # a NUL or another character YAML does not allow
+        char = chr(exc.character) if isinstance(exc.character, int) else exc.character
+        raise ScenarioError(f"{what}: character {exc.position + 1}: {char!r} is not allowed in YAML "
+                            f"(control characters other than tab and newline are not)") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ScenarioError(f"{what}:{where} invalid YAML: {getattr(exc, 'problem', exc)}") from None
+        problem = " ".join(str(getattr(exc, "problem", None) or exc).split())
+        raise ScenarioError(f"{what}:{where} invalid YAML: {problem}") from None
+    except RecursionError:
+        raise ScenarioError(f"{what}: invalid YAML: nested too deeply") from None
 
 
 def load(path: Path):
     """Read and parse a YAML file."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_bytes().decode("utf-8")
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: byte {exc.start + 1} is not UTF-8 text") from None
     try:
         return loads(text, str(path))
     except ScenarioError as exc:

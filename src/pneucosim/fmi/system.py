@@ -44,6 +44,10 @@ def _value(info: ModelInfo, name: str, value, where: str):
         return aliases[value]
     if isinstance(value, bool) != (var.type == "Boolean") or not isinstance(value, TYPES[var.type]):
         raise ScenarioError(f"{where}: {name} is {var.type}, got {type(value).__name__} {value!r}")
+    if var.type == "Integer" and not -2**31 <= value < 2**31:
+        raise ScenarioError(f"{where}: {name} is a 32-bit Integer, got {value}")
+    if var.type == "Real" and not (abs(value) <= 1.7976931348623157e308 and value == value):
+        raise ScenarioError(f"{where}: {name} must be a finite Real number, got {str(value)[:20]}")
     return float(value) if var.type == "Real" else value
 
 

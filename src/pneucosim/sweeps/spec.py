@@ -39,6 +39,7 @@ DEFAULT_METRIC = "max_abs_error_after_transient"
 DEFAULT_HEATMAP = ("master.step", "controller.delta")
 METRICS = (*OnlineMetrics(0.0).result(), "steps", "wall_time_s")
 SIGNIFICANT = 12  # spaced grid values are rounded to 12 digits: stable point keys, readable tables
+MAX_POINTS = 100_000  # a grid larger than this is a typo, not a plan (and would not fit in memory)
 GRID_FORMS = "a list of values, {logspace: [lo_exp, hi_exp, n]} or {linspace: [lo, hi, n]}"
 
 
@@ -133,6 +134,9 @@ def parse(raw, path: Path) -> Sweep:
         if key in changes:
             raise ScenarioError(f"grid.{key}: is also in set; give it in one place")
     axes = tuple((key, axis_values(spec, f"grid.{key}")) for key, spec in model.grid.items())
+    total = math.prod(len(values) for _, values in axes)
+    if total > MAX_POINTS:
+        raise ScenarioError(f"grid: {total} points; at most {MAX_POINTS} in one sweep")
     return Sweep(Path(path), name, model.description, base_path.parent, base, axes,
                  v.string(model.metric, "metric", METRICS), _heatmap(model, axes))
 
@@ -175,6 +179,8 @@ def _spaced(kind, args, where) -> list:
     n = args[2]
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ScenarioError(f"{where}[2]: n must be an integer >= 1, got {n!r}")
+    if n > MAX_POINTS:
+        raise ScenarioError(f"{where}[2]: at most {MAX_POINTS} values, got {n}")
     with np.errstate(over="ignore"):
         values = (np.logspace if kind == "logspace" else np.linspace)(lo, hi, n)
     if not np.all(np.isfinite(values)):

@@ -29,7 +29,18 @@ FIXED = ("point", "idx", "status", "error", "metrics", "point_wall_time_s", "fin
 
 def canonical(data) -> str:
     """Canonical JSON: sorted keys, no spaces; equal data gives equal text."""
-    return json.dumps(data, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+    try:
+        return json.dumps(data, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+    except TypeError:  # keys of mixed types ({1: a, "b": c}) do not sort: compare them as JSON does, as text
+        return json.dumps(_text_keys(data), sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+
+
+def _text_keys(data):
+    if isinstance(data, dict):
+        return {json.dumps(k) if not isinstance(k, str) else k: _text_keys(v) for k, v in data.items()}
+    if isinstance(data, list):
+        return [_text_keys(v) for v in data]
+    return data
 
 
 def quote(name: str) -> str:
