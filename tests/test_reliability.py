@@ -29,14 +29,18 @@ def test_known_bad_files_are_one_line(paper_raw, tmp_path, capsys, text, fragmen
     assert fragment in _err(capsys)
 
 
-def test_boundary_on_a_scenario_too_short_to_chatter_is_one_line(paper_raw, tmp_path, capsys):
-    """It used to end in `ValueError: delta_min_observed: no chattering even at delta=...` and a traceback."""
+def test_boundary_on_a_scenario_too_short_to_chatter_reports_the_failed_pair(paper_raw, tmp_path, capsys):
+    """It used to end in `ValueError: delta_min_observed: no chattering even at delta=...` and a traceback;
+    now the pair is recorded as failed with its one-line error, in report.md."""
     path = tmp_path / "s.json"
     path.write_text(json.dumps(paper_raw))
     code = main(["boundary", str(path), "--steps", "1e-3", "--algorithm", "gauss-seidel", "--quiet",
                  "--out", str(tmp_path / "b"), "--set", "master.stop_time=0.003", "--set", "metrics.transient=0"])
-    assert code == 1
-    assert "no chattering even at delta=" in _err(capsys)
+    err = capsys.readouterr().err
+    assert code == 0 and "Traceback" not in err
+    assert all(line.startswith("pneucosim: warning:") for line in err.splitlines()), err
+    report = (tmp_path / "b" / "report.md").read_text()
+    assert "Failed pairs (1" in report and "no chattering even at delta=" in report
 
 
 def test_a_second_run_is_refused_and_overwrite_replaces_the_folder_whole(paper_raw, tmp_path, capsys):

@@ -1,7 +1,5 @@
 """`python -m pneucosim ...` is the `pneucosim` command."""
-import sys
-
-from .cli import main
+from .cli import entry
 
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -6,29 +6,25 @@ User mistakes get one line on stderr, never a traceback.
 from __future__ import annotations
 
 import argparse
+import atexit
 import json
 import math
+import os
 import sys
 import warnings
 from pathlib import Path
 
 from . import api
 from .config import overrides
+from .config.options import Parser as _Parser
+from .config.options import interval as _interval
+from .config.options import line as _line
+from .config.options import workers as _workers
 from .errors import BuildError, ScenarioError, SimulationError
 
 MAX_STEPS = 1000  # --steps: a study of more steps than this is a typo, not a plan
 SUMMARY = ("max_abs_error_after_transient", "rms_error_after_transient", "tv_u_per_s",
            "s_sign_change_rate", "max_abs_S_over_delta", "chattering", "steps", "wall_time_s")
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with its errors on one line ('pneucosim: error: ...'), exit 2, without the usage block."""
-
-    def error(self, message):
-        message = " ".join(message.split())
-        message = _line(message)
-        self.exit(2, f"pneucosim: error: {message} (see pneucosim {self.prog.split()[-1]} --help)\n"
-                  if " " in self.prog else f"pneucosim: error: {message} (see pneucosim --help)\n")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -77,7 +73,7 @@ def _parser() -> argparse.ArgumentParser:
     des.add_argument("--steps", required=True, help="LO:HI:N log-spaced steps, or a list like 1e-4,1e-3")
     des.add_argument("--algorithm", choices=("gauss-seidel", "jacobi", "both"), default="both")
     des.add_argument("--dead-times", metavar="LIST", help="plant dead times, seconds or multiples of h: 0,0.5h,1h")
-    des.add_argument("--margin", type=_margin, default=1.2, help="recommended delta = margin * delta_min (>= 1, default 1.2)")
+    des.add_argument("--margin", type=float, default=1.2, help="recommended delta = margin * delta_min (>= 1, default 1.2)")
     des.add_argument("--verify", action="store_true", help="co-simulate each recommendation and report the measured error")
     des.add_argument("--json", action="store_true", help="print a JSON array, one object per row")
     _common(des)
@@ -112,11 +108,6 @@ def _common(p):
 
 def _one_line_warning(message, category, filename, lineno, line=None):
     return f"pneucosim: warning: {message}\n"
-
-
-def _line(text) -> str:
-    """One printable line: line breaks and other control characters in user values shown escaped."""
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in " ".join(str(text).split("\n")))
 
 
 def main(argv=None) -> int:
@@ -156,36 +147,6 @@ def _steps(text: str) -> list[float]:
     if len(steps) > MAX_STEPS or not all(math.isfinite(h) for h in steps):
         raise ScenarioError(f"--steps {text}: give at most {MAX_STEPS} finite steps > 0")
     return steps
-
-
-def _interval(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
-    return value
-
-
-def _margin(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value >= 1):
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 1, got {text!r}")
-    return value
-
-
-def _workers(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1 (an integer), got {text!r}")
-    return value
 
 
 def _scenario(args):
@@ -307,5 +268,18 @@ COMMANDS = {"schema": cmd_schema, "run": cmd_run, "validate": cmd_validate, "bui
             "convergence": cmd_convergence}
 
 
+def entry():
+    """The console script: main(), and after Ctrl-C an immediate exit 130. An interrupt that landed in
+    an FMU's Python code can leave the embedded FMU state so that the interpreter's final garbage
+    collection crashes (seen as exit -11), so the process leaves without it, after the exit handlers."""
+    code = main()
+    if code == 130:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        atexit._run_exitfuncs()
+        os._exit(130)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
