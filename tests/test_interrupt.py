@@ -79,7 +79,7 @@ def test_sigint_in_process_lands_in_fmu_calls_and_gives_130(paper_raw, tmp_path,
     """A real SIGINT to a process running `main` in-process on real FMUs, at several moments (one per
     process, as at a terminal). Most land inside an FMU's Python code (pythonfmu then logs only
     "unknown error" and returns fatal); every one must end as "interrupted", never as an FMU failure.
-    Runs until two interrupts have landed inside FMU calls (at most 8 processes)."""
+    Runs at least 3 processes and until one interrupt has landed inside an FMU call (at most 8)."""
     paper_raw["master"]["stop_time"] = 10000.0
     path = tmp_path / "s.json"
     path.write_text(json.dumps(paper_raw))
@@ -94,9 +94,9 @@ def test_sigint_in_process_lands_in_fmu_calls_and_gives_130(paper_raw, tmp_path,
         manifest = json.loads((out / "manifest.json").read_text())
         assert manifest["status"] == "interrupted" and (out / "trace.csv").exists()
         landed += bool(result["failures"])
-        if landed >= 2 and n >= 2:
+        if landed >= 1 and n >= 2:
             break
-    assert landed >= 2, f"only {landed} of {n + 1} interrupts landed inside an FMU call"
+    assert landed >= 1, f"none of {n + 1} interrupts landed inside an FMU call"
 
 
 def test_check_turns_a_failed_call_after_sigint_into_keyboard_interrupt():

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import gc
 import shutil
 import signal
 import tempfile
@@ -125,6 +126,7 @@ class FMUInstance:
             label = STATUS[status] if status < len(STATUS) else status
             if _SIGINTS[0] > self._sigints or any("KeyboardInterrupt" in line for line in self.log):
                 self._sigints = _SIGINTS[0]
+                gc.disable()  # the interrupted FMU's objects can crash the cycle collector (docs/reliability.md)
                 raise KeyboardInterrupt  # Ctrl-C landed in the FMU's Python code (see _note_sigint)
             diverged = bool(self.log) and "diverged" in self.log[-1]
             raise (FMUDivergenceError if diverged else FMUError)(self.name, function, self.time, label, self.log)
