@@ -24,16 +24,6 @@ PAPER_RAW = {
 }
 
 
-def pytest_collection_modifyitems(config, items):
-    """Tests marked slow run only when asked for (`pytest -m slow`), as the marker's help says."""
-    if "slow" in (config.getoption("markexpr") or ""):
-        return
-    skip = pytest.mark.skip(reason="slow: run with -m slow")
-    for item in items:
-        if "slow" in item.keywords:
-            item.add_marker(skip)
-
-
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory):
     """A folder holding freshly built PneumaticCylinder.fmu and SlidingModeController.fmu."""

@@ -81,3 +81,14 @@ def test_docs_variable_table_matches_the_model_description(fmu_dir, name):
         rows[cells[0].strip("`")] = (cells[1], cells[2], cells[4])  # causality, variability, unit
     md = read_model_description(str(fmu_dir / f"{name}.fmu"))
     assert rows == {v.name: (v.causality, v.variability, v.unit or "") for v in md.modelVariables}
+
+
+def test_the_dead_time_declares_its_minimum_and_a_negative_one_is_bad_input(fmu_dir, capsys):
+    from conftest import SCENARIOS
+    from pneucosim.cli import main
+    md = read_model_description(str(fmu_dir / "PneumaticCylinder.fmu"))
+    assert {v.name: v.min for v in md.modelVariables}["dead_time"] == "0"
+    assert main(["validate", str(SCENARIOS / "quickstart.yaml"), "--set", "plant.dead_time=-1e-4"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["pneucosim: error: fmus.plant.parameters.dead_time: dead_time must be >= 0, got -0.0001"]
+    assert main(["validate", str(SCENARIOS / "quickstart.yaml"), "--set", "plant.dead_time=0", "--quiet"]) == 0

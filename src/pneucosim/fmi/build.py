@@ -31,7 +31,7 @@ from ..files import write_text
 from . import standalone as standalone_binary
 
 FMU_SRC = Path(fmu_src.__file__).resolve().parent
-RECIPE_VERSION = "3"  # bump when the post-processing below changes (3: the loader binaries)
+RECIPE_VERSION = "4"  # bump when the post-processing below changes (3: the loader binaries, 4: MINIMA)
 
 
 @dataclass(frozen=True)
@@ -52,6 +52,10 @@ BUILTIN = {
         Model("SlidingModeController", "sliding_mode_controller.py", ("smc.py", "fmi_support.py")),
         Model("SignalSource", "signal_source.py", ("signal_math.py", "fmi_support.py")),
     )
+}
+
+MINIMA = {  # model -> Real parameter -> its least value, declared as min="..." (the FMU checks it too)
+    "PneumaticCylinder": {"dead_time": "0"},
 }
 
 UNITS = {  # unit name -> BaseUnit attributes (SI exponents and factor)
@@ -226,6 +230,10 @@ def complete_model_description(xml: bytes, digest: str) -> bytes:
     """Add what FMI 2.0 requires and pythonfmu 0.7.0 omits; returns the new XML."""
     root = ET.fromstring(xml)
     root.set("guid", "{%s}" % uuid.uuid5(uuid.NAMESPACE_URL, "pneucosim:" + digest))
+    minima = MINIMA.get(root.get("modelName"), {})
+    for variable in root.find("ModelVariables").findall("ScalarVariable"):
+        if variable.get("name") in minima:
+            variable.find("Real").set("min", minima[variable.get("name")])
     variables = root.find("ModelVariables").findall("ScalarVariable")
     used = sorted({r.get("unit") for v in variables for r in v if r.get("unit")})
     if used:

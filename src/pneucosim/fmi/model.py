@@ -26,6 +26,7 @@ class Variable:
     description: str
     unit: str | None
     start: object
+    minimum: float | None = None  # the modelDescription's min, if any
 
 
 @dataclass(frozen=True)
@@ -53,7 +54,7 @@ def _model_info(path: str, stamp: tuple) -> ModelInfo:
                             f"(fmiVersion {md.fmiVersion}, co-simulation: {md.coSimulation is not None})")
     variables = {sv.name: Variable(sv.name, sv.valueReference, sv.type, sv.causality, sv.variability,
                                    sv.description or "", sv.unit or (sv.declaredType.unit if sv.declaredType else None),
-                                   sv.start)
+                                   sv.start, None if sv.min is None else float(sv.min))
                  for sv in md.modelVariables}
     return ModelInfo(Path(path), md.modelName, md.coSimulation.modelIdentifier, md.guid, variables)
 

@@ -48,6 +48,8 @@ def _value(info: ModelInfo, name: str, value, where: str):
         raise ScenarioError(f"{where}: {name} is a 32-bit Integer, got {value}")
     if var.type == "Real" and not (abs(value) <= 1.7976931348623157e308 and value == value):
         raise ScenarioError(f"{where}: {name} must be a finite Real number, got {str(value)[:20]}")
+    if var.minimum is not None and value < var.minimum:
+        raise ScenarioError(f"{where}: {name} must be >= {var.minimum:g}, got {value:g}")
     return float(value) if var.type == "Real" else value
 
 

@@ -23,6 +23,7 @@ import multiprocessing
 import multiprocessing.connection
 import os
 import signal
+import sys
 import threading
 import time
 from pathlib import Path
@@ -53,14 +54,28 @@ def run_point(raw: dict, base_dir: str, fmu_dir: str | None) -> dict:
             "point_wall_time_s": time.perf_counter() - started}
 
 
-def _worker_init(pids=None):
-    """In each pool worker: report the pid, leave Ctrl-C to the parent, exit when the parent dies (kill -9).
+TRACKER_NOISE = "ignore::UserWarning:multiprocessing.resource_tracker"
+
+
+def _quiet_resource_tracker() -> None:
+    """Keep multiprocessing's resource tracker from printing ENOENT warnings at exit.
+
+    Workers terminated by a cancel (Ctrl-C) leave their registrations of the pool's queue semaphores
+    behind; the parent has already unlinked those, so the tracker's clean-up finds nothing and warns
+    ("resource_tracker: '/mp-...': [Errno 2] No such file or directory") on the user's terminal after
+    our one-line message. Nothing leaks. The tracker is a fresh interpreter that takes the parent's -W
+    options when it starts, so the filter is added to them before the first pool or cluster.
+    """
+    if TRACKER_NOISE not in sys.warnoptions:
+        sys.warnoptions.append(TRACKER_NOISE)
+
+
+def _worker_init():
+    """In each pool worker: leave Ctrl-C to the parent, and exit when the parent dies (kill -9).
 
     The pool's queues do not tell an idle worker that its parent is gone (every worker holds both
     ends), so a thread waits on the parent's sentinel and ends the process.
     """
-    if pids is not None:
-        pids.put(os.getpid())
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     parent = multiprocessing.parent_process()
     if parent is not None:
@@ -76,15 +91,17 @@ class LocalPool:
     def __init__(self, workers: int):
         self.workers = workers
         self.context = multiprocessing.get_context("spawn")
-        self._pids, self._known = self.context.SimpleQueue(), set()  # each worker reports its pid
-        self.pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=self.context,
-                                           initializer=_worker_init, initargs=(self._pids,))
+        # the pool's workers are the children started after this point (no multiprocessing queue or
+        # lock for them to report through: a named semaphore left by terminated workers makes the
+        # resource tracker print warnings at exit)
+        self._before = {p.pid for p in multiprocessing.active_children()}
+        _quiet_resource_tracker()
+        self.pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=self.context, initializer=_worker_init)
 
     def processes(self) -> list:
-        """The live worker processes of this pool (multiprocessing.Process objects)."""
-        while not self._pids.empty():
-            self._known.add(self._pids.get())
-        return [p for p in multiprocessing.active_children() if p.pid in self._known]
+        """The live worker processes of this pool (multiprocessing.Process objects): the children of
+        this process started since the pool was made (pneucosim runs one pool at a time)."""
+        return [p for p in multiprocessing.active_children() if p.pid not in self._before]
 
     def submit(self, fn, *args):
         return self.pool.submit(fn, *args)
@@ -133,6 +150,7 @@ class DaskExecutor:
         except ImportError:
             raise ScenarioError(f"--scheduler: Dask is not installed; {INSTALL_HINT}") from None
         self.distributed, self.cluster = distributed, None
+        _quiet_resource_tracker()
         try:
             if address == "local":
                 self.cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
