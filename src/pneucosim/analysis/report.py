@@ -65,7 +65,8 @@ def figure(rows, path: Path, title: str) -> Path:
     ax.set_ylabel("smallest chatter-free δ")
     ax.set_title(title, fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+    if ax.get_legend_handles_labels()[0]:  # none when every pair failed
+        ax.legend(fontsize=7)
     return save(fig, path, dpi=120)
 
 def write(rows, path: Path, scenario_name: str, wall_time_s: float) -> Path:

@@ -19,7 +19,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from ..errors import ScenarioError
-from ..sweeps.store import canonical
+from ..sweeps.store import canonical, open_meta
 
 SCHEMA_VERSION = "1"
 STATUSES = ("ok", "failed")
@@ -68,12 +68,7 @@ class StudyStore:
         path = Path(path)
         if not path.is_file():
             raise ScenarioError(f"--resume: {path} does not exist; there is no boundary study to resume")
-        try:
-            conn = cls._connect(path)
-            meta = dict(conn.execute("SELECT key, value FROM meta").fetchall())
-            stored = json.loads(meta["definition"])
-        except (sqlite3.DatabaseError, KeyError, TypeError, ValueError) as exc:
-            raise ScenarioError(f"{path}: not a pneucosim boundary store ({exc})") from None
+        conn, meta, stored = open_meta(cls._connect, path, "boundary")
         if meta.get("schema_version") != SCHEMA_VERSION or canonical(stored) != canonical(definition):
             parts = sorted(k for k in set(stored) | set(definition) if stored.get(k) != definition.get(k))
             conn.close()

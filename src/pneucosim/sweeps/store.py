@@ -48,6 +48,20 @@ def quote(name: str) -> str:
     return '"' + name.replace('"', '""') + '"'
 
 
+def open_meta(connect, path: Path, what: str):
+    """(connection, meta mapping, stored definition) of an existing store (sweep or boundary study);
+    ScenarioError naming the file when it is not one."""
+    conn = None
+    try:
+        conn = connect(path)
+        meta = dict(conn.execute("SELECT key, value FROM meta").fetchall())
+        return conn, meta, json.loads(meta["definition"])
+    except (sqlite3.DatabaseError, KeyError, TypeError, ValueError) as exc:
+        if conn is not None:
+            conn.close()
+        raise ScenarioError(f"{path}: not a pneucosim {what} store ({exc})") from None
+
+
 def _cell(value):
     return value if value is None or isinstance(value, (int, float, str)) else canonical(value)
 
@@ -98,12 +112,7 @@ class Store:
         path = Path(path)
         if not path.is_file():
             raise ScenarioError(f"{path}: no sweep store to resume")
-        try:
-            conn = cls._connect(path)
-            meta = dict(conn.execute("SELECT key, value FROM meta").fetchall())
-            stored = json.loads(meta["definition"])
-        except (sqlite3.DatabaseError, KeyError, TypeError, ValueError) as exc:
-            raise ScenarioError(f"{path}: not a pneucosim sweep store ({exc})") from None
+        conn, meta, stored = open_meta(cls._connect, path, "sweep")
         if meta.get("schema_version") != SCHEMA_VERSION:
             conn.close()
             raise ScenarioError(f"{path}: a store of format {meta.get('schema_version')!r}; this pneucosim "
