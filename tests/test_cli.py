@@ -114,3 +114,12 @@ def test_console_script_runs_the_quickstart(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert "quickstart: 5000 steps" in proc.stdout and (tmp_path / "q" / "figure.png").exists()
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly():
+    """`pneucosim schema scenario | head -c 10`: no traceback and no error line, exit 141 (SIGPIPE's)."""
+    proc = subprocess.Popen([sys.executable, "-m", "pneucosim", "schema", "scenario"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    proc.stdout.close()  # before the first write
+    assert proc.wait(timeout=60) == 141
+    assert proc.stderr.read() == b""

@@ -127,8 +127,12 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("pneucosim: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (`pneucosim design ... --json | head`): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except OSError as exc:  # e.g. an output folder that cannot be written
-        print(_line(f"pneucosim: error: {exc.filename or ''}: {exc.strerror or exc}"), file=sys.stderr)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(_line(f"pneucosim: error: {where}{exc.strerror or exc}"), file=sys.stderr)
         return 2
 
 
