@@ -24,6 +24,7 @@ import ctypes
 import time as wallclock
 from typing import NamedTuple
 
+from ..fmi.instance import Calls
 from ..fmi.system import System
 from .grid import Grid
 from .observer import overrides
@@ -38,17 +39,9 @@ class Link(NamedTuple):
     j: int
 
 
-class Unit(NamedTuple):
-    """One instance in stepping order: the links into it and its prepared calls (fmi.instance.Calls)."""
-
-    fmu: object
-    links: tuple
-    set_real: object
-    set_args: tuple
-    do_step: object
-    component: object
-    get_real: object
-    get_args: tuple
+# One instance in stepping order: the instance, the links into it, then the fields of its prepared calls
+# (fmi.instance.Calls), flat so that the hot loop unpacks a single tuple per instance.
+Unit = NamedTuple("Unit", [("fmu", object), ("links", tuple), *Calls.__annotations__.items()])
 
 
 def _method_calls(fmu, port_in, port_out):
