@@ -95,22 +95,19 @@ class SweepResult:
 
 
 def sweep(sweep_file, *, out=None, resume=False, workers=None, scheduler=None, progress=False, fmu_dir=None):
-    """Run a sweep file (grid of scenarios) on a local process pool or on Dask (scheduler 'local' or an
-    address); returns SweepResult. out: the sweep folder (sweep.db, sweep.csv, heatmaps); None runs in a
+    """Run a sweep file (a path, or a sweeps.spec.Sweep already read) on a local process pool or on Dask
+    (scheduler 'local' or an address); returns SweepResult. out: the sweep folder (sweep.db, sweep.csv, heatmaps); None runs in a
     temporary folder that is removed (no files, no heatmaps). resume continues the store in out."""
     from .analysis.overlay import theory_line
     from .sweeps import run as sweep_run
     from .sweeps import spec as sweep_spec
-    from .sweeps.store import Store
-    spec = sweep_spec.read(Path(sweep_file))
+    spec = sweep_file if isinstance(sweep_file, sweep_spec.Sweep) else sweep_spec.read(Path(sweep_file))
     with tempfile.TemporaryDirectory(prefix="pneucosim-sweep-") as tmp:
         folder = Path(out) if out is not None else Path(tmp)
         done = sweep_run.run(spec, folder, resume=resume, workers=workers, scheduler=scheduler,
                              quiet=not progress, fmu_dir=fmu_dir, overlay=theory_line if out is not None else None,
                              figures=out is not None)
-        with Store.open(folder / "sweep.db", spec.definition()) as store:
-            rows = store.rows()
-    return SweepResult(rows, done.counts, done.total, done.ran, done.wall_time_s,
+    return SweepResult(done.rows, done.counts, done.total, done.ran, done.wall_time_s,
                        done.figures if out is not None else (), None if out is None else Path(out))
 
 
@@ -140,11 +137,9 @@ def boundary(scenario, steps, *, algorithms=ALGORITHMS, set=None, out=None, over
     from .analysis import deadtime_report, report, study
     from .analysis.study_store import StudyStore
     s = load(scenario, set)
-    steps = study.parse_steps(steps) if isinstance(steps, str) else [float(h) for h in steps]
+    steps = _steps(steps)
     dead_times = _dead_times(dead_times)
-    bad = [a for a in algorithms if a not in ALGORITHMS]
-    if bad or not algorithms:
-        raise ScenarioError(f"algorithms: expected some of {', '.join(ALGORITHMS)}, got {list(algorithms)}")
+    algorithms = _algorithms(algorithms)
     if resume and out is None:
         raise ScenarioError("--resume: needs the --out folder of the study to continue")
     definition = study.definition(s)
@@ -161,7 +156,7 @@ def boundary(scenario, steps, *, algorithms=ALGORITHMS, set=None, out=None, over
             store = StudyStore.create(folder / "boundary.db", definition)
         started = time.perf_counter()
         try:
-            rows = study.run_study(s, steps, tuple(algorithms), workers=workers, scheduler=scheduler,
+            rows = study.run_study(s, steps, algorithms, workers=workers, scheduler=scheduler,
                                    fmu_dir=fmu_dir, quiet=not progress, store=store, dead_times=dead_times)
         finally:
             store.close()
@@ -176,6 +171,19 @@ def boundary(scenario, steps, *, algorithms=ALGORITHMS, set=None, out=None, over
                 deadtime_report.figure(ok, folder / "deadtime.png", f"{s.name}: δ_min against the actuator dead time")
             report.write(rows, folder / "report.md", s.name, wall)
     return BoundaryResult(rows, wall, None if out is None else Path(out))
+
+
+def _steps(steps) -> list[float]:
+    """A '--steps' text ('1e-6:1e-3:7' or '1e-5,1e-4') or a list of steps."""
+    from .analysis import study
+    return study.parse_steps(steps) if isinstance(steps, str) else [float(h) for h in steps]
+
+
+def _algorithms(algorithms) -> tuple:
+    bad = [a for a in algorithms if a not in ALGORITHMS]
+    if bad or not algorithms:
+        raise ScenarioError(f"algorithms: expected some of {', '.join(ALGORITHMS)}, got {list(algorithms)}")
+    return tuple(algorithms)
 
 
 def _dead_times(value):
@@ -195,13 +203,9 @@ def design(scenario, steps, *, algorithms=ALGORITHMS, dead_times=None, margin=1.
     = margin·delta_min, predicted_max_abs_error (and predicted_max_abs_S for a sign-law scenario).
     verify co-simulates each recommendation and adds chattering and the measured error."""
     from .analysis import design as design_mod
-    from .analysis import study
     s = load(scenario, set)
-    steps = study.parse_steps(steps) if isinstance(steps, str) else [float(h) for h in steps]
-    bad = [a for a in algorithms if a not in ALGORITHMS]
-    if bad or not algorithms:
-        raise ScenarioError(f"algorithms: expected some of {', '.join(ALGORITHMS)}, got {list(algorithms)}")
-    return design_mod.design(s, steps, tuple(algorithms), _dead_times(dead_times), margin, verify, fmu_dir)
+    steps, algorithms = _steps(steps), _algorithms(algorithms)
+    return design_mod.design(s, steps, algorithms, _dead_times(dead_times), margin, verify, fmu_dir)
 
 
 def reference(scenario, *, set=None, out=None, overwrite=False, interval=None, plot=True, fmu_dir=None):  # noqa: A002
@@ -230,9 +234,8 @@ def convergence(scenario, steps, *, set=None, out=None, overwrite=False, fmu_dir
     import csv
 
     from .analysis import convergence as conv
-    from .analysis import study
     s = load(scenario, set)
-    steps = study.parse_steps(steps) if isinstance(steps, str) else [float(h) for h in steps]
+    steps = _steps(steps)
     conv.check_steps(steps)  # before anything is written
     if out is None:
         return conv.convergence(s, steps, fmu_dir=fmu_dir)

@@ -191,10 +191,11 @@ def cmd_build(args) -> int:
 
 def cmd_sweep(args) -> int:
     from .sweeps import spec as sweep_spec
-    name = sweep_spec.read(args.sweep).name
+    spec = sweep_spec.read(args.sweep)
+    name = spec.name
     out = args.out or Path("results") / name
     try:
-        done = api.sweep(args.sweep, out=out, resume=args.resume, workers=args.workers,
+        done = api.sweep(spec, out=out, resume=args.resume, workers=args.workers,
                          scheduler=args.scheduler, progress=not args.quiet, fmu_dir=args.fmu_dir)
     except KeyboardInterrupt:
         print(f"pneucosim: interrupted; the finished points are in {out}/sweep.db and sweep.csv, "

@@ -25,6 +25,7 @@ class Outcome:
     counts: dict
     wall_time_s: float
     figures: tuple
+    rows: list  # every stored point (store.Store.rows), as read when the sweep ended
 
 
 def run(sweep: Sweep, out_dir: Path, *, resume=False, workers=None, scheduler=None, quiet=False,
@@ -63,7 +64,8 @@ def run(sweep: Sweep, out_dir: Path, *, resume=False, workers=None, scheduler=No
     if figures:
         from .heatmaps import sweep_heatmaps
         drawn = sweep_heatmaps(sweep, rows, out_dir, overlay)
-    return Outcome(out_dir, len(points), len(todo), counts, time.perf_counter() - started, tuple(drawn))
+    return Outcome(out_dir, len(points), len(todo), counts, time.perf_counter() - started, tuple(drawn),
+                   rows)
 
 
 def _dispatch(sweep, todo, store, total, scheduler, workers, quiet, fmu_dir):
