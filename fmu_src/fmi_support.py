@@ -7,7 +7,7 @@
   against an ABC, by lookups in tables built once by register_all. Per call they only copy: get_real
   keeps one operator.attrgetter per distinct list of value references (the host asks for the same
   lists on every step) and returns the attributes as a list (pythonfmu's bridge accepts only a list;
-  it converts each item with PyFloat_AsDouble), set_real assigns by name.
+  it converts each item with PyFloat_AsDouble, which takes ints too), set_real assigns by name.
 - guarded turns an exception in do_step into a logged error and an unsuccessful step. An exception
   escaping into pythonfmu 0.7.0 is reported as fmi2Fatal, but its handler releases the instance's
   Python objects without forgetting them, and fmi2FreeInstance then releases them a second time: the
@@ -68,7 +68,7 @@ class FastAccess:
         if not key:
             return []
         read = self._real_readers.get(key) or self._reader(key)
-        return [float(read(self))] if len(key) == 1 else list(map(float, read(self)))
+        return [read(self)] if len(key) == 1 else list(read(self))
 
     def _reader(self, key):
         """The attrgetter of those Reals, built once per distinct tuple of value references."""

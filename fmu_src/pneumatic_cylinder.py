@@ -8,7 +8,7 @@ inputs delivered τ earlier (0 before the first), split exactly at the switching
 The physics is in cylinder.py.
 """
 from collections import deque
-from math import isfinite
+from math import inf, isfinite, nan
 from operator import attrgetter
 
 from pythonfmu import Fmi2Slave
@@ -56,11 +56,16 @@ class PneumaticCylinder(FastAccess, Fmi2Slave):
         self.y0 = self.v0 = 0.0
         self.u = self.y = self.v = 0.0
         self._time = 0.0  # time of the current state, for d(t, y)
+        self._params_key = self._params = None
         register_all(self, VARIABLES)
 
     def params(self):
-        """The current (possibly retuned) physical parameters."""
-        return CylinderParams._make(_PARAMS(self))
+        """The current (possibly retuned) physical parameters; the record is made again only when one
+        of them changed (comparing the values is cheaper than building it on every step)."""
+        key = _PARAMS(self)
+        if key != self._params_key:
+            self._params_key, self._params = key, CylinderParams._make(key)
+        return self._params
 
     # M, F and d are computed when read, not on every step.
     @property
@@ -84,24 +89,25 @@ class PneumaticCylinder(FastAccess, Fmi2Slave):
 
     @guarded
     def do_step(self, current_time, step_size):
-        if not self.max_step > 0.0:
-            raise ValueError(f"max_step must be > 0, got {self.max_step}")
-        if not 0.0 <= self.dead_time < float("inf"):
-            raise ValueError(f"dead_time must be >= 0 and finite, got {self.dead_time}")
+        max_step, tau = self.max_step, self.dead_time
+        if not max_step > 0.0:
+            raise ValueError(f"max_step must be > 0, got {max_step}")
+        if not 0.0 <= tau < inf:
+            raise ValueError(f"dead_time must be >= 0 and finite, got {tau}")
         try:
-            self.y, self.v = self._advance(current_time, step_size)
+            if tau == 0.0:
+                y, v = advance(current_time, self.y, self.v, self.u, step_size, max_step, self.params())
+            else:
+                y, v = self._advance_delayed(current_time, step_size, max_step, tau)
         except (ValueError, OverflowError):  # sin(inf), exp overflow: the state has left the reals
-            self.y = self.v = float("nan")
-        if not (isfinite(self.y) and isfinite(self.v)):
-            raise ArithmeticError(f"plant state diverged in the step from t={current_time:g}: "
-                                  f"y={self.y}, v={self.v}")
+            y = v = nan
+        self.y, self.v = y, v
+        if not (isfinite(y) and isfinite(v)):
+            raise ArithmeticError(f"plant state diverged in the step from t={current_time:g}: y={y}, v={v}")
         self._time = current_time + step_size
         return True
 
-    def _advance(self, t, h):
-        if self.dead_time == 0.0:
-            return advance(t, self.y, self.v, self.u, h, self.max_step, self.params())
+    def _advance_delayed(self, t, h, max_step, tau):
         self._history.append((t, self.u))
-        prune_history(self._history, t, self.dead_time)
-        return advance_delayed(t, self.y, self.v, self._history, self.dead_time, h, self.max_step,
-                               self.params())
+        prune_history(self._history, t, tau)
+        return advance_delayed(t, self.y, self.v, self._history, tau, h, max_step, self.params())

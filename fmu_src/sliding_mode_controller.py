@@ -63,12 +63,19 @@ class SlidingModeController(FastAccess, Fmi2Slave):
         self.y = self.v = self.r = 0.0
         self._state = (0.0, 0.0)
         self._phi_key = self._phi = None
+        self._params_key = self._params = None
         self._null_sample()
         register_all(self, VARIABLES)
 
     def params(self):
-        """The current (possibly retuned) controller parameters."""
-        return ControllerParams._make(_PARAMS(self))
+        """The current (possibly retuned) controller parameters, checked; the record is made and checked
+        again only when one of them changed (comparing the values is cheaper than building it)."""
+        key = _PARAMS(self)
+        if key != self._params_key:
+            c = ControllerParams._make(key)
+            check(c)
+            self._params_key, self._params = key, c
+        return self._params
 
     def _null_sample(self):
         self.ym, self.vm = self._state
@@ -87,7 +94,6 @@ class SlidingModeController(FastAccess, Fmi2Slave):
     @guarded
     def do_step(self, current_time, step_size):
         c = self.params()
-        check(c)
         ym, vm = self._state
         self.u, self.e, self.S, self.w = control(self.y, self.v, self.r, ym, vm, c)
         self.ym, self.vm = ym, vm
