@@ -92,7 +92,7 @@ def bridge_floor(s, h, n):
         inst = system.instances
         ex._out = {k: inst[k].real_port(ex.outputs[k]) for k in inst}
         ex._in = {k: inst[k].real_port(ex.inputs[k]) for k in inst}
-        step = ex._prepare(inst)
+        step = ex._step_function(ex._units(inst))
         for module, cls in (("pneumatic_cylinder", "PneumaticCylinder"),
                             ("sliding_mode_controller", "SlidingModeController")):
             klass = getattr(sys.modules[module], cls)

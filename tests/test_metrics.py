@@ -86,3 +86,32 @@ def test_batch_burst_count_equals_the_online_one(S, window):
     for k, si in enumerate(S):
         m.update(k * 1e-3, 0.0, 0.0, si, 1.0)
     assert burst_sign_changes(S, window) == m.result()["s_burst_sign_changes"]
+
+
+@settings(max_examples=80, deadline=None)
+@given(S=arrays(float, 60, elements=st.sampled_from([-2.0, -0.5, 0.0, 0.5, 3.0])),
+       u=arrays(float, 60, elements=finite), e=arrays(float, 60, elements=finite),
+       start=st.integers(0, 59), cuts=st.lists(st.integers(1, 59), max_size=8), window=st.integers(2, 9))
+def test_blocks_equal_samples(S, u, e, start, cuts, window):
+    """update_block over any split of the samples equals update() sample by sample (the block mode of
+    the compiled loop): the burst window is carried across the seams."""
+    t = np.arange(60) * 0.01
+    delta = np.full(60, 0.5)
+    one, blocks = OnlineMetrics(t[start], window), OnlineMetrics(t[start], window)
+    for row in zip(t, e, u, S, delta):
+        one.update(*row)
+    edges = [0, *sorted(set(cuts)), 60]
+    for a, b in zip(edges, edges[1:]):
+        blocks.update_block(t[a:b], e[a:b], u[a:b], S[a:b], delta[a:b])
+    expected, got = one.result(), blocks.result()
+    for key in ("rms_error_after_transient", "tv_u_per_s"):
+        assert got.pop(key) == pytest.approx(expected.pop(key), rel=1e-12, abs=1e-300)
+    assert got == expected
+
+
+def test_a_non_finite_sample_in_a_block_is_divergence_at_its_time():
+    t = np.array([0.1, 0.2, 0.3])
+    m = OnlineMetrics(0.0)
+    with pytest.raises(DivergenceError, match="diverged at t=0.3"):
+        m.update_block(t, np.array([0.0, 1.0, 2.0]), np.array([0.0, 0.0, math.inf]), np.zeros(3), np.ones(3))
+    assert m.max_abs_error == 1.0  # the samples before it were taken

@@ -1,9 +1,12 @@
 """Master-side signals against hand values, and their validation."""
 import math
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from pneucosim.config.signals import make_signal
+from pneucosim.config.signals import make_block_signal, make_signal
 from pneucosim.errors import ScenarioError
 
 
@@ -44,3 +47,24 @@ def test_step_pulse_table():
 def test_bad_signals_name_the_key(spec, message):
     with pytest.raises(ScenarioError, match=message):
         make_signal(spec, "s")
+
+
+SPECS = [{"type": "sine", "amplitude": 2.5, "omega": 7.3, "phase": -0.4, "offset": 0.2},
+         {"type": "sine", "frequency": 0.25},
+         {"type": "constant", "value": 3},
+         {"type": "step", "time": 0.5, "before": -1, "after": 2},
+         {"type": "pulse", "low": 0, "high": 5, "period": 0.3, "width": 0.1, "start": 0.05},
+         {"type": "table", "points": [[0, 1], [0.4, -2], [0.9, 3]], "interpolation": "linear"},
+         {"type": "table", "points": [[0, 1], [0.4, -2]]}]
+
+
+@settings(max_examples=40, deadline=None)
+@given(start=st.floats(-1.0, 100.0), h=st.floats(1e-7, 1e-2), n=st.integers(1, 300))
+def test_block_signals_equal_the_scalar_ones_to_the_bit(start, h, n):
+    """The compiled loop's signals (a block of times at once) are the per-step values exactly."""
+    ts = start + np.arange(n) * h
+    for spec in SPECS:
+        scalar, block = make_signal(dict(spec), "s"), make_block_signal(dict(spec), "s")
+        got = block(ts)
+        assert got.dtype == float and got.shape == (n,)
+        assert got.tolist() == [float(scalar(t)) for t in ts.tolist()], spec

@@ -183,9 +183,13 @@ def cmd_validate(args) -> int:
 
 
 def cmd_build(args) -> int:
+    from .cosim import kernel
     for path in api.build(args.out, force=args.force, standalone=args.standalone):
         if not args.quiet:
             print(path)
+    compiled, why = kernel.available()  # the master's compiled loop, built into the cache with the FMUs
+    if not args.quiet:
+        print(kernel.library_path() if compiled else f"compiled loop not available ({why}): runs use the Python loop")
     return 0
 
 

@@ -18,7 +18,7 @@ from . import checks as v
 from . import models
 from .models import ALGORITHMS, METRIC_SIGNALS  # noqa: F401 (API)
 from .overrides import SECTIONS, apply_override, parse_override, set_path  # noqa: F401 (API)
-from .signals import KINDS, make_signal
+from .signals import KINDS, make_block_signal, make_signal
 from .yamlio import load
 
 
@@ -45,6 +45,9 @@ class Signal:
 
     def function(self):
         return make_signal(dict(self.spec), "signals")
+
+    def block_function(self):
+        return make_block_signal(dict(self.spec), "signals")
 
 
 @dataclass(frozen=True)

@@ -41,6 +41,21 @@ def make_signal(spec: dict, path: str):
     return functools.partial(FORMULAS[kind], **params)
 
 
+def make_block_signal(spec: dict, path: str):
+    """Validate a signal spec and return f(ts) -> values for a numpy array of times: the values of
+    make_signal's f at each time, to the bit (the same operations in the same order; sin is math.sin)."""
+    import numpy as np
+
+    kind, params = parse_signal(spec, path)
+    if kind == "sine":
+        amplitude, omega, phase, offset = (params[k] for k in ("amplitude", "omega", "phase", "offset"))
+        return lambda ts: offset + amplitude * np.fromiter(map(math.sin, (omega * ts + phase).tolist()), float, len(ts))
+    if kind == "constant":
+        return lambda ts: np.full(len(ts), params["value"], dtype=float)
+    scalar = functools.partial(FORMULAS[kind], **params)
+    return lambda ts: np.fromiter(map(scalar, ts.tolist()), float, len(ts))
+
+
 def parse_signal(spec: dict, path: str) -> tuple[str, dict]:
     """Validate a signal spec; (type, keyword arguments of its signal_math formula).
 

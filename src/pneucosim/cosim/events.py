@@ -15,15 +15,25 @@ from .observer import Observer
 
 
 class SignalDriver(Observer):
-    """Writes every signal's value at t_k into its input buffer before step k (and at t0)."""
+    """Writes every signal's value at t_k into its input buffer before step k (and at t0); in block
+    mode the values of a whole block at once (Signal.block_function: the same values to the bit)."""
+
+    def drives(self, plan):
+        return [sig.target for sig in plan.scenario.signals]
 
     def post_init(self, ex, t):
-        self.slots = [(ex.buffer(sig.target), sig.function()) for sig in ex.plan.scenario.signals]
+        signals = ex.plan.scenario.signals
+        self.slots = [(ex.buffer(sig.target), sig.function()) for sig in signals]
+        self.blocks = [(sig.target, sig.block_function()) for sig in signals]
         self.pre_step(ex, 0, t)
 
     def pre_step(self, ex, k, t):
         for (values, slot), f in self.slots:
             values[slot] = f(t)
+
+    def pre_block(self, ex, block):
+        for ref, f in self.blocks:
+            block.drive(ref)[:] = f(block.pre_times)
 
 
 class EventApplier(Observer):
@@ -38,6 +48,12 @@ class EventApplier(Observer):
         for event in ex.plan.scenario.events:
             self.pending.setdefault(ex.grid.index_at_or_after(event.time), []).append(event)
         self.n = ex.grid.n
+
+    def stops(self, ex):
+        return list(self.pending)
+
+    def pre_block(self, ex, block):
+        self.pre_step(ex, block.k0, float(block.times[0]))
 
     def pre_step(self, ex, k, t):
         for event in self.pending.pop(k, ()):

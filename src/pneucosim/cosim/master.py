@@ -13,10 +13,19 @@ Algorithms (both fixed-step, zero-order hold on every connection):
                   earlier one within the same step.
     jacobi        copy and set every instance's inputs from the outputs at t_k, then step all.
 
-The step functions are the hot loop: each instance's three FMI calls are prepared once
-(FMUInstance.prepared: fmi2 function pointers with fixed argument tuples) and called directly, with the
-status checked inline; only a failing call goes through the instance's error path (fail). An
-instance without prepared() (the test fakes) is driven through set_reals/do_step/get_reals instead.
+Two loops run these algorithms, with the same calls in the same order and bitwise equal results:
+
+    compiled  (cosim/kernel.c, the default when a C compiler is available) blocks of up to BLOCK_STEPS
+              steps in C; the observers run once per block on numpy arrays (observer.py, block mode).
+    python    the step functions below, one Python call per step and the per-step hooks: used when an
+              observer has only per-step hooks, an instance is not an FMUInstance (the test fakes),
+              PNEUCOSIM_KERNEL=python, or the kernel cannot be compiled. Execution.loop says which ran.
+
+In the Python loop each instance's three FMI calls are prepared once (FMUInstance.prepared: fmi2
+function pointers with fixed argument tuples) and called directly, with the status checked inline;
+only a failing call goes through the instance's error path (fail). An instance without prepared()
+is driven through set_reals/do_step/get_reals instead. The compiled loop takes the same prepared
+pointers and buffers.
 """
 from __future__ import annotations
 
@@ -26,8 +35,11 @@ from typing import NamedTuple
 
 from ..fmi.instance import Calls
 from ..fmi.system import System
+from . import kernel
+from .blocks import run_blocks
 from .grid import Grid
-from .observer import overrides
+from .observer import overrides, supports_blocks
+
 
 
 class Link(NamedTuple):
@@ -63,8 +75,12 @@ def _method_calls(fmu, port_in, port_out):
 class Execution:
     """One co-simulation run of a plan with a set of observers."""
 
-    def __init__(self, plan, observers=(), factory=None):
+    def __init__(self, plan, observers=(), factory=None, loop: str | None = None):
+        """loop: "auto" (compiled when possible), "c" (compiled, else an error) or "python";
+        None reads PNEUCOSIM_KERNEL (default auto)."""
         self.plan = plan
+        self.wanted = kernel.choice() if loop is None else loop
+        self.loop = None  # "compiled" or "python" once the run has started
         m = plan.scenario.master
         self.grid = Grid(m.start_time, m.stop_time, m.step)
         self.observers = list(observers)
@@ -106,25 +122,17 @@ class Execution:
                 inst = system.instances
                 self._out = {n: inst[n].real_port(self.outputs[n]) for n in inst}
                 self._in = {n: inst[n].real_port(self.inputs[n]) for n in inst}
-                step = self._prepare(inst)
+                units = self._units(inst)
+                compiled = self._compiled(units)
+                self.loop = "compiled" if compiled else "python"
                 for n in inst:
                     inst[n].get_reals(self._out[n])
                 for o in self.observers:
                     o.post_init(self, self.grid.time(0))
-                pre = [o.pre_step for o in self.observers if overrides(o, "pre_step")]
-                post = [o.post_step for o in self.observers if overrides(o, "post_step")]
-                grid, n, h = self.grid, self.grid.n, self.grid.h
-                t0 = grid.start
-                for k in range(n - 1):
-                    self.k = k
-                    t = t0 + k * h
-                    for hook in pre:
-                        hook(self, k, t)
-                    step(t, h)
-                    t = t0 + (k + 1) * h  # grid.time(k + 1) for k + 1 < n
-                    for hook in post:
-                        hook(self, k + 1, t)
-                self._last_step(step, pre, post)
+                if compiled:
+                    run_blocks(self, units)
+                else:
+                    self._run_steps(self._step_function(units))
         except BaseException as exc:
             error = exc
             raise
@@ -133,6 +141,35 @@ class Execution:
             for o in self.observers:
                 o.post_terminate(self, error)
         return self
+
+    def _compiled(self, units) -> bool:
+        """Whether this run can use the compiled loop (see the module docstring)."""
+        if self.wanted == "python":
+            return False
+        prepared = all(hasattr(u.fmu, "prepared") for u in units)
+        blocks = all(supports_blocks(o) for o in self.observers)
+        if self.wanted == "c":
+            if not (prepared and blocks):
+                raise kernel.BuildError("the compiled loop needs prepared FMU instances and observers with block hooks")
+            return kernel.available()[0]
+        return prepared and blocks and kernel.available()[0]
+
+    def _run_steps(self, step):
+        """The Python loop: one call of the step function and of every per-step hook per step."""
+        pre = [o.pre_step for o in self.observers if overrides(o, "pre_step")]
+        post = [o.post_step for o in self.observers if overrides(o, "post_step")]
+        grid, n, h = self.grid, self.grid.n, self.grid.h
+        t0 = grid.start
+        for k in range(n - 1):
+            self.k = k
+            t = t0 + k * h
+            for hook in pre:
+                hook(self, k, t)
+            step(t, h)
+            t = t0 + (k + 1) * h  # grid.time(k + 1) for k + 1 < n
+            for hook in post:
+                hook(self, k + 1, t)
+        self._last_step(step, pre, post)
 
     def _last_step(self, step, pre, post):
         """Step n - 1: it may be shorter (grid.step) and ends exactly at stop_time."""
@@ -146,8 +183,8 @@ class Execution:
             hook(self, k + 1, grid.time(k + 1))
         self.k = k + 1
 
-    def _prepare(self, inst):
-        """Build the step function of the chosen algorithm over preallocated buffers."""
+    def _units(self, inst):
+        """The instances in stepping order as Unit records over the preallocated buffers."""
         s = self.plan.scenario
         links = {n: [] for n in inst}  # target instance -> [Link]
         for src, dst in s.connections:
@@ -157,6 +194,11 @@ class Execution:
             fmu, ports = inst[n], (self._in[n], self._out[n])
             calls = fmu.prepared(*ports) if hasattr(fmu, "prepared") else _method_calls(fmu, *ports)
             units.append(Unit(fmu, tuple(links[n]), *calls))
+        return units
+
+    def _step_function(self, units):
+        """The Python loop's step function of the chosen algorithm."""
+        s = self.plan.scenario
         ct, ch = ctypes.c_double(), ctypes.c_double()  # reused: every call returns before the next
 
         def gauss_seidel(t, h):
@@ -192,3 +234,4 @@ class Execution:
                     fmu.fail("fmi2GetReal", status, t)
 
         return gauss_seidel if s.master.algorithm == "gauss-seidel" else jacobi
+

@@ -1,4 +1,5 @@
-"""Tracking and chattering metrics, accumulated online at every communication step.
+"""Tracking and chattering metrics, accumulated online at every communication step (one sample at a
+time, or a block of steps at once in the compiled loop's block mode).
 
 Chattering is a per-step phenomenon, so the metrics see every step, not the decimated trace.
 Samples with t >= start + transient form the window "after the transient".
@@ -111,6 +112,44 @@ class OnlineMetrics:
                 self.burst = max(self.burst, len(self.recent))
         self.prev = (u, S)
 
+    def update_block(self, t, e, u, S, delta):
+        """update() for each sample of numpy arrays in turn (times increasing), in a few array operations;
+        the same values but for the rounding of the two sums (rms and tv_u, summed pairwise)."""
+        finite = np.isfinite(e) & np.isfinite(u) & np.isfinite(S)
+        if not finite.all():
+            i = int(np.argmin(finite))
+            self.update_block(t[:i], e[:i], u[:i], S[:i], delta[:i])
+            self.update(float(t[i]), float(e[i]), float(u[i]), float(S[i]), float(delta[i]))  # raises
+        if not len(t):
+            return
+        self.max_abs_error = max(self.max_abs_error, float(np.max(np.abs(e))))
+        w = int(np.searchsorted(t, self.window_start, side="left"))  # the first sample with t >= window_start
+        if w == len(t):
+            return
+        t, e, u, S, delta = t[w:], e[w:], u[w:], S[w:], delta[w:]
+        if self.t_first is None:
+            self.t_first = float(t[0])
+        self.t_last = float(t[-1])
+        self.count += len(t)
+        self.sum_e2 += float(np.dot(e, e))
+        self.max_abs_error_after = max(self.max_abs_error_after, float(np.max(np.abs(e))))
+        self.max_s_over_delta = max(self.max_s_over_delta, float(np.max(np.abs(S) / delta)))
+        self.max_abs_S = max(self.max_abs_S, float(np.max(np.abs(S))))
+        if self.prev is not None:
+            u, S = np.concatenate(([self.prev[0]], u)), np.concatenate(([self.prev[1]], S))
+        first = self.pairs + 1  # the number of the block's first pair (u[0], u[1])
+        self.pairs += len(u) - 1
+        self.tv_u += float(np.sum(np.abs(np.diff(u))))
+        flips = np.nonzero(S[1:] * S[:-1] < 0.0)[0] + first  # the pair numbers of the sign changes
+        if len(flips):
+            self.sign_changes += len(flips)
+            known = np.concatenate((np.array(self.recent, dtype=np.int64), flips))
+            within = np.arange(len(self.recent) + 1, len(known) + 1) - np.searchsorted(
+                known, flips - self.burst_window, side="right")  # changes in the window ending at each
+            self.burst = max(self.burst, int(within.max()))
+            self.recent = deque(known[known > self.pairs - self.burst_window].tolist())
+        self.prev = (float(u[-1]), float(S[-1]))
+
     def result(self) -> dict:
         duration = (self.t_last - self.t_first) if self.count > 1 else 0.0
         rate = self.sign_changes / self.pairs if self.pairs else 0.0
@@ -134,14 +173,22 @@ class MetricsObserver(Observer):
         m = plan.scenario.metrics
         return [m.error, m.command, m.surface, m.boundary]
 
+    def watches(self, plan):
+        m = plan.scenario.metrics
+        return [m.error, m.command, m.surface]
+
     def post_init(self, ex, t):
         m = ex.plan.scenario.metrics
         self.online = OnlineMetrics(ex.grid.start + m.transient, burst_steps(feedback_delay(ex.plan)))
-        self.slots = [ex.buffer(r) for r in (m.error, m.command, m.surface, m.boundary)]
+        self.refs = (m.error, m.command, m.surface, m.boundary)
+        self.slots = [ex.buffer(r) for r in self.refs]
 
     def post_step(self, ex, k, t):
         (e, i), (u, j), (S, m), (d, n) = self.slots
         self.online.update(t, e[i], u[j], S[m], d[n])
+
+    def post_block(self, ex, block):
+        self.online.update_block(block.post_times, *(block.values(r) for r in self.refs))
 
     def result(self) -> dict:
         return self.online.result()

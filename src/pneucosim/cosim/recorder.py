@@ -51,7 +51,8 @@ class Recorder(Observer):
     def post_init(self, ex, t):
         self.refs = list(ex.plan.recorded)
         self.slots = [ex.buffer(r) for r in self.refs]
-        self.wide = [ex.buffer(r) for r in ex.plan.scenario.output.envelope]
+        self.envelope = list(ex.plan.scenario.output.envelope)
+        self.wide = [ex.buffer(r) for r in self.envelope]
         if self.memory is None:
             self.fh = open(self.path, "w", newline="")
             self.writer = csv.writer(self.fh)
@@ -70,11 +71,19 @@ class Recorder(Observer):
         self.hi = [float("-inf")] * len(self.wide)
 
     def _write(self, t):
-        """One row; then the extremes start again, so each row covers the steps since the last one."""
+        self._row([t] + [values[i] for values, i in self.slots])
+
+    def _row(self, values):
+        """One row (floats); then the extremes start again, so each row covers the steps since the last one."""
         extremes = [repr(x) for pair in zip(self.lo, self.hi) for x in pair]  # repr: exact in the CSV
-        self.writer.writerow([repr(t)] + [repr(values[i]) for values, i in self.slots] + extremes)
+        self.writer.writerow([repr(x) for x in values] + extremes)
         self.rows += 1
         self._reset()
+
+    def _extend(self, seen):
+        """Widen the extremes by a block of steps (rows of the envelope variables)."""
+        self.lo = [min(a, b) for a, b in zip(self.lo, seen.min(axis=0).tolist())]
+        self.hi = [max(a, b) for a, b in zip(self.hi, seen.max(axis=0).tolist())]
 
     def post_step(self, ex, k, t):
         for j, (values, i) in enumerate(self.wide):
@@ -85,6 +94,21 @@ class Recorder(Observer):
                 self.hi[j] = x
         if k % self.every == 0 or k == self.n:
             self._write(t)
+
+    def post_block(self, ex, block):
+        import numpy as np
+        ks = np.arange(block.k0 + 1, block.k1 + 1)  # the step index of each row after it
+        rows = np.flatnonzero((ks % self.every == 0) | (ks == self.n)).tolist()
+        values = np.column_stack([block.post_times] + [block.values(r) for r in self.refs])
+        wide = np.column_stack([block.values(r) for r in self.envelope]) if self.envelope else None
+        start = 0
+        for i in rows:
+            if wide is not None:
+                self._extend(wide[start:i + 1])
+            self._row(values[i].tolist())
+            start = i + 1
+        if wide is not None and start < len(ks):
+            self._extend(wide[start:])
 
     def post_terminate(self, ex, error):
         if self.fh is not None:

@@ -54,6 +54,7 @@ def manifest(plan, started: datetime, execution, error: str | None, status: str 
         "error": error,
         "algorithm": plan.scenario.master.algorithm,
         "order": list(plan.order),
+        "loop": execution.loop,  # "compiled" or "python" (cosim/master.py), None when the run did not start
         "step": grid.h,
         "steps_planned": grid.n,
         "steps_done": execution.k,

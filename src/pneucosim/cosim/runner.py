@@ -62,6 +62,9 @@ class Progress(Observer):
         if k % self.every == 0:
             self.bar.update(k - self.bar.n)
 
+    def post_block(self, ex, block):
+        self.bar.update(block.k1 - self.bar.n)
+
     def post_terminate(self, ex, error):
         if getattr(self, "bar", None):
             self.bar.close()

@@ -1,0 +1,140 @@
+/* The master's stepping loop in C: runs a block of communication steps with no Python of the
+ * master's own between them (cosim/kernel.py compiles and loads it; cosim/master.py describes the
+ * algorithms, which this file restates step for step).
+ *
+ * Per step k of a block (row i = k - k0):
+ *   1. every driven input slot gets drive[i][d] (master-side signals, computed per block);
+ *   2. Gauss-Seidel: for each unit in order: copy its links (input slot <- output slot), fmi2SetReal
+ *      of its input port, fmi2DoStep(t_k, step), fmi2GetReal of its output port;
+ *      Jacobi: links and fmi2SetReal for every unit, then every fmi2DoStep, then every fmi2GetReal;
+ *   3. tap[i][j] = *taps[j] (the values the observers read after the step);
+ *   4. a watched tap that is not finite ends the block after this step.
+ * t_k = t0 + k*h, computed from the integer k exactly as the Python loop does.
+ *
+ * Only plain C and the fmi2 calling convention: no Python headers (the FMUs' own Python runs inside
+ * the fmi2 calls, in this thread, with the GIL held by the caller).
+ */
+#include <math.h>
+#include <stddef.h>
+
+typedef int (*pc_set_get)(void *component, const unsigned int *vr, size_t n, double *values);
+typedef int (*pc_do_step)(void *component, double t, double h, int no_set_prior_state);
+
+typedef struct {
+    double *dst;
+    const double *src;
+} pc_copy;
+
+typedef struct {
+    void *component;
+    pc_set_get set_real;  /* NULL when the unit has no Real inputs */
+    const unsigned int *set_vr;
+    size_t n_set;
+    double *set_values;
+    pc_do_step do_step;
+    pc_set_get get_real;  /* NULL when the unit has no Real outputs */
+    const unsigned int *get_vr;
+    size_t n_get;
+    double *get_values;
+    const pc_copy *links;
+    size_t n_links;
+} pc_unit;
+
+typedef struct {
+    const pc_unit *units;
+    size_t n_units;
+    int jacobi;
+    double *const *drives;  /* input slots written from drive[i] before each step */
+    size_t n_drives;
+    const double *const *taps;  /* slots copied into tap[i] after each step */
+    size_t n_taps;
+    const size_t *watch;  /* indices into taps that must stay finite */
+    size_t n_watch;
+} pc_loop;
+
+/* Where a block stopped early: the failing call (unit index, 0 set / 1 step / 2 get, its status). */
+typedef struct {
+    long unit;
+    int call;
+    int status;
+} pc_failure;
+
+enum { PC_DONE = 0, PC_FAILED = 1, PC_NOT_FINITE = 2 };
+
+static int fail(pc_failure *out, size_t unit, int call, int status)
+{
+    out->unit = (long)unit;
+    out->call = call;
+    out->status = status;
+    return PC_FAILED;
+}
+
+static void copy_links(const pc_unit *u)
+{
+    for (size_t j = 0; j < u->n_links; j++)
+        *u->links[j].dst = *u->links[j].src;
+}
+
+static int step_gauss_seidel(const pc_loop *L, double t, double step, pc_failure *out)
+{
+    for (size_t i = 0; i < L->n_units; i++) {
+        const pc_unit *u = L->units + i;
+        int s;
+        copy_links(u);
+        if (u->set_real && (s = u->set_real(u->component, u->set_vr, u->n_set, u->set_values)) > 1)
+            return fail(out, i, 0, s);
+        if ((s = u->do_step(u->component, t, step, 1)) > 1)
+            return fail(out, i, 1, s);
+        if (u->get_real && (s = u->get_real(u->component, u->get_vr, u->n_get, u->get_values)) > 1)
+            return fail(out, i, 2, s);
+    }
+    return PC_DONE;
+}
+
+static int step_jacobi(const pc_loop *L, double t, double step, pc_failure *out)
+{
+    size_t i;
+    int s;
+    for (i = 0; i < L->n_units; i++) {
+        const pc_unit *u = L->units + i;
+        copy_links(u);
+        if (u->set_real && (s = u->set_real(u->component, u->set_vr, u->n_set, u->set_values)) > 1)
+            return fail(out, i, 0, s);
+    }
+    for (i = 0; i < L->n_units; i++)
+        if ((s = L->units[i].do_step(L->units[i].component, t, step, 1)) > 1)
+            return fail(out, i, 1, s);
+    for (i = 0; i < L->n_units; i++) {
+        const pc_unit *u = L->units + i;
+        if (u->get_real && (s = u->get_real(u->component, u->get_vr, u->n_get, u->get_values)) > 1)
+            return fail(out, i, 2, s);
+    }
+    return PC_DONE;
+}
+
+/* Run steps k0 .. k0 + m - 1 with step size `step` (h, or the grid's shorter last step).
+ * drive: m rows of n_drives values; tap: m rows of n_taps values, filled here.
+ * Returns PC_DONE, PC_FAILED (the failing call in *out; *done steps completed before it) or
+ * PC_NOT_FINITE (a watched tap of step k0 + *done - 1 is not finite; its row is written). */
+int pc_run(const pc_loop *L, double t0, double h, double step, long k0, long m,
+           const double *drive, double *tap, long *done, pc_failure *out)
+{
+    int (*one)(const pc_loop *, double, double, pc_failure *) = L->jacobi ? step_jacobi : step_gauss_seidel;
+    for (long i = 0; i < m; i++) {
+        const double *d = drive + (size_t)i * L->n_drives;
+        double *row = tap + (size_t)i * L->n_taps;
+        size_t j;
+        *done = i;
+        for (j = 0; j < L->n_drives; j++)
+            *L->drives[j] = d[j];
+        if (one(L, t0 + (double)(k0 + i) * h, step, out) != PC_DONE)
+            return PC_FAILED;
+        for (j = 0; j < L->n_taps; j++)
+            row[j] = *L->taps[j];
+        *done = i + 1;
+        for (j = 0; j < L->n_watch; j++)
+            if (!isfinite(row[L->watch[j]]))
+                return PC_NOT_FINITE;
+    }
+    return PC_DONE;
+}

@@ -1,0 +1,183 @@
+"""The compiled stepping loop (kernel.c): compiled once per machine, loaded with ctypes.
+
+Each of the six fmi2 calls of a step costs about 0.4 µs of ctypes plus the Python loop around it
+when the master makes it from Python (docs/performance.md). kernel.c runs a whole block of steps
+with the same calls, links and status checks in C, and cosim/master.py runs the observers once per
+block on numpy arrays (observer.py, block mode). The results are the same to the bit: the same
+calls with the same arguments in the same order, t_k = t0 + k·h from the integer k in both, and the
+kernel is compiled with -ffp-contract=off (no fused multiply-add).
+
+The library is built with the C compiler of the FMU loaders (fmi.standalone.compiler: $CC, cc or gcc)
+into the cache folder ($PNEUCOSIM_CACHE, else $XDG_CACHE_HOME/pneucosim, else ~/.cache/pneucosim),
+named by the hash of its source and flags; build_fmus.py builds it with the FMUs, and the first run
+builds it when it is missing. Without a compiler the master uses its Python loop (same results,
+slower). PNEUCOSIM_KERNEL=python chooses the Python loop, =c requires the compiled one.
+"""
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import BuildError, ScenarioError
+
+SOURCE = Path(__file__).with_name("kernel.c")
+FLAGS = ["-shared", "-fPIC", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall"]
+CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
+DONE, FAILED, NOT_FINITE = 0, 1, 2
+CHOICES = ("auto", "c", "python")
+
+_p = ctypes.c_void_p
+
+
+class _Copy(ctypes.Structure):
+    _fields_ = [("dst", _p), ("src", _p)]
+
+
+class _Unit(ctypes.Structure):
+    _fields_ = [("component", _p), ("set_real", _p), ("set_vr", _p), ("n_set", ctypes.c_size_t),
+                ("set_values", _p), ("do_step", _p), ("get_real", _p), ("get_vr", _p),
+                ("n_get", ctypes.c_size_t), ("get_values", _p), ("links", _p), ("n_links", ctypes.c_size_t)]
+
+
+class _Loop(ctypes.Structure):
+    _fields_ = [("units", _p), ("n_units", ctypes.c_size_t), ("jacobi", ctypes.c_int),
+                ("drives", _p), ("n_drives", ctypes.c_size_t), ("taps", _p), ("n_taps", ctypes.c_size_t),
+                ("watch", _p), ("n_watch", ctypes.c_size_t)]
+
+
+class _Failure(ctypes.Structure):
+    _fields_ = [("unit", ctypes.c_long), ("call", ctypes.c_int), ("status", ctypes.c_int)]
+
+
+def cache_dir() -> Path:
+    if os.environ.get("PNEUCOSIM_CACHE"):
+        return Path(os.environ["PNEUCOSIM_CACHE"])
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "pneucosim"
+
+
+def choice() -> str:
+    value = os.environ.get("PNEUCOSIM_KERNEL", "auto") or "auto"
+    if value not in CHOICES:
+        raise ScenarioError(f"PNEUCOSIM_KERNEL: expected one of {', '.join(CHOICES)}, got {value!r}")
+    return value
+
+
+def library_path() -> Path:
+    """Where the compiled kernel of this source, flags and platform lives."""
+    key = hashlib.sha256(SOURCE.read_bytes() + " ".join(FLAGS + [sys.platform]).encode()).hexdigest()[:16]
+    return cache_dir() / f"kernel-{key}.so"
+
+
+def build() -> Path:
+    """Compile kernel.c into the cache unless it is there; returns the library's path. Raises OSError or
+    RuntimeError (with the compiler's last line) when it cannot be built."""
+    from filelock import FileLock
+
+    from ..fmi.standalone import compiler
+    path = library_path()
+    if path.exists():
+        return path
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(str(path.parent / ".kernel.lock")):
+        if path.exists():
+            return path
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".kernel-", suffix=".so")
+        os.close(fd)
+        try:
+            proc = subprocess.run(compiler() + FLAGS + ["-o", tmp, str(SOURCE), "-lm"], capture_output=True, text=True)
+            if proc.returncode != 0:
+                raise RuntimeError((proc.stderr.strip().splitlines() or [f"exit status {proc.returncode}"])[-1])
+            os.replace(tmp, path)
+        finally:
+            Path(tmp).unlink(missing_ok=True)
+    return path
+
+
+@functools.cache
+def _library():
+    """(pc_run, None) or (None, why the compiled loop is not available); once per process."""
+    if sys.platform == "win32":
+        return None, "the compiled loop is built on Linux and macOS only"
+    try:
+        lib = ctypes.PyDLL(str(build()))  # PyDLL: the GIL stays held; the FMUs' Python runs inside the calls
+    except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
+        return None, f"{type(exc).__name__}: {exc}"
+    run = lib.pc_run
+    run.restype = ctypes.c_int
+    run.argtypes = [ctypes.POINTER(_Loop), ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_long,
+                    ctypes.c_long, _p, _p, ctypes.POINTER(ctypes.c_long), ctypes.POINTER(_Failure)]
+    return run, None
+
+
+def available() -> tuple[bool, str | None]:
+    """(whether runs use the compiled loop, why not); PNEUCOSIM_KERNEL=c raises when it cannot."""
+    wanted = choice()
+    if wanted == "python":
+        return False, "PNEUCOSIM_KERNEL=python"
+    run, why = _library()
+    if run is None and wanted == "c":
+        raise BuildError(f"PNEUCOSIM_KERNEL=c: the compiled loop is not available: {why}")
+    return run is not None, why
+
+
+def _address(slot) -> int:
+    """The address of one double: (ctypes array, index)."""
+    values, i = slot
+    return ctypes.addressof(values) + i * ctypes.sizeof(ctypes.c_double)
+
+
+def _pointer(function) -> int | None:
+    return ctypes.cast(function, _p).value
+
+
+class CompiledLoop:
+    """One run's units, driven inputs, taps and watched taps as kernel.c's structures."""
+
+    def __init__(self, units, jacobi: bool, drives: list, taps: list, watch: list[int], rows: int):
+        """units: master.Unit records of prepared FMUInstances, in stepping order; drives and taps:
+        (ctypes array, index) slots; watch: indices into taps; rows: the largest block."""
+        self.run_block = _library()[0]
+        self.units = list(units)
+        self._keep = []  # every ctypes object the structures point into
+        array = (_Unit * len(units))()
+        for i, u in enumerate(units):
+            links = (_Copy * max(1, len(u.links)))(*[_Copy(_address((d, a)), _address((s, b))) for d, a, s, b in u.links])
+            self._keep.append(links)
+            fields = dict(component=u.component.value, do_step=_pointer(u.do_step), links=ctypes.addressof(links),
+                          n_links=len(u.links))
+            if u.set_args:
+                _, vrs, n, values = u.set_args
+                fields.update(set_real=_pointer(u.set_real), set_vr=ctypes.addressof(vrs), n_set=n.value,
+                              set_values=ctypes.addressof(values))
+            if u.get_args:
+                _, vrs, n, values = u.get_args
+                fields.update(get_real=_pointer(u.get_real), get_vr=ctypes.addressof(vrs), n_get=n.value,
+                              get_values=ctypes.addressof(values))
+            array[i] = _Unit(**fields)
+        drive_p = (_p * max(1, len(drives)))(*map(_address, drives))
+        tap_p = (_p * max(1, len(taps)))(*map(_address, taps))
+        watch_a = (ctypes.c_size_t * max(1, len(watch)))(*watch)
+        self._keep += [array, drive_p, tap_p, watch_a]
+        self.loop = _Loop(ctypes.addressof(array), len(units), int(jacobi), ctypes.addressof(drive_p), len(drives),
+                          ctypes.addressof(tap_p), len(taps), ctypes.addressof(watch_a), len(watch))
+        self.drive = np.zeros((rows, len(drives)))
+        self.tap = np.zeros((rows, len(taps)))
+        self._done, self._failure = ctypes.c_long(), _Failure()
+
+    def run(self, t0: float, h: float, step: float, k0: int, m: int):
+        """Steps k0 .. k0 + m - 1 from self.drive's first m rows into self.tap's; returns (steps done,
+        outcome: DONE, NOT_FINITE or (unit, fmi2 function, status) of the failed call)."""
+        code = self.run_block(ctypes.byref(self.loop), t0, h, step, k0, m, self.drive.ctypes.data,
+                              self.tap.ctypes.data, ctypes.byref(self._done), ctypes.byref(self._failure))
+        if code == FAILED:
+            f = self._failure
+            return self._done.value, (self.units[f.unit], CALLS[f.call], f.status)
+        return self._done.value, code
