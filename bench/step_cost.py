@@ -47,13 +47,14 @@ class Clock(Observer):
         self.seconds = CLOCK() - self.start
 
 
-def cosim(s, trace_path, fmu_dir):
-    """runner.run's observers (signals, events, metrics, and the recorder when tracing) plus the clock."""
+def cosim(s, trace_path, fmu_dir, loop=None):
+    """runner.run's observers (signals, events, metrics, and the recorder when tracing) plus the clock;
+    loop: the master's loop (None: PNEUCOSIM_KERNEL, by default the compiled one)."""
     clock = Clock()
     observers = [SignalDriver(), EventApplier(), MetricsObserver()]
     if trace_path is not None:
         observers.append(Recorder(trace_path, decimation(s.output.interval, s.master.step)))
-    Execution(make_plan(s, fmu_dir), observers + [clock]).run()
+    Execution(make_plan(s, fmu_dir), observers + [clock], loop=loop).run()
     return clock.seconds
 
 

@@ -6,16 +6,19 @@ Measured in one process in CPU time (time.process_time, as step_cost.py), the fa
 interleaved repeats each, on the quickstart scenario (Gauss-Seidel [controller, plant], metrics
 on, no trace):
 
-    co-simulation            pneucosim's stepping loop (step_cost.py's "no trace")
+    co-simulation            pneucosim's stepping loop (step_cost.py's "no trace"), with the compiled
+                             loop (cosim/kernel.c) and with the Python loop (PNEUCOSIM_KERNEL=python)
     FMU classes in-process   the same six calls made from Python straight on the two Fmi2Slave
                              objects (set_real, do_step, get_real), no FMI: our FMU-side Python
     physics only             smc.control + reference_step + cylinder.advance, nothing else
-    bridge floor             the six prepared fmi2 calls of one step (the master's own calls) with the
-                             FMU classes' set_real/do_step/get_real replaced by no-ops: ctypes plus
-                             pythonfmu's C++ bridge (argument lists, PyObject_CallMethod, status)
+    bridge floor             the six fmi2 calls of one step with the FMU classes' set_real/do_step/
+                             get_real replaced by no-ops: from the compiled loop, pythonfmu's C++ bridge
+                             alone (argument lists, PyObject_CallMethod, status); from the Python loop,
+                             ctypes on top
 
-and derives: master-side Python = co-simulation - FMU classes - bridge floor. The bridge floor plus
-the physics is the least a step through two pythonfmu FMUs can cost from a Python master.
+and derives, per loop: master side = co-simulation - FMU classes - bridge floor (for the compiled
+loop: the observers' block hooks, the signal, the loop in C). The compiled loop's bridge floor plus
+the physics is the least a step through two pythonfmu FMUs can cost.
 """
 import argparse
 import math
@@ -30,6 +33,8 @@ sys.path.insert(0, str(ROOT / "fmu_src"))
 sys.path.insert(0, str(ROOT / "bench"))
 
 from pneucosim.config import scenario  # noqa: E402
+from pneucosim.cosim import kernel  # noqa: E402
+from pneucosim.cosim.blocks import BLOCK_STEPS  # noqa: E402
 from pneucosim.cosim.master import Execution  # noqa: E402
 from pneucosim.fmi import build as fmus  # noqa: E402
 from pneucosim.fmi.system import plan as make_plan  # noqa: E402
@@ -85,20 +90,27 @@ def classes(h, n):
     return (clock() - t0) / n
 
 
-def bridge_floor(s, h, n):
-    """The master's prepared calls for one step with the FMU-side methods emptied (run last)."""
+def bridge_floor(s, h, n, compiled):
+    """The master's calls for n steps with the FMU-side methods emptied (run last: they stay empty)."""
     ex = Execution(make_plan(s, None))
     with ex.system.started() as system:
         inst = system.instances
         ex._out = {k: inst[k].real_port(ex.outputs[k]) for k in inst}
         ex._in = {k: inst[k].real_port(ex.inputs[k]) for k in inst}
-        step = ex._step_function(ex._units(inst))
+        units = ex._units(inst)
         for module, cls in (("pneumatic_cylinder", "PneumaticCylinder"),
                             ("sliding_mode_controller", "SlidingModeController")):
             klass = getattr(sys.modules[module], cls)
             klass.do_step = lambda self, t, dt: True
             klass.set_real = lambda self, vrs, values: None
             klass.get_real = lambda self, vrs: [0.0] * len(vrs)
+        if compiled:
+            loop = kernel.CompiledLoop(units, False, [], [], [], BLOCK_STEPS)
+            t0 = clock()
+            for k in range(0, n, BLOCK_STEPS):
+                loop.run(0.0, h, h, k, min(BLOCK_STEPS, n - k))
+            return (clock() - t0) / n
+        step = ex._step_function(units)
         t0 = clock()
         for k in range(n):
             step(k * h, h)
@@ -116,23 +128,27 @@ def main():
         fmu_dir = Path(tmp) / "fmus"
         fmus.build_all(fmu_dir)
         s = quickstart(h, n)
-        cosim = fmu = phys = math.inf
+        best = {"compiled": math.inf, "python": math.inf}
+        fmu = phys = math.inf
         for _ in range(max(1, args.repeat)):
-            cosim = min(cosim, cosim_loop(s, None, fmu_dir) / n)
+            for loop in best:
+                best[loop] = min(best[loop], cosim_loop(s, None, fmu_dir, "c" if loop == "compiled" else "python") / n)
             fmu = min(fmu, classes(h, n))
             phys = min(phys, physics(h, n))
         import os
         os.environ["PNEUCOSIM_FMU_DIR"] = str(fmu_dir)
-        floor = min(bridge_floor(s, h, n) for _ in range(max(1, args.repeat)))
-    master = cosim - fmu - floor
+        floor = {loop: min(bridge_floor(s, h, n, loop == "compiled") for _ in range(max(1, args.repeat)))
+                 for loop in best}
     print(f"h = {h:g}, {n} steps, µs per step (fastest of {args.repeat})")
-    print(f"co-simulation (no trace)             {cosim * 1e6:7.2f}")
-    print(f"  bridge floor: ctypes + pythonfmu   {floor * 1e6:7.2f}   (6 fmi2 calls, FMU side no-op)")
-    print(f"  FMU classes in-process             {fmu * 1e6:7.2f}   (our set_real/do_step/get_real)")
-    print(f"    of which physics only            {phys * 1e6:7.2f}")
-    print(f"  master-side Python (the rest)      {master * 1e6:7.2f}   (loop, signal, events, metrics)")
-    print(f"floor (bridge + physics)             {(floor + phys) * 1e6:7.2f}")
-
+    print(f"FMU classes in-process               {fmu * 1e6:7.2f}   (our set_real/do_step/get_real)")
+    print(f"  of which physics only              {phys * 1e6:7.2f}")
+    for loop, what in (("compiled", "pythonfmu"), ("python", "ctypes + pythonfmu")):
+        print(f"co-simulation, {loop + ' loop':14s}        {best[loop] * 1e6:7.2f}")
+        print(f"  bridge floor: {what:19s}  {floor[loop] * 1e6:7.2f}   (6 fmi2 calls, FMU side no-op)")
+        print(f"  FMU classes in-process             {fmu * 1e6:7.2f}")
+        print(f"  master side (the rest)             {(best[loop] - fmu - floor[loop]) * 1e6:7.2f}   "
+              f"(loop, signal, events, metrics)")
+    print(f"floor (compiled bridge + physics)    {(floor['compiled'] + phys) * 1e6:7.2f}")
 
 if __name__ == "__main__":
     main()
