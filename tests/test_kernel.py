@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from pneucosim.config import scenario
-from pneucosim.cosim import blocks, kernel, runner
+from pneucosim.cosim import blocks, kernel, native, runner
 from pneucosim.cosim.recorder import read_trace
 from pneucosim.errors import PneucosimError
 
@@ -144,10 +144,10 @@ def test_without_a_compiler_runs_use_the_python_loop(paper_raw, tmp_path):
 
 def test_the_kernel_is_built_once_into_the_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("PNEUCOSIM_CACHE", str(tmp_path))
-    path = kernel.build()
+    path = native.build(kernel.SOURCE)
     assert path.parent == tmp_path and path.exists()
     stamp = path.stat().st_mtime_ns
-    assert kernel.build() == path and path.stat().st_mtime_ns == stamp
+    assert native.build(kernel.SOURCE) == path and path.stat().st_mtime_ns == stamp
     monkeypatch.setenv("CC", "false")  # a second build would fail: the cached library is used
-    assert kernel.build() == path
+    assert native.build(kernel.SOURCE) == path
     assert sorted(p.name for p in tmp_path.iterdir() if p.suffix == ".so") == [path.name]

@@ -222,3 +222,23 @@ def test_theory_for_reads_the_plants_dead_time(paper_raw):
     assert result["dead_time"] == 2.5e-4
     assert result["delta_min"] == theory.delta_min_from(samples, 1e-3, "none", (0.5, 2.0), dead_time=2.5e-4)[0]
     assert result["gh_crit"] == pytest.approx(4.0, rel=2e-3)  # a quarter step: the flip limit doubles
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(1, 400), seed=st.integers(0, 2**31), D=st.sampled_from([0.0, 0.25, 1.0, 1.5, 2.0, 3.75]),
+       sign_law=st.booleans(), bound=st.booleans(), delta=st.floats(1e-3, 10.0))
+def test_compiled_recursion_equals_the_python_loop_to_the_bit(n, seed, D, sign_law, bound, delta):
+    """recursion.c restates deadtime.recursion's loop; with the same inputs it gives the same S and e."""
+    from pneucosim.analysis import deadtime
+    rng = np.random.default_rng(seed)
+    bK, sigma = rng.uniform(1e3, 1e6, n), rng.uniform(-2.0, 2.0, n)
+    c1 = np.full(n, 2.0)
+    extra = (rng.uniform(50.0, 500.0, n), rng.uniform(-3.0, 3.0, n), np.full(n, 0.4)) if bound else (None,) * 3
+    runs = {}
+    for loop in ("python", "c"):
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setenv("PNEUCOSIM_KERNEL", loop)
+            runs[loop] = deadtime.recursion(bK, sigma, c1, delta, 1e-4, D, sign_law, *extra)
+    for python, compiled in zip(runs["python"], runs["c"]):
+        assert python.shape == compiled.shape == (n,)
+        assert np.array_equal(python, compiled, equal_nan=True)

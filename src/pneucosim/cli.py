@@ -183,13 +183,17 @@ def cmd_validate(args) -> int:
 
 
 def cmd_build(args) -> int:
-    from .cosim import kernel
+    from .analysis import deadtime
+    from .cosim import kernel, native
     for path in api.build(args.out, force=args.force, standalone=args.standalone):
         if not args.quiet:
             print(path)
-    compiled, why = kernel.available()  # the master's compiled loop, built into the cache with the FMUs
-    if not args.quiet:
-        print(kernel.library_path() if compiled else f"compiled loop not available ({why}): runs use the Python loop")
+    # the compiled helpers (cosim/native.py), built into the cache with the FMUs
+    for what, module, (compiled, why) in (("loop", kernel, kernel.available()),
+                                          ("recursion", deadtime, deadtime.available())):
+        if not args.quiet:
+            print(native.library_path(module.SOURCE if module is kernel else module.RECURSION) if compiled
+                  else f"compiled {what} not available ({why}): the Python one is used")
     return 0
 
 

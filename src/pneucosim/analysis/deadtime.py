@@ -20,9 +20,16 @@ exact limit for any D with the Jury criterion. numpy only.
 """
 from __future__ import annotations
 
+import ctypes
+import functools
 import math
+from pathlib import Path
 
 import numpy as np
+
+from ..cosim import native
+
+RECURSION = Path(__file__).with_name("recursion.c")  # recursion's loop in C (cosim/native.py)
 
 SPLIT_TOL = 1e-9  # D within this of an integer is that integer (τ = h, 2h, ...)
 
@@ -152,16 +159,53 @@ def recursion(bK, sigma, c1, delta: float, h: float, D: float, sign_law=False, w
     With w, vm and q2ff (the bound w0 along the trajectory, ẏm and q2·ff; sign law) the bound's own
     dependence on the error is kept: K_j = (w0 + c1·|ė_j| + q2·ff·(|ẏm + ė_j| − |ẏm|))/q1. It centres
     and shifts the sign law's cycle; inside the layer it is second order.
+
+    The loop runs in C (recursion.c) when it can be compiled, with the same results to the bit, else
+    in Python (_recursion_python); PNEUCOSIM_KERNEL chooses as for the master's loop.
     """
     q, f = split(D)
     alpha = 1.0 - f
     w1, w2 = 0.5 * h * h * (1.0 - alpha * alpha), 0.5 * h * h * alpha * alpha
+    half = 0.5 * h * h
+    if len(bK) and available()[0]:
+        return _recursion_c(bK, sigma, c1, delta, h, q, f, alpha, half, w1, w2, sign_law, w, vm, q2ff)
+    return _recursion_python(bK, sigma, c1, delta, h, q, f, alpha, half, w1, w2, sign_law, w, vm, q2ff)
+
+
+def available() -> tuple[bool, str | None]:
+    """(whether recursion runs in C, why not); PNEUCOSIM_KERNEL=c raises when it cannot."""
+    return native.chosen(_compiled, "the compiled recursion")
+
+
+@functools.cache
+def _compiled():
+    lib, why = native.load(RECURSION, ctypes.CDLL)
+    if lib is None:
+        return None, why
+    function = lib.pc_recursion
+    function.restype = None
+    p, d, z = ctypes.c_void_p, ctypes.c_double, ctypes.c_size_t
+    function.argtypes = [p, p, p, z, d, d, z, d, d, d, d, d, ctypes.c_int, p, p, p, p, p, p]
+    return function, None
+
+
+def _recursion_c(bK, sigma, c1, delta, h, q, f, alpha, half, w1, w2, sign_law, w, vm, q2ff):
+    columns = [np.ascontiguousarray(x, dtype=float) for x in (bK, sigma, c1)]
+    extra = [None] * 3 if w is None else [np.ascontiguousarray(x, dtype=float) for x in (w, vm, q2ff)]
+    n = len(columns[0])
+    Ss, es, ds = np.empty(q + 1 + n), np.empty(n), np.empty(q + 1 + n)
+    address = lambda x: None if x is None else x.ctypes.data
+    _compiled()[0](*map(address, columns), n, delta, h, q, f, alpha, half, w1, w2, int(bool(sign_law)),
+                   *map(address, extra), Ss.ctypes.data, es.ctypes.data, ds.ctypes.data)
+    return Ss[q + 1:], es
+
+
+def _recursion_python(bK, sigma, c1, delta, h, q, f, alpha, half, w1, w2, sign_law, w, vm, q2ff):
     bK, sigma, c1 = list(bK), list(sigma), list(c1)
     n = len(bK)
     pad = q + 1  # S_(k−j) = Ss[pad + k − j]: zeros before the first sample
     Ss, es, ds = [0.0] * (pad + n), [0.0] * n, [0.0] * (pad + n)
     e = de = 0.0
-    half = 0.5 * h * h
     if w is not None:
         w, vm, q2ff = list(w), list(vm), list(q2ff)
 

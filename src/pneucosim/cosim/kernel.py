@@ -1,4 +1,4 @@
-"""The compiled stepping loop (kernel.c): compiled once per machine, loaded with ctypes.
+"""The compiled stepping loop (kernel.c): compiled once per machine (native.py), loaded with ctypes.
 
 Each of the six fmi2 calls of a step costs about 0.4 µs of ctypes plus the Python loop around it
 when the master makes it from Python (docs/performance.md). kernel.c runs a whole block of steps
@@ -7,9 +7,7 @@ block on numpy arrays (observer.py, block mode). The results are the same to the
 calls with the same arguments in the same order, t_k = t0 + k·h from the integer k in both, and the
 kernel is compiled with -ffp-contract=off (no fused multiply-add).
 
-The library is built with the C compiler of the FMU loaders (fmi.standalone.compiler: $CC, cc or gcc)
-into the cache folder ($PNEUCOSIM_CACHE, else $XDG_CACHE_HOME/pneucosim, else ~/.cache/pneucosim),
-named by the hash of its source and flags; build_fmus.py builds it with the FMUs, and the first run
+native.py builds it into the cache folder; build_fmus.py builds it with the FMUs, and the first run
 builds it when it is missing. Without a compiler the master uses its Python loop (same results,
 slower). PNEUCOSIM_KERNEL=python chooses the Python loop, =c requires the compiled one.
 """
@@ -17,22 +15,16 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import hashlib
-import os
-import subprocess
-import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import BuildError, ScenarioError
+from . import native
+from .native import choice  # noqa: F401 - part of this module's interface (PNEUCOSIM_KERNEL)
 
 SOURCE = Path(__file__).with_name("kernel.c")
-FLAGS = ["-shared", "-fPIC", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall"]
 CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
 DONE, FAILED, NOT_FINITE = 0, 1, 2
-CHOICES = ("auto", "c", "python")
 
 _p = ctypes.c_void_p
 
@@ -57,59 +49,16 @@ class _Failure(ctypes.Structure):
     _fields_ = [("unit", ctypes.c_long), ("call", ctypes.c_int), ("status", ctypes.c_int)]
 
 
-def cache_dir() -> Path:
-    if os.environ.get("PNEUCOSIM_CACHE"):
-        return Path(os.environ["PNEUCOSIM_CACHE"])
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "pneucosim"
-
-
-def choice() -> str:
-    value = os.environ.get("PNEUCOSIM_KERNEL", "auto") or "auto"
-    if value not in CHOICES:
-        raise ScenarioError(f"PNEUCOSIM_KERNEL: expected one of {', '.join(CHOICES)}, got {value!r}")
-    return value
-
-
 def library_path() -> Path:
-    """Where the compiled kernel of this source, flags and platform lives."""
-    key = hashlib.sha256(SOURCE.read_bytes() + " ".join(FLAGS + [sys.platform]).encode()).hexdigest()[:16]
-    return cache_dir() / f"kernel-{key}.so"
-
-
-def build() -> Path:
-    """Compile kernel.c into the cache unless it is there; returns the library's path. Raises OSError or
-    RuntimeError (with the compiler's last line) when it cannot be built."""
-    from filelock import FileLock
-
-    from ..fmi.standalone import compiler
-    path = library_path()
-    if path.exists():
-        return path
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with FileLock(str(path.parent / ".kernel.lock")):
-        if path.exists():
-            return path
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".kernel-", suffix=".so")
-        os.close(fd)
-        try:
-            proc = subprocess.run(compiler() + FLAGS + ["-o", tmp, str(SOURCE), "-lm"], capture_output=True, text=True)
-            if proc.returncode != 0:
-                raise RuntimeError((proc.stderr.strip().splitlines() or [f"exit status {proc.returncode}"])[-1])
-            os.replace(tmp, path)
-        finally:
-            Path(tmp).unlink(missing_ok=True)
-    return path
+    return native.library_path(SOURCE)
 
 
 @functools.cache
 def _library():
     """(pc_run, None) or (None, why the compiled loop is not available); once per process."""
-    if sys.platform == "win32":
-        return None, "the compiled loop is built on Linux and macOS only"
-    try:
-        lib = ctypes.PyDLL(str(build()))  # PyDLL: the GIL stays held; the FMUs' Python runs inside the calls
-    except Exception as exc:  # noqa: BLE001 - any failure means: use the Python loop
-        return None, f"{type(exc).__name__}: {exc}"
+    lib, why = native.load(SOURCE, ctypes.PyDLL)  # PyDLL: the GIL stays held; the FMUs' Python runs inside the calls
+    if lib is None:
+        return None, why
     run = lib.pc_run
     run.restype = ctypes.c_int
     run.argtypes = [ctypes.POINTER(_Loop), ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_long,
@@ -119,13 +68,7 @@ def _library():
 
 def available() -> tuple[bool, str | None]:
     """(whether runs use the compiled loop, why not); PNEUCOSIM_KERNEL=c raises when it cannot."""
-    wanted = choice()
-    if wanted == "python":
-        return False, "PNEUCOSIM_KERNEL=python"
-    run, why = _library()
-    if run is None and wanted == "c":
-        raise BuildError(f"PNEUCOSIM_KERNEL=c: the compiled loop is not available: {why}")
-    return run is not None, why
+    return native.chosen(_library, "the compiled loop")
 
 
 def _address(slot) -> int:

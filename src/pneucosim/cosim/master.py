@@ -33,6 +33,7 @@ import ctypes
 import time as wallclock
 from typing import NamedTuple
 
+from ..errors import BuildError
 from ..fmi.instance import Calls
 from ..fmi.system import System
 from . import kernel
@@ -150,7 +151,7 @@ class Execution:
         blocks = all(supports_blocks(o) for o in self.observers)
         if self.wanted == "c":
             if not (prepared and blocks):
-                raise kernel.BuildError("the compiled loop needs prepared FMU instances and observers with block hooks")
+                raise BuildError("the compiled loop needs prepared FMU instances and observers with block hooks")
             return kernel.available()[0]
         return prepared and blocks and kernel.available()[0]
 

@@ -1,0 +1,95 @@
+"""Small C helpers compiled once per machine and loaded with ctypes: the master's stepping loop
+(kernel.c) and the time-varying model's recursion (analysis/recursion.c).
+
+Each source is compiled with the C compiler of the FMU loaders (fmi.standalone.compiler: $CC, cc or
+gcc) into the cache folder ($PNEUCOSIM_CACHE, else $XDG_CACHE_HOME/pneucosim, else
+~/.cache/pneucosim), named by the hash of its source and flags, under a file lock and renamed into
+place (parallel workers build it once). -ffp-contract=off: no fused multiply-add, so the C code rounds
+exactly as the Python it restates. Every caller keeps a pure-Python path with the same results for
+machines without a compiler; PNEUCOSIM_KERNEL=python chooses it, =c makes a missing library an error,
+auto (the default) uses the library when it can be built.
+"""
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from ..errors import BuildError, ScenarioError
+
+FLAGS = ["-shared", "-fPIC", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall"]
+CHOICES = ("auto", "c", "python")
+
+
+def cache_dir() -> Path:
+    if os.environ.get("PNEUCOSIM_CACHE"):
+        return Path(os.environ["PNEUCOSIM_CACHE"])
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "pneucosim"
+
+
+def choice() -> str:
+    """PNEUCOSIM_KERNEL: auto (default), c or python."""
+    value = os.environ.get("PNEUCOSIM_KERNEL", "auto") or "auto"
+    if value not in CHOICES:
+        raise ScenarioError(f"PNEUCOSIM_KERNEL: expected one of {', '.join(CHOICES)}, got {value!r}")
+    return value
+
+
+def library_path(source: Path) -> Path:
+    """Where the compiled library of this source, flags and platform lives."""
+    key = hashlib.sha256(source.read_bytes() + " ".join(FLAGS + [sys.platform]).encode()).hexdigest()[:16]
+    return cache_dir() / f"{source.stem}-{key}.so"
+
+
+def build(source: Path) -> Path:
+    """Compile source into the cache unless it is there; returns the library's path. Raises BuildError
+    (no compiler), OSError or RuntimeError (the compiler's last line) when it cannot be built."""
+    from filelock import FileLock
+
+    from ..fmi.standalone import compiler
+    path = library_path(source)
+    if path.exists():
+        return path
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(str(path.parent / f".{source.stem}.lock")):
+        if path.exists():
+            return path
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{source.stem}-", suffix=".so")
+        os.close(fd)
+        try:
+            cc = compiler()
+            proc = subprocess.run(cc + FLAGS + ["-o", tmp, str(source), "-lm"], capture_output=True, text=True)
+            if proc.returncode != 0:
+                detail = (proc.stderr.strip().splitlines() or [f"exit status {proc.returncode}"])[-1]
+                raise RuntimeError(f"{Path(cc[0]).name} could not compile {source.name}: {detail}")
+            os.replace(tmp, path)
+        finally:
+            Path(tmp).unlink(missing_ok=True)
+    return path
+
+
+@functools.cache
+def load(source: Path, loader):
+    """(library, None) or (None, why it is not available); built and loaded once per process.
+    loader: ctypes.CDLL (releases the GIL during calls) or ctypes.PyDLL (keeps it)."""
+    if sys.platform == "win32":
+        return None, "the compiled helpers are built on Linux and macOS only"
+    try:
+        return loader(str(build(source))), None
+    except Exception as exc:  # noqa: BLE001 - any failure means: use the Python path
+        return None, f"{type(exc).__name__}: {exc}"
+
+
+def chosen(library, what: str) -> tuple[bool, str | None]:
+    """(use the compiled helper, why not) under PNEUCOSIM_KERNEL; library() -> (function or None, why)."""
+    wanted = choice()
+    if wanted == "python":
+        return False, "PNEUCOSIM_KERNEL=python"
+    function, why = library()
+    if function is None and wanted == "c":
+        raise BuildError(f"PNEUCOSIM_KERNEL=c: {what} is not available: {why}")
+    return function is not None, why
