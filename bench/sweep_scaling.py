@@ -12,6 +12,9 @@ heatmaps), with the speed-up wall(1) / wall(2). Then what limits it, measured in
                  fmpy and the runner, extracting and loading both FMUs)
     heatmaps     drawing the two heatmaps of a finished sweep (serial, in the parent; the CLI draws
                  them, pneucosim.sweep without out does not)
+    bound        the best 2-worker speed-up this run allows: wall(1) / (fixed + work(2) / 2), with
+                 fixed = wall(1) - work(1), the part of the 1-worker sweep that is not the points' own
+                 work (start-up, imports, dispatch, shut-down), paid once whatever the worker count
 The FMUs are built before the clock starts (in a temporary folder).
 """
 import argparse
@@ -67,10 +70,10 @@ def main():
                 for w in (1, 2):
                     t0 = time.perf_counter()
                     result = pneucosim.sweep(SWEEP, workers=w, scheduler=scheduler, fmu_dir=fmu_dir)
-                    key = (scheduler, w)
-                    wall[key] = min(wall.get(key, math.inf), time.perf_counter() - t0)
-                    times = [r["point_wall_time_s"] for r in result.rows]
-                    work[key], longest[key] = sum(times), max(times)
+                    key, seconds = (scheduler, w), time.perf_counter() - t0
+                    if seconds < wall.get(key, math.inf):  # work and longest point of the fastest repeat
+                        times = [r["point_wall_time_s"] for r in result.rows]
+                        wall[key], work[key], longest[key] = seconds, sum(times), max(times)
         up, first = startup(), first_point(fmu_dir)
         from pneucosim.sweeps.heatmaps import sweep_heatmaps
         t0 = time.perf_counter()
@@ -86,6 +89,12 @@ def main():
             name = "local pool" if scheduler is None else "Dask LocalCluster"
             print(f"| {name} | {w} | {wall[key]:.2f} | {work[key]:.2f} | {ideal:.2f} | {wall[key] - ideal:.2f} | "
                   f"{wall[(scheduler, 1)] / wall[key]:.2f} |")
+    for scheduler in kinds:
+        one, two = (scheduler, 1), (scheduler, 2)
+        fixed = wall[one] - work[one]
+        name = "local pool" if scheduler is None else "Dask LocalCluster"
+        print(f"{name}: fixed cost {fixed:.2f} s, work {work[one]:.2f} s (1 worker) / {work[two]:.2f} s (2), "
+              f"speed-up bound {wall[one] / (fixed + work[two] / 2):.2f}, measured {wall[one] / wall[two]:.2f}")
     print(f"pool start-up to a first trivial result: {up:.2f} s; a worker's first point costs {first:.2f} s "
           f"more than its second (imports, FMU extraction and loading); the heatmaps take {heat:.2f} s")
 

@@ -38,6 +38,40 @@ def test_cancel_stops_running_points_at_once():
     assert time.monotonic() - started < 10 and not any(p.is_alive() for p in processes)
 
 
+def _point():
+    from pneucosim.sweeps import spec
+    point = spec.check(spec.read(SCENARIOS / "sweep_quick.yaml"))[0]
+    return executors.run_point, point.raw, str(SCENARIOS), None
+
+
+@pytest.mark.integration
+def test_workers_remove_their_extracted_fmus_when_closed_and_when_cancelled(tmp_path, monkeypatch):
+    """A worker leaves without the interpreter's teardown (executors._leave) but after removing the
+    FMUs it extracted: after a normal shut-down and after a cancel that terminates a running point."""
+    monkeypatch.setenv("TMPDIR", str(tmp_path))  # the spawned workers extract below it
+    fn, *args = _point()
+    pool = executors.LocalPool(1)
+    assert pool.submit(fn, *args).result()["status"] == "ok"
+    started = time.monotonic()
+    pool.close()
+    assert time.monotonic() - started < 2.0
+    assert not list(tmp_path.glob("pneucosim-fmu-*"))
+    pool = executors.LocalPool(1)
+    pool.submit(fn, *args).result()
+    long = dict(args[0], master=dict(args[0]["master"], stop_time=1000.0))
+    future = pool.submit(fn, long, *args[1:])
+    while not future.running():
+        time.sleep(0.01)
+    time.sleep(0.5)  # inside the run
+    processes = pool.processes()
+    started = time.monotonic()
+    pool.close(cancel=True)
+    while any(p.is_alive() for p in processes) and time.monotonic() - started < 10:
+        time.sleep(0.05)  # the pool's own thread may be the one that reaps the worker
+    assert processes and not any(p.is_alive() for p in processes)
+    assert not list(tmp_path.glob("pneucosim-fmu-*"))
+
+
 def test_options_are_checked(monkeypatch):
     with pytest.raises(ScenarioError, match="--workers: must be >= 1, got 0"):
         executors.make(None, 0, 3)

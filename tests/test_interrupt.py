@@ -70,6 +70,7 @@ threading.Timer(float(delay), os.kill, (os.getpid(), signal.SIGINT)).start()
 code = main(["run", path, "--out", out, "--quiet", "--no-plot", "--fmu-dir", fmu_dir])
 print(json.dumps({"code": code, "failures": failures}), flush=True)
 sys.stderr.flush()
+instance.remove_extracted()
 os._exit(0)  # as cli.entry does after an interrupt: the final garbage collection may crash in FMU code
 """
 

@@ -73,7 +73,8 @@ def _unzipped(info: ModelInfo) -> str:
 
 
 @atexit.register
-def _cleanup():
+def remove_extracted():
+    """Remove this process's extracted FMUs (at exit; pool workers call it before leaving at once)."""
     for folder in _EXTRACTED.values():
         shutil.rmtree(folder, ignore_errors=True)
 

@@ -17,6 +17,7 @@ Dask is the optional extra `cluster` (pip install -e '.[cluster]').
 """
 from __future__ import annotations
 
+import atexit
 import concurrent.futures as cf
 import logging
 import multiprocessing
@@ -70,18 +71,35 @@ def _quiet_resource_tracker() -> None:
         sys.warnoptions.append(TRACKER_NOISE)
 
 
+def _leave(code: int = 0):
+    """A worker's way out: remove its extracted FMUs, then leave without the interpreter's teardown
+    (see _worker_init)."""
+    instance = sys.modules.get("pneucosim.fmi.instance")  # loaded when the worker ran a point
+    if instance is not None:
+        instance.remove_extracted()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 def _worker_init():
-    """In each pool worker: leave Ctrl-C to the parent, and exit when the parent dies (kill -9).
+    """In each pool worker: leave Ctrl-C to the parent, exit when the parent dies (kill -9), and exit
+    at once when the pool shuts down or terminates it (a cancel).
 
     The pool's queues do not tell an idle worker that its parent is gone (every worker holds both
-    ends), so a thread waits on the parent's sentinel and ends the process.
+    ends), so a thread waits on the parent's sentinel and ends the process. At shut-down _leave
+    removes the worker's extracted FMUs and skips the teardown of numpy, pydantic, fmpy and the
+    embedded FMU objects: 0.1-0.15 s a worker, which the parent waited for at the end of every sweep
+    (and the teardown that can crash after an interrupt, as cli.entry notes).
     """
+    atexit.register(_leave)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, lambda signum, frame: _leave(128 + signum))  # a cancel terminates: clean up too
     parent = multiprocessing.parent_process()
     if parent is not None:
         def watch():
             multiprocessing.connection.wait([parent.sentinel])
-            os._exit(1)
+            _leave(1)
         threading.Thread(target=watch, name="parent-watch", daemon=True).start()
 
 
