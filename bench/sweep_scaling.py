@@ -12,6 +12,8 @@ heatmaps), with the speed-up wall(1) / wall(2). Then what limits it, measured in
                  fmpy and the runner, extracting and loading both FMUs)
     heatmaps     drawing the two heatmaps of a finished sweep (serial, in the parent; the CLI draws
                  them, pneucosim.sweep without out does not)
+    machine      the machine's own parallel throughput: a pure-Python loop in two spawned processes at once
+                 against the same loop alone (2.00 on two free cores), three times
     bound        the best 2-worker speed-up this run allows: wall(1) / (fixed + work(2) / 2), with
                  fixed = wall(1) - work(1), the part of the 1-worker sweep that is not the points' own
                  work (start-up, imports, dispatch, shut-down), paid once whatever the worker count
@@ -38,6 +40,28 @@ def startup():
     try:
         pool.submit(os.getpid).result()
         return time.perf_counter() - t0
+    finally:
+        pool.close()
+
+
+def burn(n=10_000_000):
+    """A pure-Python loop; its own wall time."""
+    t0, x = time.perf_counter(), 0
+    for i in range(n):
+        x += i * i
+    return time.perf_counter() - t0
+
+
+def machine():
+    """Throughput of two pure-Python processes at once over one alone (the pool's workers, started first)."""
+    pool = executors.LocalPool(2)
+    try:
+        [f.result() for f in [pool.submit(time.sleep, 0.5) for _ in range(2)]]  # both workers up
+        one = pool.submit(burn).result()
+        t0 = time.perf_counter()
+        futures = [pool.submit(burn) for _ in range(2)]
+        [f.result() for f in futures]
+        return 2 * one / (time.perf_counter() - t0)
     finally:
         pool.close()
 
@@ -75,6 +99,7 @@ def main():
                         times = [r["point_wall_time_s"] for r in result.rows]
                         wall[key], work[key], longest[key] = seconds, sum(times), max(times)
         up, first = startup(), first_point(fmu_dir)
+        throughput = [machine() for _ in range(3)]
         from pneucosim.sweeps.heatmaps import sweep_heatmaps
         t0 = time.perf_counter()
         sweep_heatmaps(spec.read(SWEEP), result.rows, Path(tmp), None)
@@ -95,6 +120,8 @@ def main():
         name = "local pool" if scheduler is None else "Dask LocalCluster"
         print(f"{name}: fixed cost {fixed:.2f} s, work {work[one]:.2f} s (1 worker) / {work[two]:.2f} s (2), "
               f"speed-up bound {wall[one] / (fixed + work[two] / 2):.2f}, measured {wall[one] / wall[two]:.2f}")
+    print("machine: two pure-Python processes at once / one alone: "
+          + ", ".join(f"{x:.2f}" for x in throughput) + " (2.00 on two free cores)")
     print(f"pool start-up to a first trivial result: {up:.2f} s; a worker's first point costs {first:.2f} s "
           f"more than its second (imports, FMU extraction and loading); the heatmaps take {heat:.2f} s")
 

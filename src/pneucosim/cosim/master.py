@@ -36,7 +36,7 @@ from typing import NamedTuple
 from ..errors import BuildError
 from ..fmi.instance import Calls
 from ..fmi.system import System
-from . import kernel
+from . import kernel, native
 from .blocks import run_blocks
 from .grid import Grid
 from .observer import overrides, supports_blocks
@@ -81,6 +81,8 @@ class Execution:
         None reads PNEUCOSIM_KERNEL (default auto)."""
         self.plan = plan
         self.wanted = kernel.choice() if loop is None else loop
+        if self.wanted not in native.CHOICES:
+            raise ValueError(f"loop: expected one of {', '.join(native.CHOICES)}, got {loop!r}")
         self.loop = None  # "compiled" or "python" once the run has started
         m = plan.scenario.master
         self.grid = Grid(m.start_time, m.stop_time, m.step)
