@@ -134,6 +134,7 @@ def test_without_a_compiler_runs_use_the_python_loop(paper_raw, tmp_path):
     done = subprocess.run(cli + ["--out", str(tmp_path / "out")], env=env, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert json.loads((tmp_path / "out" / "manifest.json").read_text())["loop"] == "python"
+    assert "loop                             python (RuntimeError: false could not compile kernel.c" in done.stdout
     for value, message in (("c", "PNEUCOSIM_KERNEL=c: the compiled loop is not available"),
                            ("fast", "PNEUCOSIM_KERNEL: expected one of auto, c, python, got 'fast'")):
         failed = subprocess.run(cli + ["--out", str(tmp_path / value)], env=dict(env, PNEUCOSIM_KERNEL=value),

@@ -166,6 +166,9 @@ def cmd_run(args) -> int:
         raise SimulationError(f"{exc} (partial results in {out}/)") from None
     if not args.quiet:
         print(f"{s.name}: {result.metrics['steps']} steps in {result.metrics['wall_time_s']:.2f} s -> {out}/")
+        if result.manifest.get("loop") == "python":  # slower; say why (docs/performance.md#the-compiled-loop)
+            from .cosim import kernel
+            print(f"  {'loop':32s} python ({kernel.available()[1]})")
         for key in SUMMARY[:-2]:
             if key in result.metrics:
                 value = result.metrics[key]
