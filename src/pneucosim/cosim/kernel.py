@@ -2,7 +2,7 @@
 
 Each of the six fmi2 calls of a step costs about 0.4 µs of ctypes plus the Python loop around it
 when the master makes it from Python (docs/performance.md). kernel.c runs a whole block of steps
-with the same calls, links and status checks in C, and cosim/master.py runs the observers once per
+with the same calls, links and status checks in C, and cosim/blocks.py runs the observers once per
 block on numpy arrays (observer.py, block mode). The results are the same to the bit: the same
 calls with the same arguments in the same order, t_k = t0 + k·h from the integer k in both, and the
 kernel is compiled with -ffp-contract=off (no fused multiply-add).
