@@ -192,11 +192,10 @@ def cmd_build(args) -> int:
         if not args.quiet:
             print(path)
     # the compiled helpers (cosim/native.py), built into the cache with the FMUs
-    for what, module, (compiled, why) in (("loop", kernel, kernel.available()),
-                                          ("recursion", deadtime, deadtime.available())):
+    for what, source, (compiled, why) in (("loop", kernel.SOURCE, kernel.available()),
+                                          ("recursion", deadtime.RECURSION, deadtime.available())):
         if not args.quiet:
-            print(native.library_path(module.SOURCE if module is kernel else module.RECURSION) if compiled
-                  else f"compiled {what} not available ({why}): the Python one is used")
+            print(native.library_path(source) if compiled else f"compiled {what} not available ({why}): the Python one is used")
     return 0
 
 
