@@ -20,7 +20,6 @@ from pathlib import Path
 import numpy as np
 
 from . import native
-from .native import choice  # noqa: F401 - part of this module's interface (PNEUCOSIM_KERNEL)
 
 SOURCE = Path(__file__).with_name("kernel.c")
 CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")

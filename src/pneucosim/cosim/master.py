@@ -80,7 +80,7 @@ class Execution:
         """loop: "auto" (compiled when possible), "c" (compiled, else an error) or "python";
         None reads PNEUCOSIM_KERNEL (default auto)."""
         self.plan = plan
-        self.wanted = kernel.choice() if loop is None else loop
+        self.wanted = native.choice() if loop is None else loop
         if self.wanted not in native.CHOICES:
             raise ValueError(f"loop: expected one of {', '.join(native.CHOICES)}, got {loop!r}")
         self.loop = None  # "compiled" or "python" once the run has started
@@ -96,7 +96,8 @@ class Execution:
         """Per instance: the Real outputs to read after each step and the Real inputs to set before."""
         s = self.plan.scenario
         wanted = {name: [] for name in self.plan.infos}
-        refs = [src for src, _ in s.connections] + [r for o in self.observers for r in o.reads(self.plan)]
+        read = [r for o in self.observers for r in o.reads(self.plan) + o.watches(self.plan)]
+        refs = [src for src, _ in s.connections] + read
         for ref in refs:
             if ref[1] not in wanted[ref[0]]:
                 wanted[ref[0]].append(ref[1])

@@ -8,8 +8,8 @@ Call order within one run (cosim.master.Execution.run):
     post_terminate(ex, error or None)    always, also after an error (the instances are freed)
 
 reads(plan) names the (instance, variable) outputs the observer needs after every step; the master
-fetches exactly the union of those and the connection sources, one call per instance. Only the hooks a
-subclass overrides are called in the loop.
+fetches exactly the union of those (and of watches(plan)) and the connection sources, one call per
+instance. Only the hooks a subclass overrides are called in the loop.
 
 Block mode (the compiled loop, cosim/kernel.py): the master runs blocks of steps k0 .. k1-1 in C and
 calls, per block,
