@@ -47,6 +47,15 @@ class Clock(Observer):
         self.seconds = CLOCK() - self.start
 
 
+def quickstart(h, n):
+    """The quickstart scenario at step h for n steps, metrics over the second half, a row every step."""
+    raw = scenario.read(Path(__file__).resolve().parent.parent / "scenarios/quickstart.yaml").raw
+    for item in (f"master.step={h}", f"master.stop_time={n * h}", f"metrics.transient={n * h / 2}",
+                 f"output.interval={h}"):
+        raw = scenario.apply_override(raw, item)
+    return scenario.parse(raw)
+
+
 def cosim(s, trace_path, fmu_dir, loop=None):
     """runner.run's observers (signals, events, metrics, and the recorder when tracing) plus the clock;
     loop: the master's loop (None: PNEUCOSIM_KERNEL, by default the compiled one)."""
@@ -71,11 +80,7 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         fmu_dir = Path(tmp) / "fmus"
         fmus.build_all(fmu_dir)
-        raw = scenario.read(Path(__file__).resolve().parent.parent / "scenarios/quickstart.yaml").raw
-        for item in (f"master.step={h}", f"master.stop_time={n * h}", f"metrics.transient={n * h / 2}",
-                     f"output.interval={h}"):
-            raw = scenario.apply_override(raw, item)
-        s = scenario.parse(raw)
+        s = quickstart(h, n)
         ctl = smc.PAPER_CONTROLLER._replace(delta=25.0)
         plain = untraced = traced = math.inf
         for _ in range(max(1, args.repeat)):

@@ -32,7 +32,6 @@ sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT / "fmu_src"))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from pneucosim.config import scenario  # noqa: E402
 from pneucosim.cosim import kernel  # noqa: E402
 from pneucosim.cosim.blocks import BLOCK_STEPS  # noqa: E402
 from pneucosim.cosim.master import Execution  # noqa: E402
@@ -41,16 +40,9 @@ from pneucosim.fmi.system import plan as make_plan  # noqa: E402
 from pneucosim.fmu_src import cylinder, smc  # noqa: E402
 
 from step_cost import cosim as cosim_loop  # noqa: E402
+from step_cost import quickstart  # noqa: E402
 
 clock = time.process_time
-
-
-def quickstart(h, n):
-    raw = scenario.read(ROOT / "scenarios/quickstart.yaml").raw
-    for item in (f"master.step={h}", f"master.stop_time={n * h}", f"metrics.transient={n * h / 2}",
-                 f"output.interval={h}"):
-        raw = scenario.apply_override(raw, item)
-    return scenario.parse(raw)
 
 
 def physics(h, n):
