@@ -20,6 +20,7 @@ from collections import namedtuple
 from math import ceil, exp, sin
 
 SWITCH_TOL = 1e-9  # a switch within SWITCH_TOL·h of a substep boundary is at that boundary
+MAX_SUBSTEPS = 1e7  # a step that needs more RK4 substeps than this is refused (it would seem to hang)
 
 CylinderParams = namedtuple(
     "CylinderParams",

@@ -13,7 +13,7 @@ from operator import attrgetter
 
 from pythonfmu import Fmi2Slave
 
-from cylinder import (PAPER_CYLINDER, CylinderParams, advance, advance_delayed, disturbance, friction, mass,
+from cylinder import (MAX_SUBSTEPS, PAPER_CYLINDER, CylinderParams, advance, advance_delayed, disturbance, friction, mass,
                       prune_history)
 from fmi_support import FastAccess, guarded, register_all
 
@@ -94,6 +94,9 @@ class PneumaticCylinder(FastAccess, Fmi2Slave):
             raise ValueError(f"max_step must be > 0, got {max_step}")
         if not 0.0 <= tau < inf:
             raise ValueError(f"dead_time must be >= 0 and finite, got {tau}")
+        if not step_size / max_step <= MAX_SUBSTEPS:
+            raise ValueError(f"a step of {step_size:g} s needs more than {MAX_SUBSTEPS:g} substeps of "
+                             f"max_step = {max_step:g} s")
         try:
             if tau == 0.0:
                 y, v = advance(current_time, self.y, self.v, self.u, step_size, max_step, self.params())

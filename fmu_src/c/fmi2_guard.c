@@ -152,12 +152,12 @@ int pc_check_access(pc_guard *g, const char *function, pc_type type, int set, co
     if (!pc_allowed(g, function, set ? PC_MASK_SET : PC_MASK_GET))
         return 0;
     if (nvr > 0 && (!vr || !values))
-        return refuse(g, "%s: nvr = %zu but the %s array is NULL", function, nvr, vr ? "value" : "vr");
+        return refuse(g, "%s: nvr = %lu but the %s array is NULL", function, (unsigned long) nvr, vr ? "value" : "vr");
     for (size_t i = 0; i < nvr; i++) {
         const pc_variable *v = vr[i] < g->n_variables ? &g->variables[vr[i]] : NULL;
         if (!v)
-            return refuse(g, "%s: unknown value reference %u (this FMU has 0..%zu)", function, vr[i],
-                          g->n_variables - 1);
+            return refuse(g, "%s: unknown value reference %u (this FMU has 0..%lu)", function, vr[i],
+                          (unsigned long) g->n_variables - 1);
         if (v->type != type)
             return refuse(g, "%s: value reference %u is %s '%s', not %s", function, vr[i], TYPE_NAMES[v->type],
                           v->name, TYPE_NAMES[type]);

@@ -1,0 +1,106 @@
+/* PneumaticCylinder, the native model: fmu_src/pneumatic_cylinder.py's class in C, with the physics
+ * of cylinder.c. The same lifecycle, timing contract and failures as the Python class (its
+ * docstring): outputs after fmi2DoStep(t, h) are the values at t + h; M, F and d are computed when
+ * read; with dead_time > 0 the delivered inputs are kept and applied tau later. */
+#include <stdlib.h>
+
+#include "cylinder.h"
+#include "model.h"
+
+#define PC_MAX_SUBSTEPS 1e7 /* cylinder.MAX_SUBSTEPS */
+
+typedef struct {
+    double time; /* time of the current state, for d(t, y) */
+    pc_history history;
+} plant;
+
+static pc_cylinder_params params(const pc_instance *m)
+{
+    const double *x = m->value;
+    pc_cylinder_params p = {x[PC_VR_M0], x[PC_VR_M1], x[PC_VR_gain], x[PC_VR_friction_coulomb],
+                            x[PC_VR_friction_stribeck], x[PC_VR_stribeck_velocity], x[PC_VR_disturbance_amplitude]};
+    return p;
+}
+
+void *pc_model_new(void) { return calloc(1, sizeof(plant)); }
+
+void pc_model_free(void *model)
+{
+    pc_history_free(&((plant *) model)->history);
+    free(model);
+}
+
+void pc_model_reset(pc_instance *m)
+{
+    plant *s = m->model;
+    s->time = 0.0;
+    pc_history_clear(&s->history);
+}
+
+void pc_model_setup(pc_instance *m, double start_time) { ((plant *) m->model)->time = start_time; }
+
+fmi2Status pc_model_exit_initialization(pc_instance *m)
+{
+    m->value[PC_VR_y] = m->value[PC_VR_y0];
+    m->value[PC_VR_v] = m->value[PC_VR_v0];
+    pc_history_clear(&((plant *) m->model)->history);
+    return fmi2OK;
+}
+
+fmi2Status pc_model_do_step(pc_instance *m, double t, double h)
+{
+    char a[40], b[40];
+    plant *s = m->model;
+    double max_step = m->value[PC_VR_max_step], tau = m->value[PC_VR_dead_time];
+    double y = m->value[PC_VR_y], v = m->value[PC_VR_v];
+    pc_cylinder_params p = params(m);
+    py_error err = PY_OK;
+    if (!(max_step > 0.0))
+        return pc_fail_step(m, "ValueError: max_step must be > 0, got %s", pc_repr(max_step, a, sizeof a));
+    if (!(0.0 <= tau && tau < INFINITY))
+        return pc_fail_step(m, "ValueError: dead_time must be >= 0 and finite, got %s", pc_repr(tau, a, sizeof a));
+    if (!(h / max_step <= PC_MAX_SUBSTEPS))
+        return pc_fail_step(m, "ValueError: a step of %g s needs more than %g substeps of max_step = %g s", h,
+                            PC_MAX_SUBSTEPS, max_step);
+    if (tau == 0.0) {
+        pc_advance(t, &y, &v, m->value[PC_VR_u], h, max_step, &p, &err);
+    } else {
+        if (pc_history_append(&s->history, t, m->value[PC_VR_u]) != 0)
+            return pc_fail_step(m, "MemoryError: the dead-time buffer could not grow");
+        pc_prune_history(&s->history, t, tau);
+        pc_advance_delayed(t, &y, &v, &s->history, tau, h, max_step, &p, &err);
+    }
+    if (err == PY_ZERO_DIVISION)  /* not caught by the Python class: the step fails, the state stays */
+        return pc_fail_step(m, "%s", py_error_text(err));
+    if (err != PY_OK)  /* ValueError, OverflowError: the state has left the reals */
+        y = v = NAN;
+    m->value[PC_VR_y] = y, m->value[PC_VR_v] = v;
+    if (!(isfinite(y) && isfinite(v)))
+        return pc_fail_step(m, "ArithmeticError: plant state diverged in the step from t=%g: y=%s, v=%s", t,
+                            pc_repr(y, a, sizeof a), pc_repr(v, b, sizeof b));
+    s->time = t + h;
+    return fmi2OK;
+}
+
+fmi2Status pc_model_get_real(pc_instance *m, fmi2ValueReference vr, double *value)
+{
+    pc_cylinder_params p = params(m);
+    double y = m->value[PC_VR_y];
+    py_error err = PY_OK;
+    switch (vr) {
+    case PC_VR_M:
+        *value = pc_mass(y, &p, &err);
+        break;
+    case PC_VR_F:
+        *value = pc_friction(pc_mass(y, &p, &err), m->value[PC_VR_v], &p, &err);
+        break;
+    case PC_VR_d:
+        *value = pc_disturbance(((plant *) m->model)->time, y, &p, &err);
+        break;
+    default:
+        *value = m->value[vr];
+    }
+    if (err != PY_OK)
+        pc_log(&m->guard, fmi2Error, "fmi2GetReal: %s (computing %s)", py_error_text(err), pc_variables[vr].name);
+    return err == PY_OK ? fmi2OK : fmi2Error;
+}
