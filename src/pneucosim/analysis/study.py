@@ -35,7 +35,7 @@ import numpy as np
 from ..config import scenario
 from ..errors import PneucosimError, ScenarioError, SimulationError
 from ..files import atomic_write
-from ..fmi import build as fmus, system
+from ..fmi import build as fmus, kinds, system
 from ..sweeps import executors
 from ..sweeps.store import canonical
 from . import boundary, theory
@@ -178,7 +178,7 @@ def run_study(s, steps, algorithms, *, workers=None, scheduler=None, fmu_dir=Non
     system.plan(s, fmu_dir)
     executors.validate(scheduler, workers)
     fmu_dir = Path(fmu_dir or fmus.default_fmu_dir()).resolve()
-    fmus.build_all(fmu_dir, standalone=None)
+    kinds.prepare(s, fmu_dir)
     pairs = [_Pair({"h": h, "algorithm": a, "dead_time": tau}) for a in algorithms for h in steps
              for tau in (dead_times(h) if dead_times else [None])]
     if store is not None:

@@ -19,6 +19,7 @@ from . import checks as v
 from .signals import KINDS, parse_signal
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
+FMU_KINDS = ("auto", "native", "python")
 METRIC_SIGNALS = {"error": "controller.e", "command": "controller.u", "surface": "controller.S",
                   "boundary": "controller.delta"}
 FILE_NAME = r"^[^./\\\x00-\x1f\x7f][^/\\\x00-\x1f\x7f]*$"
@@ -81,6 +82,9 @@ class Master(Strict):
     step: Positive = Field(description="communication step h in s")
     start_time: Number = 0.0
     stop_time: Number
+    fmu_kind: Literal[FMU_KINDS] = Field("auto", description="the built-in models' FMUs: native (C), python "
+                                         "(pythonfmu) or auto (a current build in the FMU folder, else native "
+                                         "where a C compiler exists)")
 
 
 class Instance(Strict):
@@ -88,6 +92,7 @@ class Instance(Strict):
 
     fmu: str = Field(description="SlidingModeController, PneumaticCylinder, SignalSource or a path to an .fmu")
     parameters: dict[str, Value] = Field(default_factory=dict)
+    kind: Literal[FMU_KINDS] | None = Field(None, description="this instance's FMU kind (default: master.fmu_kind)")
 
     @model_validator(mode="before")
     @classmethod

@@ -29,6 +29,7 @@ class Master:
     step: float = 1.0e-3
     start_time: float = 0.0
     stop_time: float = 1.0
+    fmu_kind: str = "auto"  # the built-in models' FMU kind for the whole run (instances may differ)
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,7 @@ class Instance:
     name: str
     fmu: str
     parameters: tuple[tuple[str, Any], ...] = ()
+    kind: str = "auto"  # of a built-in model: auto, native (C) or python (pythonfmu); see fmi/kinds.py
 
 
 @dataclass(frozen=True)
@@ -132,8 +134,9 @@ def _scenario(model: models.ScenarioModel, default_name: str, base_dir: Path, ra
         name=model.name if model.name is not None else default_name,
         description=model.description,
         master=Master(m.algorithm, None if m.order is None else tuple(m.order), float(m.step),
-                      float(m.start_time), float(m.stop_time)),
-        instances=tuple(Instance(name, i.fmu, tuple(i.parameters.items())) for name, i in model.fmus.items()),
+                      float(m.start_time), float(m.stop_time), m.fmu_kind),
+        instances=tuple(Instance(name, i.fmu, tuple(i.parameters.items()), i.kind or m.fmu_kind)
+                        for name, i in model.fmus.items()),
         connections=tuple((_split(a), _split(b)) for a, b in model.connections),
         signals=tuple(Signal(_split(t), tuple(spec.model_dump(exclude_unset=True).items()))
                       for t, spec in model.signals.items()),

@@ -61,7 +61,7 @@ def manifest(plan, started: datetime, execution, error: str | None, status: str 
         "end_time": grid.time(execution.k),
         "last_step": grid.step(grid.n - 1),
         "output_interval": decimation(plan.scenario.output.interval, grid.h) * grid.h,
-        "fmus": {name: {"path": str(info.path), "sha256": file_hash(info.path), "guid": info.guid}
+        "fmus": {name: {"path": str(info.path), "kind": info.kind, "sha256": file_hash(info.path), "guid": info.guid}
                  for name, info in plan.infos.items()},
         "versions": versions(),
         "platform": platform.platform(),

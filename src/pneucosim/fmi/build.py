@@ -26,7 +26,7 @@ from pathlib import Path
 from filelock import FileLock
 
 from .. import fmu_src
-from ..errors import BuildError, FMUNotFoundError
+from ..errors import BuildError
 from ..files import write_text
 from . import standalone as standalone_binary
 
@@ -141,7 +141,8 @@ def _stamp(digest: str, standalone: bool, names: list[str], model_identifier: st
                                                          "libpython": str(python.libpython)}}
 
 
-def _is_current(stamp: dict, model: Model, standalone: bool | None) -> bool:
+def is_current(stamp: dict, model: Model, standalone: bool | None) -> bool:
+    """Whether a pythonfmu build's stamp matches today's sources (and, unless None, that kind of build)."""
     if stamp.get("source_hash") != source_hash(model):
         return False
     if standalone is not None and stamp.get("standalone") != standalone:
@@ -179,7 +180,7 @@ def ensure_built(name: str, out_dir: Path | None = None, standalone: bool | None
     with FileLock(str(out_dir / ".lock")):
         fmu, stamp = out_dir / f"{name}.fmu", out_dir / f"{name}.fmu.json"
         try:
-            current = _is_current(json.loads(stamp.read_text()), BUILTIN[name], standalone)
+            current = is_current(json.loads(stamp.read_text()), BUILTIN[name], standalone)
         except (OSError, ValueError, KeyError, AttributeError):
             current = False
         return fmu if current and fmu.exists() else _build_on_demand(name, out_dir, standalone)
@@ -189,19 +190,6 @@ def build_all(out_dir: Path | None = None, force: bool = False, standalone: bool
     """Build every built-in model (only the stale ones unless force); standalone as in build()."""
     return [build(n, out_dir, standalone) if force else ensure_built(n, out_dir, standalone)
             for n in BUILTIN]
-
-
-def resolve(ref: str, base_dir: Path | None = None, fmu_dir: Path | None = None) -> Path:
-    """Turn an `fmu:` entry (a built-in name or a path to an .fmu file) into a file path."""
-    if ref in BUILTIN:
-        return ensure_built(ref, fmu_dir)
-    path = Path(ref).expanduser()
-    if not path.is_absolute() and base_dir is not None:
-        path = base_dir / path
-    if not path.is_file():
-        raise FMUNotFoundError(f"fmu '{ref}': not a built-in model ({', '.join(BUILTIN)}) "
-                               f"and no such file: {path}")
-    return path
 
 
 def _rewrite(src: Path, dst: Path, digest: str, standalone_id: str | None = None,

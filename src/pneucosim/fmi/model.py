@@ -38,6 +38,7 @@ class ModelInfo:
     model_identifier: str
     guid: str
     variables: dict  # name -> Variable
+    kind: str = "other"  # "native" (pneucosim's C FMUs), "pythonfmu" or "other", from generationTool
 
     def variable(self, name: str, where: str) -> Variable:
         if name not in self.variables:
@@ -56,7 +57,16 @@ def _model_info(path: str, stamp: tuple) -> ModelInfo:
                                    sv.description or "", sv.unit or (sv.declaredType.unit if sv.declaredType else None),
                                    sv.start, None if sv.min is None else float(sv.min))
                  for sv in md.modelVariables}
-    return ModelInfo(Path(path), md.modelName, md.coSimulation.modelIdentifier, md.guid, variables)
+    return ModelInfo(Path(path), md.modelName, md.coSimulation.modelIdentifier, md.guid, variables,
+                     kind_of(md.generationTool))
+
+
+def kind_of(generation_tool: str | None) -> str:
+    """Which kind of FMU a model description's generationTool names."""
+    tool = generation_tool or ""
+    if tool.startswith("pneucosim native"):
+        return "native"
+    return "pythonfmu" if tool.startswith("PythonFMU") else "other"
 
 
 def model_info(path: Path) -> ModelInfo:

@@ -31,7 +31,7 @@ from ..config import checks
 from ..config.scenario import Scenario
 from ..config.signals import source_parameters
 from ..errors import BuildError, ScenarioError
-from . import build as fmus
+from . import kinds
 from .model import model_info
 from .system import plan as make_plan
 
@@ -96,7 +96,7 @@ def _components(plan, fmu_dir):
         feeds[dst[0]].append((dst[1], src))
     out = [(name, plan.infos[name], dict(plan.parameters[name]), feeds[name]) for name in plan.infos]
     if s.signals:
-        info = model_info(fmus.ensure_built(SOURCE_MODEL, fmu_dir))
+        info = model_info(kinds.builtin(SOURCE_MODEL, fmu_dir, s.master.fmu_kind))
         taken = list(plan.infos)
         for sig in s.signals:
             name = _source_name(sig.target, taken)

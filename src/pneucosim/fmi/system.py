@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..config.scenario import Scenario
 from ..errors import ScenarioError
-from . import build as fmus
+from . import build as fmus, kinds
 from .instance import FMUInstance
 from .model import ModelInfo, model_info
 
@@ -67,7 +67,7 @@ def _settable(info, name, where, *, tunable):
 
 def plan(scenario: Scenario, fmu_dir: Path | None = None) -> Plan:
     """Resolve and check a scenario against its FMUs. Raises ScenarioError naming the key path."""
-    infos = {i.name: model_info(fmus.resolve(i.fmu, scenario.base_dir, fmu_dir)) for i in scenario.instances}
+    infos = {i.name: model_info(kinds.resolve(i.fmu, scenario.base_dir, fmu_dir, i.kind)) for i in scenario.instances}
     parameters = {i.name: [(n, _value(infos[i.name], n, val, f"fmus.{i.name}.parameters.{n}"))
                            for n, val in i.parameters if _settable(infos[i.name], n,
                                                                    f"fmus.{i.name}.parameters.{n}", tunable=False)]

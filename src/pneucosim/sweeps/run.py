@@ -11,7 +11,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ScenarioError, SimulationError
-from ..fmi import build as fmus
+from ..config import scenario
+from ..fmi import build as fmus, kinds
 from . import executors
 from .spec import Sweep, check
 from .store import Store, canonical
@@ -72,7 +73,8 @@ def _dispatch(sweep, todo, store, total, scheduler, workers, quiet, fmu_dir):
     """Submit every point, store each result as it completes; Ctrl-C stops the workers at once."""
     from tqdm import tqdm
     fmu_dir = Path(fmu_dir or fmus.default_fmu_dir()).resolve()
-    fmus.build_all(fmu_dir, standalone=None)  # in the parent, before any worker needs them
+    # in the parent, before any worker needs them (points of another FMU kind build on demand)
+    kinds.prepare(scenario.parse(sweep.scenario_raw(todo[0].point), base_dir=sweep.base_dir), fmu_dir)
     executor = executors.make(scheduler, workers, len(todo))
     bar = tqdm(total=total, initial=total - len(todo), unit="point", disable=quiet, smoothing=0.1)
     counts, cancel = store.counts(), True

@@ -1,0 +1,83 @@
+"""Which kind of FMU a built-in model name becomes, and where it is built.
+
+Two kinds hold the same variables and give the same results bit for bit:
+
+    native   C (fmi/native.py): needs nothing on the target, about 20x faster per step
+    python   pythonfmu (fmi/build.py): the model's Python runs in an embedded CPython
+
+A scenario chooses with master.fmu_kind (the whole run) or fmus.<name>.kind (one instance):
+
+    auto     a current build of either kind in the FMU folder, else native where this machine can build
+             it (Linux with a C compiler), else python. The default: a folder that the user filled
+             (`pneucosim build --out DIR`, then --fmu-dir DIR) is used as it is, and a fresh machine gets
+             the faster kind.
+    native, python
+             that kind: the folder's own build if it is of that kind and current, else the build in
+             the folder's subfolder native/ or python/ (made on demand), so two kinds never overwrite
+             each other.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ..errors import BuildError, FMUNotFoundError
+from . import build, native
+
+KINDS = ("auto", "native", "python")
+
+
+def preferred() -> str:
+    """native when this machine can build it, else python."""
+    try:
+        native.check()
+        return "native"
+    except BuildError:
+        return "python"
+
+
+def built_kind(name: str, folder: Path) -> str | None:
+    """The kind of the current build of a built-in model in folder, or None (missing or stale)."""
+    try:
+        stamp = json.loads((Path(folder) / f"{name}.fmu.json").read_text())
+        if not (Path(folder) / f"{name}.fmu").is_file():
+            return None
+        if stamp.get("kind") == "native":
+            return "native" if native.is_current(stamp, name) else None
+        return "python" if build.is_current(stamp, build.BUILTIN[name], None) else None
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def builtin(name: str, fmu_dir: Path | None = None, kind: str = "auto") -> Path:
+    """The FMU of a built-in model of the given kind (see the module docstring), built when needed."""
+    if kind not in KINDS:
+        raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    folder = Path(fmu_dir or build.default_fmu_dir())
+    found = built_kind(name, folder)
+    if found is not None and kind in ("auto", found):
+        return folder / f"{name}.fmu"
+    if kind == "auto":
+        kind, target = preferred(), folder
+    else:
+        target = folder if found is None and built_kind(name, folder / kind) is None else folder / kind
+    return native.ensure_built(name, target) if kind == "native" else build.ensure_built(name, target)
+
+
+def resolve(ref: str, base_dir: Path | None = None, fmu_dir: Path | None = None, kind: str = "auto") -> Path:
+    """Turn an `fmu:` entry (a built-in name or a path to an .fmu file) into a file path."""
+    if ref in build.BUILTIN:
+        return builtin(ref, fmu_dir, kind)
+    path = Path(ref).expanduser()
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    if not path.is_file():
+        raise FMUNotFoundError(f"fmu '{ref}': not a built-in model ({', '.join(build.BUILTIN)}) "
+                               f"and no such file: {path}")
+    return path
+
+
+def prepare(scenario, fmu_dir: Path | None = None) -> None:
+    """Build every built-in FMU the scenario uses (in the parent, before parallel workers need them)."""
+    for instance in scenario.instances:
+        resolve(instance.fmu, scenario.base_dir, fmu_dir, instance.kind)

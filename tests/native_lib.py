@@ -1,0 +1,103 @@
+"""The C physics of the native FMUs (fmu_src/c) as a ctypes library, for tests that hold it equal to
+the Python functions of fmu_src/ bit for bit. Compiled once per test session with the native FMUs'
+flags (no fused multiply-add)."""
+import ctypes
+import math
+import struct
+import subprocess
+from pathlib import Path
+
+from pneucosim.fmi import native, standalone
+
+PY_ERRORS = {0: None, 1: "ZeroDivisionError", 2: "ValueError", 3: "OverflowError", 4: "OverflowError",
+             5: "ValueError"}
+
+
+class CylinderParams(ctypes.Structure):
+    _fields_ = [(n, ctypes.c_double) for n in ("M0", "M1", "gain", "friction_coulomb", "friction_stribeck",
+                                                 "stribeck_velocity", "disturbance_amplitude")]
+
+
+class ControllerParams(ctypes.Structure):
+    _fields_ = [(n, ctypes.c_double) for n in ("q1", "q2", "ff", "fp", "fs", "p", "c1", "delta", "am1", "am2", "bm")] \
+        + [("law", ctypes.c_int)]
+
+
+class Sample(ctypes.Structure):
+    _fields_ = [(n, ctypes.c_double) for n in ("u", "e", "S", "w")]
+
+
+class History(ctypes.Structure):
+    _fields_ = [("t", ctypes.POINTER(ctypes.c_double)), ("u", ctypes.POINTER(ctypes.c_double)),
+                ("head", ctypes.c_size_t), ("count", ctypes.c_size_t), ("capacity", ctypes.c_size_t)]
+
+
+D, P, I = ctypes.c_double, ctypes.POINTER, ctypes.c_int
+SIGNATURES = {
+    "pc_mass": (D, [D, P(CylinderParams), P(I)]),
+    "pc_friction": (D, [D, D, P(CylinderParams), P(I)]),
+    "pc_disturbance": (D, [D, D, P(CylinderParams), P(I)]),
+    "pc_acceleration": (D, [D, D, D, D, P(CylinderParams), P(I)]),
+    "pc_rk4_step": (None, [D, P(D), P(D), D, D, P(CylinderParams), P(I)]),
+    "pc_substeps": (D, [D, D, P(I)]),
+    "pc_advance": (None, [D, P(D), P(D), D, D, D, P(CylinderParams), P(I)]),
+    "pc_applied_input": (D, [P(History), D]),
+    "pc_prune_history": (None, [P(History), D, D]),
+    "pc_advance_delayed": (None, [D, P(D), P(D), P(History), D, D, D, P(CylinderParams), P(I)]),
+    "pc_sat": (D, [D]),
+    "pc_surface": (D, [D, D, D]),
+    "pc_bound": (D, [D, D, D, D, D, D, P(ControllerParams)]),
+    "pc_switching": (D, [D, P(ControllerParams), P(I)]),
+    "pc_control": (Sample, [D, D, D, D, D, P(ControllerParams), P(I)]),
+    "pc_transition_matrix": (None, [D, D, D, D * 4, P(I)]),
+    "pc_reference_step": (None, [P(D), P(D), D, D * 4, D, D, P(I)]),
+    "pc_sine": (D, [D, D, D, D, D, P(I)]),
+    "pc_step": (D, [D, D, D, D]),
+    "pc_pulse": (D, [D, D, D, D, D, D, P(I)]),
+    "pc_table": (D, [D, P(D), P(D), ctypes.c_size_t, I, P(I)]),
+    "pc_grid_time": (D, [D, D, D, P(I)]),
+}
+
+
+def compile_library(folder: Path) -> ctypes.CDLL:
+    """The physics files compiled into folder/physics.so and loaded with their signatures."""
+    out = folder / "physics.so"
+    sources = [str(native.C_DIR / f) for f in ("cylinder.c", "smc.c", "signal_math.c", "pymath.c")]
+    subprocess.run(standalone.compiler() + ["-shared", "-fPIC", *native.FLAGS, f"-I{native.C_DIR}", "-o", str(out),
+                                            *sources, "-lm"], check=True, capture_output=True)
+    lib = ctypes.CDLL(str(out))
+    for name, (restype, argtypes) in SIGNATURES.items():
+        function = getattr(lib, name)
+        function.restype, function.argtypes = restype, argtypes
+    return lib
+
+
+def same(a: float, b: float) -> bool:
+    """Bit for bit, except that any nan equals any nan."""
+    if math.isnan(a) and math.isnan(b):
+        return True
+    return struct.pack("<d", a) == struct.pack("<d", b)
+
+
+def history(pairs) -> History:
+    """A C history holding the (t_j, u_j) pairs; keeps its arrays alive on the object."""
+    n = max(len(pairs), 1)
+    t, u = (ctypes.c_double * n)(*(p[0] for p in pairs)), (ctypes.c_double * n)(*(p[1] for p in pairs))
+    h = History(ctypes.cast(t, P(D)), ctypes.cast(u, P(D)), 0, len(pairs), n)
+    h._keep = (t, u)
+    return h
+
+
+def call(function, *args):
+    """(result, exception class name or None) of a C function whose last argument is its error flag."""
+    err = ctypes.c_int(0)
+    result = function(*args, ctypes.byref(err))
+    return result, PY_ERRORS[err.value]
+
+
+def python(function, *args):
+    """(result, exception class name or None) of a Python function."""
+    try:
+        return function(*args), None
+    except (ZeroDivisionError, ValueError, OverflowError) as exc:
+        return None, type(exc).__name__

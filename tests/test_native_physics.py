@@ -1,0 +1,185 @@
+"""The native FMUs' C physics (fmu_src/c) equals the Python functions of fmu_src/ bit for bit, function
+by function, on inputs drawn by hypothesis: the same result, or the same exception where Python raises
+(ZeroDivisionError, ValueError, OverflowError). The Python stays the readable truth."""
+import ctypes
+import sys
+
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from native_lib import ControllerParams, CylinderParams, History, call, compile_library, history, python, same
+from pneucosim.fmi import build as fmus
+
+sys.path.insert(0, str(fmus.FMU_SRC))
+import cylinder  # noqa: E402
+import signal_math  # noqa: E402
+import smc  # noqa: E402
+
+sys.path.remove(str(fmus.FMU_SRC))
+
+pytestmark = pytest.mark.skipif(sys.platform != "linux", reason="the C physics is compiled on Linux")
+
+EXAMPLES = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+anything = st.floats(allow_nan=True, allow_infinity=True)
+finite = st.floats(allow_nan=False, allow_infinity=False)
+moderate = st.floats(-1e3, 1e3)
+special = st.sampled_from([0.0, -0.0, 1.0, -1.0, 1e-300, 1e300, float("inf"), float("-inf"), float("nan")])
+value = st.one_of(moderate, special, anything)
+cylinder_params = st.builds(cylinder.CylinderParams, *([st.one_of(moderate, special)] * 7))
+paper_like = st.builds(cylinder.CylinderParams, st.floats(1, 100), st.floats(0, 100), st.floats(1, 20),
+                       st.floats(0, 5), st.floats(-300, 300), st.floats(1, 50), st.floats(0, 200))
+
+
+@pytest.fixture(scope="module")
+def lib(tmp_path_factory):
+    return compile_library(tmp_path_factory.mktemp("physics"))
+
+
+def c_params(p):
+    return ctypes.byref(CylinderParams(*p))
+
+
+def agree(py, c):
+    """Python's (result, error) against C's: the same error, or no error and equal bits."""
+    (py_value, py_error), (c_value, c_error) = py, c
+    assert py_error == c_error, (py_error, c_error)
+    if py_error is None:
+        values = py_value if isinstance(py_value, tuple) else (py_value,)
+        c_values = c_value if isinstance(c_value, tuple) else (c_value,)
+        assert all(same(a, b) for a, b in zip(values, c_values)), (values, c_values)
+
+
+@EXAMPLES
+@given(y=value, v=value, M=value, t=value, u=value, p=cylinder_params)
+def test_plant_right_hand_side(lib, y, v, M, t, u, p):
+    agree(python(cylinder.mass, y, p), call(lib.pc_mass, y, c_params(p)))
+    agree(python(cylinder.friction, M, v, p), call(lib.pc_friction, M, v, c_params(p)))
+    agree(python(cylinder.disturbance, t, y, p), call(lib.pc_disturbance, t, y, c_params(p)))
+    agree(python(cylinder.acceleration, t, y, v, u, p), call(lib.pc_acceleration, t, y, v, u, c_params(p)))
+
+
+def c_advance(function, *head, y, v, tail, p):
+    y_c, v_c = ctypes.c_double(y), ctypes.c_double(v)
+    err = ctypes.c_int(0)
+    function(*head, ctypes.byref(y_c), ctypes.byref(v_c), *tail, c_params(p), ctypes.byref(err))
+    return (y_c.value, v_c.value), {0: None, 1: "ZeroDivisionError", 2: "ValueError", 3: "OverflowError",
+                                    4: "OverflowError", 5: "ValueError"}[err.value]
+
+
+@EXAMPLES
+@given(t=st.one_of(moderate, special), y=value, v=value, u=value, dt=st.one_of(st.floats(0, 1), special),
+       p=st.one_of(paper_like, cylinder_params))
+def test_rk4_step(lib, t, y, v, u, dt, p):
+    agree(python(cylinder.rk4_step, t, y, v, u, dt, p), c_advance(lib.pc_rk4_step, t, y=y, v=v, tail=(u, dt), p=p))
+
+
+@EXAMPLES
+@given(t=st.floats(0, 100), y=st.floats(-5, 5), v=st.floats(-50, 50), u=st.floats(-1e5, 1e5),
+       h=st.floats(1e-5, 0.05), max_step=st.floats(1e-4, 0.1), p=paper_like)
+def test_advance_over_a_communication_step(lib, t, y, v, u, h, max_step, p):
+    agree(python(cylinder.substeps, h, max_step), call(lib.pc_substeps, h, max_step))
+    agree(python(cylinder.advance, t, y, v, u, h, max_step, p),
+          c_advance(lib.pc_advance, t, y=y, v=v, tail=(u, h, max_step), p=p))
+
+
+def delayed_history(start, h, inputs):
+    return [(start + k * h, u) for k, u in enumerate(inputs)]
+
+
+@EXAMPLES
+@given(start=st.floats(0, 10), h=st.floats(1e-4, 0.01), inputs=st.lists(st.floats(-1e4, 1e4), min_size=1, max_size=12),
+       tau_steps=st.floats(0.01, 6), s_steps=st.floats(-2, 14), max_step=st.floats(1e-4, 0.01), p=paper_like,
+       y=st.floats(-5, 5), v=st.floats(-50, 50))
+def test_dead_time_buffer_and_delayed_advance(lib, start, h, inputs, tau_steps, s_steps, max_step, p, y, v):
+    from collections import deque
+    pairs = delayed_history(start, h, inputs)
+    tau, s = tau_steps * h, start + s_steps * h
+    assert same(cylinder.applied_input(pairs, s), lib.pc_applied_input(ctypes.byref(history(pairs)), s))
+    t = pairs[-1][0]
+    kept = list(cylinder.prune_history(deque(pairs), t, tau))
+    c_hist = history(pairs)
+    lib.pc_prune_history(ctypes.byref(c_hist), t, tau)
+    assert [(c_hist.t[c_hist.head + i], c_hist.u[c_hist.head + i]) for i in range(c_hist.count)] == kept
+    agree(python(cylinder.advance_delayed, t, y, v, kept, tau, h, max_step, p),
+          c_advance(lib.pc_advance_delayed, t, y=y, v=v, tail=(ctypes.byref(history(kept)), tau, h, max_step), p=p))
+
+
+def test_the_ring_buffer_wraps_and_grows_like_a_deque(lib):
+    """The plant's history is a ring: after pruning at the front and growing at the back it still
+    holds the deque's items in order (compared through applied_input at every instant)."""
+    from collections import deque
+    hist, pairs = History(), deque()  # empty: the C code allocates (and frees) its arrays
+    lib.pc_history_append.argtypes = [ctypes.POINTER(History), ctypes.c_double, ctypes.c_double]
+    lib.pc_history_free.argtypes = [ctypes.POINTER(History)]
+    for k in range(200):
+        pair = (k * 0.5, float(k % 7) - 3.0)
+        assert lib.pc_history_append(ctypes.byref(hist), *pair) == 0
+        pairs.append(pair)
+        lib.pc_prune_history(ctypes.byref(hist), pair[0], 3.3)
+        cylinder.prune_history(pairs, pair[0], 3.3)
+        assert hist.count == len(pairs)
+        for s in (pair[0] - 4.0, pair[0] - 3.3, pair[0] - 1.0, pair[0]):
+            assert same(cylinder.applied_input(pairs, s), lib.pc_applied_input(ctypes.byref(hist), s))
+    lib.pc_history_free(ctypes.byref(hist))
+
+
+controller_params = st.builds(smc.ControllerParams, *([st.one_of(moderate, special)] * 11), st.sampled_from([0, 1]))
+
+
+def c_controller(c):
+    return ctypes.byref(ControllerParams(*c))
+
+
+@EXAMPLES
+@given(y=value, v=value, r=value, ym=value, vm=value, c=controller_params)
+def test_each_law_on_one_sample(lib, y, v, r, ym, vm, c):
+    e, de = y - ym, v - vm
+    assert same(smc.sat(y), lib.pc_sat(y))
+    assert same(smc.surface(e, de, c.c1), lib.pc_surface(e, de, c.c1))
+    assert same(smc.bound(y, v, r, ym, vm, de, c), lib.pc_bound(y, v, r, ym, vm, de, c_controller(c)))
+    agree(python(smc.switching, y, c), call(lib.pc_switching, y, c_controller(c)))
+    py = python(smc.control, y, v, r, ym, vm, c)
+    sample, error = call(lib.pc_control, y, v, r, ym, vm, c_controller(c))
+    agree(py, ((sample.u, sample.e, sample.S, sample.w), error))
+
+
+@EXAMPLES
+@given(am1=st.one_of(st.floats(1e-3, 1e4), special), am2=st.one_of(st.floats(1e-3, 1e4), special),
+       h=st.one_of(st.floats(1e-7, 10), special), ym=value, vm=value, r=value, bm=st.one_of(moderate, special))
+def test_reference_model(lib, am1, am2, h, ym, vm, r, bm):
+    phi = (ctypes.c_double * 4)()
+    err = ctypes.c_int(0)
+    lib.pc_transition_matrix(am1, am2, h, phi, ctypes.byref(err))
+    py = python(smc.transition_matrix, am1, am2, h)
+    agree((None if py[0] is None else tuple(x for row in py[0] for x in row), py[1]),
+          (tuple(phi), {0: None, 2: "ValueError", 3: "OverflowError", 1: "ZeroDivisionError"}[err.value]))
+    if py[1] is None:
+        y_c, v_c = ctypes.c_double(ym), ctypes.c_double(vm)
+        err = ctypes.c_int(0)
+        lib.pc_reference_step(ctypes.byref(y_c), ctypes.byref(v_c), r, phi, am1, bm, ctypes.byref(err))
+        agree(python(smc.reference_step, ym, vm, r, py[0], am1, bm),
+              ((y_c.value, v_c.value), {0: None, 1: "ZeroDivisionError"}[err.value]))
+
+
+@EXAMPLES
+@given(t=value, a=st.one_of(moderate, special), b=st.one_of(moderate, special), c=st.one_of(moderate, special),
+       d=st.one_of(moderate, special), e=st.one_of(moderate, special))
+def test_each_signal_kind(lib, t, a, b, c, d, e):
+    agree(python(signal_math.sine, t, a, b, c, d), call(lib.pc_sine, t, a, b, c, d))
+    assert same(signal_math.step(t, a, b, c), lib.pc_step(t, a, b, c))
+    agree(python(signal_math.pulse, t, a, b, c, d, e), call(lib.pc_pulse, t, a, b, c, d, e))
+    agree(python(signal_math.grid_time, a, t, b), call(lib.pc_grid_time, a, t, b))
+
+
+@EXAMPLES
+@given(t=st.one_of(moderate, special), steps=st.lists(st.floats(1e-3, 10), min_size=1, max_size=16),
+       values=st.lists(st.one_of(moderate, special), min_size=16, max_size=16), t0=moderate,
+       interpolation=st.sampled_from([0, 1]))
+def test_table_signal(lib, t, steps, values, t0, interpolation):
+    times = [t0]
+    for dt in steps[1:]:
+        times.append(times[-1] + dt)
+    values = values[:len(times)]
+    c_times, c_values = (ctypes.c_double * len(times))(*times), (ctypes.c_double * len(times))(*values)
+    agree(python(signal_math.table, t, times, values, interpolation),
+          call(lib.pc_table, t, c_times, c_values, len(times), interpolation))
