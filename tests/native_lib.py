@@ -32,30 +32,30 @@ class History(ctypes.Structure):
                 ("head", ctypes.c_size_t), ("count", ctypes.c_size_t), ("capacity", ctypes.c_size_t)]
 
 
-D, P, I = ctypes.c_double, ctypes.POINTER, ctypes.c_int
+D, P, INT = ctypes.c_double, ctypes.POINTER, ctypes.c_int
 SIGNATURES = {
-    "pc_mass": (D, [D, P(CylinderParams), P(I)]),
-    "pc_friction": (D, [D, D, P(CylinderParams), P(I)]),
-    "pc_disturbance": (D, [D, D, P(CylinderParams), P(I)]),
-    "pc_acceleration": (D, [D, D, D, D, P(CylinderParams), P(I)]),
-    "pc_rk4_step": (None, [D, P(D), P(D), D, D, P(CylinderParams), P(I)]),
-    "pc_substeps": (D, [D, D, P(I)]),
-    "pc_advance": (None, [D, P(D), P(D), D, D, D, P(CylinderParams), P(I)]),
+    "pc_mass": (D, [D, P(CylinderParams), P(INT)]),
+    "pc_friction": (D, [D, D, P(CylinderParams), P(INT)]),
+    "pc_disturbance": (D, [D, D, P(CylinderParams), P(INT)]),
+    "pc_acceleration": (D, [D, D, D, D, P(CylinderParams), P(INT)]),
+    "pc_rk4_step": (None, [D, P(D), P(D), D, D, P(CylinderParams), P(INT)]),
+    "pc_substeps": (D, [D, D, P(INT)]),
+    "pc_advance": (None, [D, P(D), P(D), D, D, D, P(CylinderParams), P(INT)]),
     "pc_applied_input": (D, [P(History), D]),
     "pc_prune_history": (None, [P(History), D, D]),
-    "pc_advance_delayed": (None, [D, P(D), P(D), P(History), D, D, D, P(CylinderParams), P(I)]),
+    "pc_advance_delayed": (None, [D, P(D), P(D), P(History), D, D, D, P(CylinderParams), P(INT)]),
     "pc_sat": (D, [D]),
     "pc_surface": (D, [D, D, D]),
     "pc_bound": (D, [D, D, D, D, D, D, P(ControllerParams)]),
-    "pc_switching": (D, [D, P(ControllerParams), P(I)]),
-    "pc_control": (Sample, [D, D, D, D, D, P(ControllerParams), P(I)]),
-    "pc_transition_matrix": (None, [D, D, D, D * 4, P(I)]),
-    "pc_reference_step": (None, [P(D), P(D), D, D * 4, D, D, P(I)]),
-    "pc_sine": (D, [D, D, D, D, D, P(I)]),
+    "pc_switching": (D, [D, P(ControllerParams), P(INT)]),
+    "pc_control": (Sample, [D, D, D, D, D, P(ControllerParams), P(INT)]),
+    "pc_transition_matrix": (None, [D, D, D, D * 4, P(INT)]),
+    "pc_reference_step": (None, [P(D), P(D), D, D * 4, D, D, P(INT)]),
+    "pc_sine": (D, [D, D, D, D, D, P(INT)]),
     "pc_step": (D, [D, D, D, D]),
-    "pc_pulse": (D, [D, D, D, D, D, D, P(I)]),
-    "pc_table": (D, [D, P(D), P(D), ctypes.c_size_t, I, P(I)]),
-    "pc_grid_time": (D, [D, D, D, P(I)]),
+    "pc_pulse": (D, [D, D, D, D, D, D, P(INT)]),
+    "pc_table": (D, [D, P(D), P(D), ctypes.c_size_t, INT, P(INT)]),
+    "pc_grid_time": (D, [D, D, D, P(INT)]),
 }
 
 

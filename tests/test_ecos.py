@@ -87,8 +87,15 @@ def _read_csv(path):
     return header, [[cell.strip() for cell in line.split(",")] for line in lines[1:]]
 
 
+@pytest.fixture(params=["pythonfmu", "native"])
+def kind_dir(request):
+    """The folder of the pythonfmu FMUs or of the native FMUs: Ecos runs either kind's SSP."""
+    return request.getfixturevalue("fmu_dir" if request.param == "pythonfmu" else "native_fmu_dir")
+
+
 @pytest.mark.parametrize("case", list(CASES))
-def test_ecos_runs_the_ssp_like_the_pneucosim_jacobi_run(case, ecos, paper_raw, fmu_dir, tmp_path):
+def test_ecos_runs_the_ssp_like_the_pneucosim_jacobi_run(case, ecos, paper_raw, kind_dir, tmp_path):
+    fmu_dir = kind_dir
     raw = _scenario(paper_raw, *CASES[case])
     path = ssp.export(scenario.parse(raw), tmp_path / "loop.ssp", fmu_dir)
     work = tmp_path / "ecos"

@@ -9,6 +9,7 @@ from fmpy.validation import validate_fmu
 
 from pneucosim.errors import FMUNotFoundError
 from pneucosim.fmi import build as fmus
+from pneucosim.fmi.kinds import resolve
 
 pytestmark = pytest.mark.integration
 NAMES = list(fmus.BUILTIN)
@@ -67,7 +68,7 @@ def test_guid_follows_the_sources(fmu_dir):
 
 def test_resolve_rejects_an_unknown_name(tmp_path):
     with pytest.raises(FMUNotFoundError, match="not a built-in model .* no such file"):
-        fmus.resolve("NoSuchModel", tmp_path)
+        resolve("NoSuchModel", tmp_path)
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -147,8 +147,8 @@ def test_build_ships_the_loader_beside_pythonfmus_binary_and_is_not_tied_to_this
         assert stamp["standalone"] and stamp["build_python"]["home"] == standalone.build_python().home
         # the build interpreter is information, not a dependency: another Python reuses the build
         other = dict(stamp, build_python={"home": "/elsewhere", "libpython": "/elsewhere/lib/libpython3.99.so"})
-        assert fmus._is_current(other, fmus.BUILTIN[name], True)
-        assert not fmus._is_current(dict(stamp, loader_hash="old"), fmus.BUILTIN[name], True)
+        assert fmus.is_current(other, fmus.BUILTIN[name], True)
+        assert not fmus.is_current(dict(stamp, loader_hash="old"), fmus.BUILTIN[name], True)
 
 
 def test_loader_changes_nothing_in_a_python_host(fmu_dir, tmp_path):

@@ -254,7 +254,11 @@ def export_ssp(scenario, out, *, set=None, fmu_dir=None) -> Path:  # noqa: A002
     return ssp.export(load(scenario, set), Path(out), fmu_dir)
 
 
-def build(out=None, *, force=False, standalone=True) -> list[Path]:
-    """Build the built-in FMUs into out (default build/fmus or $PNEUCOSIM_FMU_DIR); returns their paths."""
-    from .fmi import build as fmus
-    return fmus.build_all(None if out is None else Path(out), force=force, standalone=standalone)
+def build(out=None, *, force=False, standalone=True, native=False) -> list[Path]:
+    """Build the built-in FMUs into out (default build/fmus or $PNEUCOSIM_FMU_DIR); returns their paths.
+    native: FMUs in C (fmi/native.py), else pythonfmu FMUs (standalone: with the loaders, fmi/build.py)."""
+    from .fmi import build as fmus, native as native_fmus
+    folder = None if out is None else Path(out)
+    if native:
+        return native_fmus.build_all(folder or fmus.default_fmu_dir(), force=force)
+    return fmus.build_all(folder, force=force, standalone=standalone)

@@ -43,7 +43,8 @@ def _parser() -> argparse.ArgumentParser:
     build.add_argument("--out", type=Path, help="target folder (default build/fmus or $PNEUCOSIM_FMU_DIR)")
     build.add_argument("--force", action="store_true", help="rebuild even when the sources are unchanged")
     build.add_argument("--standalone", action=argparse.BooleanOptionalAction, default=True,
-                       help="make the linux64 binaries load in non-Python FMI hosts (default; see docs/interop.md)")
+                       help="pythonfmu FMUs whose linux64 binaries load in non-Python FMI hosts (default; docs/interop.md)")
+    build.add_argument("--native", action="store_true", help="native FMUs in C: no Python on the target (docs/interop.md)")
     build.add_argument("--quiet", action="store_true")
     sweep = sub.add_parser("sweep", help="run a grid of scenarios (a sweep file) into an SQLite store")
     sweep.add_argument("sweep", type=Path, metavar="SWEEP.yaml")
@@ -188,9 +189,8 @@ def cmd_validate(args) -> int:
 def cmd_build(args) -> int:
     from .analysis import deadtime
     from .cosim import kernel, native
-    for path in api.build(args.out, force=args.force, standalone=args.standalone):
-        if not args.quiet:
-            print(path)
+    for path in api.build(args.out, force=args.force, standalone=args.standalone, native=args.native):
+        print(path) if not args.quiet else None
     # the compiled helpers (cosim/native.py), built into the cache with the FMUs
     for what, source, (compiled, why) in (("loop", kernel.SOURCE, kernel.available()),
                                           ("recursion", deadtime.RECURSION, deadtime.available())):

@@ -1,5 +1,7 @@
 /* A minimal FMI 2.0 co-simulation host in plain C, for testing that pneucosim's FMUs run outside
- * Python (tests/test_standalone.py compiles it with the system C compiler and runs it under env -i).
+ * Python (tests/test_standalone.py compiles it with the system C compiler and runs it under env -i;
+ * tests/test_native_hosts.py also cross-compiles it with mingw-w64 and runs it under wine, where it
+ * loads binaries/win64/<id>.dll with LoadLibrary).
  *
  * An FMU is given as three arguments: <unzipped folder> <modelIdentifier> <guid>; the value
  * references come from the test, which reads them from modelDescription.xml with fmpy.
@@ -21,7 +23,12 @@
  * 1 anything else (usage, dlopen, a failing status).
  */
 #define _GNU_SOURCE
+#define _USE_MATH_DEFINES
+#ifdef _WIN32
+#include <windows.h>
+#else
 #include <dlfcn.h>
+#endif
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -74,13 +81,17 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status
 
 static const fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
 
-static void *symbol(Fmu *f, const char *name)
-{
-    void *p = dlsym(f->lib, name);
-    if (!p)
-        die(name, dlerror());
-    return p;
-}
+#ifdef _WIN32
+#define BINARY "%s\\binaries\\win64\\%s.dll"
+static void *open_library(const char *path) { return (void *) LoadLibraryA(path); }
+static void *find_symbol(void *lib, const char *name) { return (void *) GetProcAddress((HMODULE) lib, name); }
+static const char *library_error(void) { return "LoadLibrary/GetProcAddress failed"; }
+static void report_python(const Fmu *f, const char *when) { (void) f, (void) when; }
+#else
+#define BINARY "%s/binaries/linux64/%s.so"
+static void *open_library(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); } /* as FMI hosts do */
+static void *find_symbol(void *lib, const char *name) { return dlsym(lib, name); }
+static const char *library_error(void) { return dlerror(); }
 
 static void report_python(const Fmu *f, const char *when)
 {
@@ -94,16 +105,25 @@ static void report_python(const Fmu *f, const char *when)
         fprintf(stderr, "python %s %s: absent\n", f->id, when);
     fprintf(stderr, "pythonhome %s %s: %s\n", f->id, when, home ? home : "(unset)");
 }
+#endif
+
+static void *symbol(Fmu *f, const char *name)
+{
+    void *p = find_symbol(f->lib, name);
+    if (!p)
+        die(name, library_error());
+    return p;
+}
 
 static void load(Fmu *f, char **spec)
 {
     char path[4096];
     memset(f, 0, sizeof *f);
     f->dir = spec[0], f->id = spec[1], f->guid = spec[2];
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", f->dir, f->id);
-    f->lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);  /* as FMI hosts do: local symbols */
+    snprintf(path, sizeof path, BINARY, f->dir, f->id);
+    f->lib = open_library(path);
     if (!f->lib)
-        die("dlopen", dlerror());
+        die("loading the FMU binary", library_error());
     f->instantiate = symbol(f, "fmi2Instantiate");
     f->free_instance = symbol(f, "fmi2FreeInstance");
     f->setup_experiment = symbol(f, "fmi2SetupExperiment");

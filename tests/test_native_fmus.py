@@ -1,0 +1,128 @@
+"""The native FMUs as files: valid FMI 2.0, the same variables as the pythonfmu FMUs, binaries that need
+only the C library, sources that build them again, a build cache keyed on the sources and the
+platforms, and the choice between the two kinds (fmi/kinds.py)."""
+import copy
+import shutil
+import subprocess
+import xml.etree.ElementTree as ET
+import zipfile
+
+import pytest
+from fmpy.validation import validate_fmu
+
+import pneucosim
+from pneucosim.cli import main
+from pneucosim.fmi import build as fmus, kinds, native, standalone
+
+pytestmark = pytest.mark.integration
+NAMES = list(fmus.BUILTIN)
+
+
+def description(path):
+    return ET.fromstring(zipfile.ZipFile(path).read("modelDescription.xml"))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_fmpy_validates_the_native_fmu(native_fmu_dir, name):
+    assert validate_fmu(str(native_fmu_dir / f"{name}.fmu")) == []
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_same_variables_units_and_structure_as_the_pythonfmu_fmu(native_fmu_dir, fmu_dir, name):
+    ours, theirs = description(native_fmu_dir / f"{name}.fmu"), description(fmu_dir / f"{name}.fmu")
+    for section in ("ModelVariables", "UnitDefinitions", "ModelStructure", "LogCategories"):
+        a, b = ours.find(section), theirs.find(section)
+        assert (a is None) == (b is None)
+        if a is not None:
+            assert ET.tostring(a) == ET.tostring(b), section
+    assert ours.get("modelName") == theirs.get("modelName") == name
+    assert ours.get("guid") != theirs.get("guid")  # another implementation of the same model
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_no_python_and_no_execution_tool(native_fmu_dir, name):
+    path = native_fmu_dir / f"{name}.fmu"
+    cosim = description(path).find("CoSimulation")
+    assert cosim.get("needsExecutionTool") == "false"
+    listed = [f.get("name") for f in cosim.find("SourceFiles")]
+    files = zipfile.ZipFile(path).namelist()
+    assert listed == native.c_files(name) and all(f"sources/{f}" in files for f in listed)
+    assert not [f for f in files if f.endswith(".py") or "pythonfmu" in f or f.startswith("resources/")]
+    assert f"binaries/linux64/{name}.so" in files
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_linux_binary_needs_only_libc_and_libm(native_fmu_dir, tmp_path, name):
+    zipfile.ZipFile(native_fmu_dir / f"{name}.fmu").extractall(tmp_path)
+    out = subprocess.run(["readelf", "-d", str(tmp_path / "binaries" / "linux64" / f"{name}.so")],
+                         capture_output=True, text=True, check=True).stdout
+    needed = sorted(line.split("[")[1].rstrip("]") for line in out.splitlines() if "(NEEDED)" in line)
+    assert needed == ["libc.so.6", "libm.so.6"]
+
+
+@pytest.mark.skipif(standalone.mingw() is None, reason="mingw-w64 is not installed")
+@pytest.mark.parametrize("name", NAMES)
+def test_the_windows_binary_imports_only_system_dlls(native_fmu_dir, tmp_path, name):
+    zipfile.ZipFile(native_fmu_dir / f"{name}.fmu").extractall(tmp_path)
+    objdump = shutil.which("x86_64-w64-mingw32-objdump")
+    out = subprocess.run([objdump, "-p", str(tmp_path / "binaries" / "win64" / f"{name}.dll")],
+                         capture_output=True, text=True, check=True).stdout
+    dlls = {line.split(":")[1].strip().lower() for line in out.splitlines() if "DLL Name" in line}
+    assert dlls and dlls <= {"kernel32.dll", "msvcrt.dll"}
+    exports = out[out.index("[Ordinal/Name Pointer] Table"):]
+    assert all(f in exports for f in ("fmi2Instantiate", "fmi2DoStep", "fmi2GetReal", "fmi2FreeInstance"))
+
+
+def test_the_shipped_sources_build_a_binary_that_gives_the_same_trace(native_fmu_dir, paper_raw, tmp_path):
+    """A tool on another platform compiles sources/ as listed: here with the plain C compiler and no
+    pneucosim flags but -ffp-contract=off; the rebuilt plant gives the shipped plant's trace."""
+    name = "PneumaticCylinder"
+    src = tmp_path / "unzipped"
+    zipfile.ZipFile(native_fmu_dir / f"{name}.fmu").extractall(src)
+    listed = [f.get("name") for f in description(native_fmu_dir / f"{name}.fmu").find("CoSimulation/SourceFiles")]
+    rebuilt = tmp_path / f"{name}.so"
+    subprocess.run(standalone.compiler() + ["-shared", "-fPIC", "-O1", "-ffp-contract=off", f"-I{src / 'sources'}",
+                                            "-o", str(rebuilt), *(str(src / "sources" / f) for f in listed), "-lm"],
+                   check=True, capture_output=True)
+    folder = tmp_path / "rebuilt"
+    shutil.copytree(native_fmu_dir, folder)
+    with zipfile.ZipFile(native_fmu_dir / f"{name}.fmu") as zin, zipfile.ZipFile(folder / f"{name}.fmu", "w") as zout:
+        for item in zin.infolist():
+            zout.writestr(item, rebuilt.read_bytes() if item.filename.endswith(f"linux64/{name}.so") else zin.read(item))
+    paper_raw["master"]["stop_time"] = 0.8
+    shipped = pneucosim.run(copy.deepcopy(paper_raw), plot=False, fmu_dir=native_fmu_dir)
+    again = pneucosim.run(copy.deepcopy(paper_raw), plot=False, fmu_dir=folder)
+    assert again.manifest["fmus"]["plant"]["path"].startswith(str(folder))
+    assert shipped.trace.tobytes() == again.trace.tobytes()
+
+
+def test_build_native_from_the_cli_and_the_cache(tmp_path, capsys, monkeypatch):
+    assert main(["build", "--native", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out.split()
+    assert all(str(tmp_path / f"{n}.fmu") in printed for n in NAMES)
+    before = {n: (tmp_path / f"{n}.fmu").stat().st_mtime_ns for n in NAMES}
+    assert native.ensure_built("PneumaticCylinder", tmp_path).stat().st_mtime_ns == before["PneumaticCylinder"]
+    monkeypatch.setattr(standalone, "mingw", lambda: None)  # the toolchain changed: a new build, no win64
+    again = native.ensure_built("PneumaticCylinder", tmp_path)
+    assert again.stat().st_mtime_ns != before["PneumaticCylinder"]
+    assert not any("win64" in f for f in zipfile.ZipFile(again).namelist())
+
+
+def test_kinds_share_a_folder_without_overwriting(tmp_path, monkeypatch):
+    """auto takes what the folder holds, else the preferred kind; an explicit kind that the folder
+    does not hold goes to its subfolder."""
+    monkeypatch.setattr(standalone, "mingw", lambda: None)  # keep the builds short
+    assert kinds.preferred() == "native"
+    first = kinds.builtin("SignalSource", tmp_path)
+    assert first == tmp_path / "SignalSource.fmu" and kinds.built_kind("SignalSource", tmp_path) == "native"
+    python = kinds.builtin("SignalSource", tmp_path, "python")
+    assert python == tmp_path / "python" / "SignalSource.fmu"
+    assert kinds.built_kind("SignalSource", tmp_path) == "native"
+    assert kinds.builtin("SignalSource", tmp_path, "native") == first
+    assert kinds.builtin("SignalSource", tmp_path / "python") == python  # auto: what that folder holds
+
+
+def test_without_a_c_compiler_auto_means_pythonfmu(tmp_path, monkeypatch):
+    monkeypatch.setenv("CC", "/nonexistent/cc")
+    monkeypatch.setattr(standalone, "compiler", lambda: (_ for _ in ()).throw(pneucosim.errors.BuildError("no cc")))
+    assert kinds.preferred() == "python"
