@@ -93,3 +93,11 @@ def test_the_dead_time_declares_its_minimum_and_a_negative_one_is_bad_input(fmu_
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["pneucosim: error: fmus.plant.parameters.dead_time: dead_time must be >= 0, got -0.0001"]
     assert main(["validate", str(SCENARIOS / "quickstart.yaml"), "--set", "plant.dead_time=0", "--quiet"]) == 0
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_pythonfmu_fmus_need_no_execution_tool(fmu_dir, name):
+    """They carry their model and need a CPython runtime, not a tool: "false", which PyFMI requires."""
+    with zipfile.ZipFile(fmu_dir / f"{name}.fmu") as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    assert root.find("CoSimulation").get("needsExecutionTool") == "false"

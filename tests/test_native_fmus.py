@@ -126,3 +126,42 @@ def test_without_a_c_compiler_auto_means_pythonfmu(tmp_path, monkeypatch):
     monkeypatch.setenv("CC", "/nonexistent/cc")
     monkeypatch.setattr(standalone, "compiler", lambda: (_ for _ in ()).throw(pneucosim.errors.BuildError("no cc")))
     assert kinds.preferred() == "python"
+
+
+def test_fmpy_simulates_each_native_fmu_alone_like_the_pythonfmu_one(native_fmu_dir, fmu_dir):
+    """fmpy's own master (simulate_fmu), with start values and its own output sampling."""
+    import numpy as np
+    from fmpy import simulate_fmu
+    runs = {}
+    for folder in (native_fmu_dir, fmu_dir):
+        plant = simulate_fmu(str(folder / "PneumaticCylinder.fmu"), stop_time=0.5, output_interval=1e-3,
+                             start_values={"y0": 0.5, "u": 300.0, "dead_time": 2.5e-3})
+        source = simulate_fmu(str(folder / "SignalSource.fmu"), stop_time=1.0, output_interval=1e-2,
+                              start_values={"kind": 3, "period": 0.3, "width": 0.1})
+        runs[folder] = (plant, source)
+    (plant, source), (py_plant, py_source) = runs[native_fmu_dir], runs[fmu_dir]
+    assert len(plant) == 501 and plant["y"][0] == 0.5 and plant["y"][-1] != 0.5
+    for name in ("y", "v", "M", "F", "d"):
+        assert np.array_equal(plant[name], py_plant[name]), name
+    assert np.array_equal(source["y"], py_source["y"]) and set(source["y"]) == {0.0, 1.0}
+
+
+def test_the_ssp_export_carries_the_native_fmus_and_runs_in_fmpy(native_fmu_dir, paper_raw, tmp_path):
+    import numpy as np
+    from fmpy.ssp.simulation import simulate_ssp
+
+    from pneucosim.config import scenario
+    from pneucosim.fmi import ssp
+    paper_raw["master"].update(algorithm="jacobi", stop_time=1.0)
+    paper_raw["master"].pop("order")
+    path = ssp.export(scenario.parse(copy.deepcopy(paper_raw)), tmp_path / "s.ssp", native_fmu_dir)
+    with zipfile.ZipFile(path) as z:
+        inner = [n for n in z.namelist() if n.endswith(".fmu")]
+        assert len(inner) == 3
+        for n in inner:
+            z.extract(n, tmp_path)
+            assert description(tmp_path / n).get("generationTool") == native.GENERATION_TOOL, n
+    result = simulate_ssp(str(path), **ssp.fmpy_options(path))
+    ours = pneucosim.run(copy.deepcopy(paper_raw), plot=False, fmu_dir=native_fmu_dir).trace
+    assert np.max(np.abs(result["plant.y"] - ours["plant.y"][1:])) <= 1e-9
+    assert np.max(np.abs(ours["plant.y"])) > 0.1

@@ -31,7 +31,7 @@ from ..files import write_text
 from . import standalone as standalone_binary
 
 FMU_SRC = Path(fmu_src.__file__).resolve().parent
-RECIPE_VERSION = "4"  # bump when the post-processing below changes (3: the loader binaries, 4: MINIMA)
+RECIPE_VERSION = "5"  # bump when the recipe changes (3: the loader binaries, 4: MINIMA, 5: needsExecutionTool)
 
 
 @dataclass(frozen=True)
@@ -106,7 +106,9 @@ def build(name: str, out_dir: Path | None = None, standalone: bool = True, warn_
     if standalone:
         standalone_binary.check()
     with tempfile.TemporaryDirectory(prefix="pneucosim-build-") as tmp:
-        cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(FMU_SRC / model.script),
+        # needsExecutionTool="false": the FMU carries its model; it needs a CPython runtime, as a C FMU
+        # needs its C library, not a tool that it talks to (docs/interop.md; PyFMI refuses "true")
+        cmd = [sys.executable, "-m", "pythonfmu", "build", "--no-external-tool", "-f", str(FMU_SRC / model.script),
                "-d", tmp, *map(str, model.sources()[1:])]
         proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp)
         raw = Path(tmp) / f"{name}.fmu"
