@@ -101,3 +101,22 @@ def test_the_pythonfmu_fmus_need_no_execution_tool(fmu_dir, name):
     with zipfile.ZipFile(fmu_dir / f"{name}.fmu") as z:
         root = ET.fromstring(z.read("modelDescription.xml"))
     assert root.find("CoSimulation").get("needsExecutionTool") == "false"
+
+
+def test_the_cache_follows_the_toolchain(tmp_path, monkeypatch):
+    """A build made before mingw-w64 was installed keeps pythonfmu's win64 binary; once mingw-w64 is
+    there it is stale and the rebuild carries the win64 loader (and the other way round)."""
+    from pneucosim.fmi import standalone
+    mingw = standalone.mingw()
+    if mingw is None:
+        pytest.skip("mingw-w64 is not installed")
+    monkeypatch.setattr(standalone, "mingw", lambda: None)
+    path = fmus.ensure_built("SignalSource", tmp_path)
+    assert json.loads((tmp_path / "SignalSource.fmu.json").read_text())["win64"] == "pythonfmu"
+    assert fmus.ensure_built("SignalSource", tmp_path).stat().st_mtime_ns == path.stat().st_mtime_ns
+    monkeypatch.setattr(standalone, "mingw", lambda: mingw)  # mingw-w64 arrives
+    fmus.ensure_built("SignalSource", tmp_path)
+    assert json.loads((tmp_path / "SignalSource.fmu.json").read_text())["win64"] == "loader"
+    monkeypatch.setattr(standalone, "mingw", lambda: None)  # and goes again
+    fmus.ensure_built("SignalSource", tmp_path)
+    assert json.loads((tmp_path / "SignalSource.fmu.json").read_text())["win64"] == "pythonfmu"

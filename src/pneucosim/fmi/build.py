@@ -135,7 +135,7 @@ def _stamp(digest: str, standalone: bool, names: list[str], model_identifier: st
     """
     python = standalone_binary.build_python() if standalone else None
     real_dll = f"{standalone_binary.WIN_DIR}/{model_identifier}{standalone_binary.REAL_SUFFIX}.dll"
-    return {"source_hash": digest, "standalone": standalone,
+    return {"source_hash": digest, "standalone": standalone, "toolchain": toolchain(),
             "loader_hash": standalone_binary.loader_hash() if standalone else None,
             "win64": ("loader" if real_dll in names else "pythonfmu") if standalone else "pythonfmu",
             "build_python": None if python is None else {"executable": python.executable,
@@ -143,11 +143,25 @@ def _stamp(digest: str, standalone: bool, names: list[str], model_identifier: st
                                                          "libpython": str(python.libpython)}}
 
 
+def toolchain() -> dict:
+    """What a standalone build finds on this machine: a C compiler (the linux64 loader) and mingw-w64
+    (the win64 loader). Part of the cache key: a build is stale once either appears or goes."""
+    try:
+        standalone_binary.check()
+        cc = True
+    except BuildError:
+        cc = False
+    return {"cc": cc, "mingw": standalone_binary.mingw() is not None}
+
+
 def is_current(stamp: dict, model: Model, standalone: bool | None) -> bool:
-    """Whether a pythonfmu build's stamp matches today's sources (and, unless None, that kind of build)."""
+    """Whether a pythonfmu build's stamp matches today's sources (and, unless None, that kind of build)
+    and, for a build that could use them, the toolchain found now (toolchain())."""
     if stamp.get("source_hash") != source_hash(model):
         return False
     if standalone is not None and stamp.get("standalone") != standalone:
+        return False
+    if standalone is not False and stamp.get("toolchain") != toolchain():
         return False
     return not stamp.get("standalone") or stamp.get("loader_hash") == standalone_binary.loader_hash()
 
