@@ -1,10 +1,14 @@
-"""Build the built-in FMUs into build/fmus/ (the same code as `pneucosim build`).
+"""Build the built-in FMUs into build/fmus/ (the same code as `pneucosim build --out build/fmus`).
 
-    python build_fmus.py [--out DIR] [--force]
+    python build_fmus.py [--native] [--out DIR] [--force]
+
+`pneucosim run` finds them there with `--fmu-dir build/fmus`; without it, it uses (and fills) the user
+cache (docs/cli.md).
 """
 import sys
 
 from pneucosim.cli import main
 
 if __name__ == "__main__":
-    sys.exit(main(["build", *sys.argv[1:]]))
+    args = sys.argv[1:]
+    sys.exit(main(["build", *args, *([] if "--out" in args else ["--out", "build/fmus"])]))

@@ -255,7 +255,7 @@ def export_ssp(scenario, out, *, set=None, fmu_dir=None) -> Path:  # noqa: A002
 
 
 def build(out=None, *, force=False, standalone=True, native=False) -> list[Path]:
-    """Build the built-in FMUs into out (default build/fmus or $PNEUCOSIM_FMU_DIR); returns their paths.
+    """Build the built-in FMUs into out (default: fmi.build.default_fmu_dir()); returns their paths.
     native: FMUs in C (fmi/native.py), else pythonfmu FMUs (standalone: with the loaders, fmi/build.py)."""
     from .fmi import build as fmus, native as native_fmus
     folder = None if out is None else Path(out)

@@ -39,8 +39,8 @@ def _parser() -> argparse.ArgumentParser:
     val = sub.add_parser("validate", help="check a scenario against its FMUs without running it")
     val.add_argument("scenario", type=Path)
     _common(val)
-    build = sub.add_parser("build", help="build the built-in FMUs into build/fmus/")
-    build.add_argument("--out", type=Path, help="target folder (default build/fmus or $PNEUCOSIM_FMU_DIR)")
+    build = sub.add_parser("build", help="build the built-in FMUs (into the FMU cache, or --out DIR)")
+    build.add_argument("--out", type=Path, help="target folder (default $PNEUCOSIM_FMU_DIR, else fmus/ in the user cache)")
     build.add_argument("--force", action="store_true", help="rebuild even when the sources are unchanged")
     build.add_argument("--standalone", action=argparse.BooleanOptionalAction, default=True,
                        help="pythonfmu FMUs whose linux64 binaries load in non-Python FMI hosts (default; docs/interop.md)")

@@ -1,4 +1,9 @@
-"""Writing files so that a reader never sees half of one, and a results folder never mixes two runs.
+"""Where pneucosim keeps files, and writing them so that a reader never sees half of one and a results
+folder never mixes two runs.
+
+    cache_dir()                             $PNEUCOSIM_CACHE, else the user cache folder of the platform
+                                            (platformdirs: ~/.cache/pneucosim on Linux, honouring
+                                            $XDG_CACHE_HOME; %LOCALAPPDATA%\\pneucosim\\Cache on Windows)
 
     with atomic_write(path) as fh: ...      a temporary sibling file, renamed over path on success
     write_text(path, text)                  the same for a whole text
@@ -16,6 +21,14 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from .errors import ScenarioError
+
+
+def cache_dir() -> Path:
+    """The folder of everything pneucosim builds for itself: FMUs, the compiled helpers."""
+    if os.environ.get("PNEUCOSIM_CACHE"):
+        return Path(os.environ["PNEUCOSIM_CACHE"])
+    from platformdirs import user_cache_dir
+    return Path(user_cache_dir("pneucosim", appauthor=False))
 
 
 @contextmanager

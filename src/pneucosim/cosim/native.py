@@ -2,7 +2,7 @@
 (kernel.c) and the time-varying model's recursion (analysis/recursion.c).
 
 Each source is compiled with the C compiler of the FMU loaders (fmi.standalone.compiler: $CC, cc or
-gcc) into the cache folder ($PNEUCOSIM_CACHE, else $XDG_CACHE_HOME/pneucosim, else
+gcc) into the cache folder (files.cache_dir(): $PNEUCOSIM_CACHE, else $XDG_CACHE_HOME/pneucosim, else
 ~/.cache/pneucosim), named by the hash of its source and flags, under a file lock and renamed into
 place (parallel workers build it once). -ffp-contract=off: no fused multiply-add, so the C code rounds
 exactly as the Python it restates. Every caller keeps a pure-Python path with the same results for
@@ -19,6 +19,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from .. import files
 from ..errors import BuildError, ScenarioError
 
 FLAGS = ["-shared", "-fPIC", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall"]
@@ -26,9 +27,7 @@ CHOICES = ("auto", "c", "python")
 
 
 def cache_dir() -> Path:
-    if os.environ.get("PNEUCOSIM_CACHE"):
-        return Path(os.environ["PNEUCOSIM_CACHE"])
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "pneucosim"
+    return files.cache_dir()
 
 
 def choice() -> str:

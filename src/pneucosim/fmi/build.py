@@ -27,7 +27,7 @@ from filelock import FileLock
 
 from .. import fmu_src
 from ..errors import BuildError
-from ..files import write_text
+from ..files import cache_dir, write_text
 from . import standalone as standalone_binary
 
 FMU_SRC = Path(fmu_src.__file__).resolve().parent
@@ -71,8 +71,9 @@ UNITS = {  # unit name -> BaseUnit attributes (SI exponents and factor)
 
 
 def default_fmu_dir() -> Path:
-    """build/fmus under the current directory, or $PNEUCOSIM_FMU_DIR."""
-    return Path(os.environ.get("PNEUCOSIM_FMU_DIR", "build/fmus"))
+    """$PNEUCOSIM_FMU_DIR, else fmus/ in the user cache folder (files.cache_dir()): a run writes nothing
+    into the folder it is started from."""
+    return Path(os.environ.get("PNEUCOSIM_FMU_DIR") or cache_dir() / "fmus")
 
 
 def source_hash(model: Model) -> str:
