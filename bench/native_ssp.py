@@ -1,6 +1,6 @@
 """pneucosim.run on the native FMUs against fmpy.ssp and libcosim running the SSP exported with them.
 
-    python bench/native_ssp.py [--stop 100] [--h 1e-3] [--repeat 3]
+    python bench/native_ssp.py [--stop 100] [--h 1e-3] [--repeat 3] [--breakdown]
 
 Builds the native FMUs, exports scenarios/quickstart.yaml (100 s at 1 ms) as an SSP carrying them
 (three FMUs: the reference is a SignalSource FMU there), with master.algorithm = jacobi: both hosts
@@ -22,6 +22,11 @@ instantiating the FMUs) and its clean-up. libcosim's fixed-step algorithm (0.11)
 calls every FMU's doStep(t_k, h) (inputs set first, outputs read after), then copies every
 connection's output to its input; after initialisation it has already made that exchange once:
 pneucosim's Jacobi coupling. Without libcosimpy the libcosim rows say why they are missing.
+
+--breakdown adds where pneucosim.run's CPU time goes, from three interleaved whole calls: the same
+run stopped after one step with trace=False (the fixed cost: loading, instantiating, the results and
+the manifest), the whole run with trace=False (plus the stepping) and the run as above (plus the
+recorder).
 """
 import argparse
 import math
@@ -125,11 +130,35 @@ def report(best, final, libcosim, args, n):
             print(f"final y: {host} {final[host]!r}, pneucosim (jacobi) {y!r}, difference {abs(final[host] - y):.1e}")
 
 
+def breakdown(scenario_path, settings, fmu_dir, repeat):
+    """Fastest CPU seconds of pneucosim.run stopped after one step, without a trace, and as measured."""
+    s = pneucosim.load(scenario_path, settings)
+    one = pneucosim.load(scenario_path, {**settings, "master.stop_time": settings["master.step"], "metrics.transient": 0.0})
+    parts = {"one step": lambda: pneucosim.run(one, fmu_dir=fmu_dir, plot=False, trace=False),
+             "no trace": lambda: pneucosim.run(s, fmu_dir=fmu_dir, plot=False, trace=False),
+             "run": lambda: pneucosim.run(s, fmu_dir=fmu_dir, plot=False)}
+    best = {name: math.inf for name in parts}
+    for _ in range(max(1, repeat)):
+        for name, fn in parts.items():
+            best[name] = min(best[name], clocked(fn)[1])
+    n, rows = round(s.master.stop_time / s.master.step), len(pneucosim.run(s, fmu_dir=fmu_dir, plot=False).trace)
+    loop, recorder = best["no trace"] - best["one step"], best["run"] - best["no trace"]
+    print(f"\nwhere pneucosim.run's CPU time goes (fastest of {repeat} each):")
+    print("| part | CPU [ms] | per step or row [µs] | measured as |")
+    print("|---|---|---|---|")
+    print(f"| fixed cost: load, instantiate, results, manifest | {best['one step'] * 1e3:.1f} | – | a run of one step, trace=False |")
+    print(f"| stepping: kernel, native FMUs, signal, metrics | {loop * 1e3:.1f} | {loop / (n - 1) * 1e6:.2f} | "
+          f"trace=False - one step |")
+    print(f"| recorder, {rows} rows in memory | {recorder * 1e3:.1f} | {recorder / rows * 1e6:.2f} | run - trace=False |")
+    print(f"| pneucosim.run | {best['run'] * 1e3:.1f} | – | |")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop", type=float, default=100.0)
     ap.add_argument("--h", type=float, default=1e-3)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--breakdown", action="store_true", help="also print where pneucosim.run's time goes")
     args = ap.parse_args()
     settings = {"master.stop_time": args.stop, "master.step": args.h, "master.algorithm": "jacobi"}
     scenario_path = str(ROOT / "scenarios/quickstart.yaml")
@@ -141,7 +170,9 @@ def main():
         best, final = measure(scenario_path, settings, archive, fmu_dir, args.repeat, libcosim)
         manifest = pneucosim.run(scenario_path, set=settings, fmu_dir=fmu_dir, plot=False).manifest
         assert {f["kind"] for f in manifest["fmus"].values()} == {"native"}, manifest["fmus"]
-    report(best, final, libcosim, args, round(args.stop / args.h))
+        report(best, final, libcosim, args, round(args.stop / args.h))
+        if args.breakdown:
+            breakdown(scenario_path, settings, fmu_dir, args.repeat)
 
 
 if __name__ == "__main__":
