@@ -17,15 +17,13 @@ t_k and the step to fmi2DoStep as doubles converted from them (t_(k+1) - t_k, no
 difference of rounding size, not zero: y and u must agree to 1e-9 (the bound fmpy.ssp meets,
 tests/test_ssp.py). The test skips only when libcosimpy is not installed.
 """
-import copy
 
 import numpy as np
 import pytest
 
 from pneucosim.config import scenario
-from pneucosim.cosim.recorder import read_trace
-from pneucosim.cosim.runner import run
 from pneucosim.fmi import ssp
+from test_ecos import CASES, _scenario, _trace  # the same cases, run the same way
 
 pytestmark = pytest.mark.integration
 
@@ -38,26 +36,7 @@ from libcosimpy.CosimObserver import CosimObserver  # noqa: E402
 H, STOP = 1e-3, 1.0
 NS = 10 ** 9
 TOL = 1e-9
-CASES = {  # plant parameters, reference signal (as tests/test_ecos.py)
-    "paper": ({}, {"type": "sine", "amplitude": 1.0, "frequency": 0.25}),
-    # every connected output is nonzero at t0, so the first step shows libcosim's initial exchange
-    "initial": ({"y0": 0.5}, {"type": "constant", "value": 2.0}),
-}
 WATCHED = (("plant", "y"), ("controller", "u"))
-
-
-def _scenario(raw, plant, signal, algorithm="jacobi"):
-    raw = copy.deepcopy(raw)
-    raw["master"].update(algorithm=algorithm, step=H, stop_time=STOP)
-    raw["master"].pop("order")            # default order: the controller first
-    raw["fmus"]["plant"]["parameters"].update(plant)
-    raw["signals"]["controller.r"] = signal
-    return raw
-
-
-def _trace(raw, out, fmu_dir):
-    run(scenario.parse(raw), out, plot=False, fmu_dir=fmu_dir)
-    return read_trace(out / "trace.csv")
 
 
 def run_libcosim(path, n):

@@ -4,15 +4,13 @@ under wine. (Ecos runs them in tests/test_ecos.py, fmpy in tests/test_native_fmu
 import os
 import shutil
 import subprocess
-import zipfile
 from pathlib import Path
 
 import fmpy
 import pytest
-from fmpy import read_model_description
 
 from pneucosim.fmi import build as fmus, standalone
-from test_standalone import CC, STEPS, coupled_args, host, pneucosim_trace, run_host  # noqa: F401
+from test_standalone import CC, STEPS, coupled_args, host, pneucosim_trace, run_host, unzip_each  # noqa: F401
 
 pytestmark = pytest.mark.integration
 HEADERS = Path(fmpy.__file__).parent / "c-code"
@@ -23,15 +21,7 @@ WINE = next((w for w in (shutil.which("wine64"), "/usr/lib/wine/wine64", shutil.
 @pytest.fixture(scope="module")
 def native_unzipped(native_fmu_dir, tmp_path_factory):
     """name -> (host arguments DIR ID GUID, {variable: value reference}) of each unzipped native FMU."""
-    out = {}
-    for name in fmus.BUILTIN:
-        folder = tmp_path_factory.mktemp(f"native_{name}")
-        with zipfile.ZipFile(native_fmu_dir / f"{name}.fmu") as z:
-            z.extractall(folder)
-        md = read_model_description(str(folder))
-        out[name] = ([str(folder), md.coSimulation.modelIdentifier, md.guid],
-                     {v.name: str(v.valueReference) for v in md.modelVariables})
-    return out
+    return unzip_each(native_fmu_dir, tmp_path_factory, "native_")
 
 
 def rows(stdout):

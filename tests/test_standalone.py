@@ -46,9 +46,14 @@ def host(tmp_path_factory):
 @pytest.fixture(scope="module")
 def unzipped(fmu_dir, tmp_path_factory):
     """name -> (host arguments DIR ID GUID, {variable: value reference}) of each unzipped FMU."""
+    return unzip_each(fmu_dir, tmp_path_factory)
+
+
+def unzip_each(fmu_dir, tmp_path_factory, prefix=""):
+    """unzipped's value for the FMUs in fmu_dir (any kind)."""
     out = {}
     for name in fmus.BUILTIN:
-        folder = tmp_path_factory.mktemp(name)
+        folder = tmp_path_factory.mktemp(prefix + name)
         with zipfile.ZipFile(fmu_dir / f"{name}.fmu") as z:
             z.extractall(folder)
         md = read_model_description(str(folder))
