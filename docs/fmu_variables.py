@@ -3,8 +3,9 @@
     python docs/fmu_variables.py           # build the FMUs into a temporary folder, rewrite the file
     python docs/fmu_variables.py --check   # exit 1 when the committed file is stale
 
-The tables are read with fmpy.read_model_description, in modelDescription order; the prose around
-them (what the XML does not say) is the constant INTRO below.
+The tables are read with fmpy.read_model_description, in modelDescription order (vr: the value
+reference another FMI host addresses the variable by); the prose around them (what the XML does not
+say) is the constant INTRO below. This is the only variable table in the docs (tests/test_docs.py).
 """
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ from fmpy import read_model_description
 
 OUTPUT = Path(__file__).resolve().parent / "fmu-variables.md"
 FMUS = ("PneumaticCylinder", "SlidingModeController", "SignalSource")
-COLUMNS = ("name", "causality", "variability", "type", "unit", "start", "description")
+COLUMNS = ("name", "vr", "causality", "variability", "type", "unit", "start", "description")
 
 INTRO = """\
 # FMU variables
@@ -30,6 +31,7 @@ the build completes what pythonfmu 0.7.0 leaves out of modelDescription.xml
 (ModelStructure/InitialUnknowns, output dependencies, unit definitions, a GUID derived from the
 sources). `fmpy info build/fmus/PneumaticCylinder.fmu` lists the same variables. The physics and the
 control law behind them: [model.md](model.md); when each output is valid: [timing.md](timing.md).
+`vr` is the value reference by which another FMI host (a C host, an SSP tool) addresses a variable.
 
 - `PneumaticCylinder` (`fmu_src/pneumatic_cylinder.py` over `fmu_src/cylinder.py`): the plant.
 - `SlidingModeController` (`fmu_src/sliding_mode_controller.py` over `fmu_src/smc.py`): the control
@@ -67,7 +69,7 @@ def render(fmu_paths: list[Path]) -> str:
         lines = [f"## {md.modelName}", "", _cell(md.description), "",
                  "| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
         for v in md.modelVariables:
-            cells = (f"`{v.name}`", v.causality, v.variability, v.type, v.unit, v.start, v.description)
+            cells = (f"`{v.name}`", v.valueReference, v.causality, v.variability, v.type, v.unit, v.start, v.description)
             lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
         parts.append("\n".join(lines) + "\n")
     return "\n".join(parts)

@@ -46,3 +46,31 @@ def test_relative_links_resolve(path):
         if not (path.parent / file).exists():
             broken.append(target)
     assert not broken, f"{path.name}: links to missing files: {broken}"
+
+
+def _variable_tables(path):
+    """Header rows of markdown tables that list FMU variables (a causality and a variability column)."""
+    return [line for line in path.read_text(encoding="utf-8").splitlines()
+            if line.lstrip().startswith("|") and "causality" in line and "variability" in line]
+
+
+def test_the_generated_file_holds_the_only_variable_tables():
+    """docs/interop.md had a hand-written copy of the tables that went stale (no dead_time, the plant's
+    y0 and v0 one value reference off); every other page links to fmu-variables.md instead."""
+    holders = {p.name for p in _markdown_files() if _variable_tables(p)}
+    assert holders == {"fmu-variables.md"}
+    assert "[fmu-variables.md](fmu-variables.md)" in (DOCS / "interop.md").read_text(encoding="utf-8")
+
+
+@pytest.mark.integration
+def test_the_variable_tables_give_the_value_references_of_the_fmus(fmu_dir):
+    """The vr column, read back from the generated file, against fmpy's reading of each built FMU."""
+    from fmpy import read_model_description
+    gen = _load_generator()
+    text = (DOCS / "fmu-variables.md").read_text(encoding="utf-8")
+    for name in gen.FMUS:
+        section = text.split(f"## {name}\n", 1)[1].split("\n## ", 1)[0]
+        rows = [line.split("|")[1:3] for line in section.splitlines() if line.startswith("| `")]
+        table = {cell.strip().strip("`"): int(vr) for cell, vr in rows}
+        md = read_model_description(str(fmu_dir / f"{name}.fmu"))
+        assert table == {v.name: v.valueReference for v in md.modelVariables}
