@@ -173,6 +173,8 @@ def cmd_run(args) -> int:
             if key in result.metrics:
                 value = result.metrics[key]
                 print(f"  {key:32s} {value:.6g}" if not isinstance(value, bool) else f"  {key:32s} {value}")
+    if stop := result.stopped_by:  # an FMU ended the run early (not a failure): said even with --quiet
+        print(f"pneucosim: {stop['instance']} asked to stop the simulation at t = {stop['time']:.9g} s", file=sys.stderr)
     return 0
 
 
@@ -232,8 +234,6 @@ def cmd_boundary(args) -> int:
 
 
 def cmd_design(args) -> int:
-    import json
-
     from .analysis import design
     s = _scenario(args)
     algorithms = api.ALGORITHMS if args.algorithm == "both" else (args.algorithm,)

@@ -39,3 +39,15 @@ class DivergenceError(SimulationError, ArithmeticError):
 
 class FMUDivergenceError(FMUError, DivergenceError):
     """An FMU call failed because the FMU's state diverged (its log says so)."""
+
+
+class StopRequested(PneucosimError):
+    """An FMU asked to end the simulation: its fmi2DoStep returned fmi2Discard and
+    fmi2GetBooleanStatus(fmi2Terminated) then succeeded with true (FMI 2.0 co-simulation, "Retrieving
+    Status Information from the Slave"; the exact rule: fmi.instance.FMUInstance.asks_to_stop). Not a
+    failure: the master ends the run after the last completed step (cosim/master.py); it never
+    reaches the user."""
+
+    def __init__(self, instance: str, time: float):
+        super().__init__(f"{instance} asked to stop the simulation at t = {time:.9g} s")
+        self.instance, self.time = instance, time

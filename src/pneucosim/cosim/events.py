@@ -2,7 +2,9 @@
 
 An event fires at the first communication point t_k >= its time (within a millionth of h, so
 t = 3.0 with h = 1e-3 fires at k = 3000), before step k. It is never lost: an event inside the run
-fires exactly once, and one at or after stop_time is recorded as not applied.
+fires exactly once, and one at or after stop_time is recorded as not applied. When an FMU asks to
+end the simulation, the log gets a row for that (target: the instance, value: stop, at its time and
+step), and the events after it are recorded as not applied.
 """
 from __future__ import annotations
 
@@ -64,6 +66,10 @@ class EventApplier(Observer):
                                  "target": ".".join(ref), "value": value})
 
     def post_terminate(self, ex, error):
+        stop = getattr(ex, "stopped", None)
+        if stop:
+            self.log.append({"requested_time": stop["time"], "applied_time": stop["time"], "step": stop["step"],
+                             "target": stop["instance"], "value": "stop"})
         for _, events in sorted(self.pending.items()):
             for event in events:
                 for ref, value in event.set:

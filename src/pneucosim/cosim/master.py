@@ -7,6 +7,12 @@ Lifecycle of a run (Execution.run):
     for k in 0..n-1:  observers.pre_step(k, t_k) -> algorithm.step(t_k, h_k) -> observers.post_step(k+1, t_(k+1))
     terminate -> free (always, also on error) -> observers.post_terminate(error or None)
 
+An FMU that asks to end the simulation (fmi2DoStep returns fmi2Discard and fmi2GetBooleanStatus
+(fmi2Terminated) says true: fmi.instance.FMUInstance.fail raises StopRequested) ends the loop after
+the last completed step k, in either loop: Execution.stopped = {"instance", "time": t_k, "step": k},
+the instances are terminated and freed as after a full run, and the observers' post_terminate gets no
+error (they read ex.stopped). Every other failed call stays an error.
+
 Algorithms (both fixed-step, zero-order hold on every connection):
     gauss-seidel  for each instance in `order`: copy its connected inputs from the latest outputs,
                   set them, do_step, read its outputs. A later instance sees the new outputs of an
@@ -33,7 +39,7 @@ import ctypes
 import time as wallclock
 from typing import NamedTuple
 
-from ..errors import BuildError
+from ..errors import BuildError, StopRequested
 from ..fmi.instance import Calls
 from ..fmi.system import System
 from . import kernel, native
@@ -89,6 +95,7 @@ class Execution:
         self.observers = list(observers)
         self.system = System(plan) if factory is None else System(plan, factory)
         self.k = 0
+        self.stopped = None  # {"instance", "time", "step"} when an FMU asked to end the simulation
         self.wall_time = 0.0
         self._ports()
 
@@ -133,10 +140,13 @@ class Execution:
                     inst[n].get_reals(self._out[n])
                 for o in self.observers:
                     o.post_init(self, self.grid.time(0))
-                if compiled:
-                    run_blocks(self, units)
-                else:
-                    self._run_steps(self._step_function(units))
+                try:
+                    if compiled:
+                        run_blocks(self, units)
+                    else:
+                        self._run_steps(self._step_function(units))
+                except StopRequested as stop:  # steps 0 .. k-1 are complete; ex.k is k in both loops
+                    self.stopped = {"instance": stop.instance, "time": self.grid.time(self.k), "step": self.k}
         except BaseException as exc:
             error = exc
             raise

@@ -4,6 +4,8 @@ in memory when no file is given (the Python API's run without a results folder).
 Rows are written to the file as they come (flushed on close), so memory does not grow with the
 number of steps and a failed run keeps its partial trace.
 Row at t_k holds the outputs after the step that ended at t_k (the first row: after initialisation).
+A run that an FMU ended early (Execution.stopped) also gets its last completed point, as a full run
+gets its last point: the values after that step are kept until the next row is written.
 
 Decimation aliases per-step phenomena (a value alternating every step looks constant when every
 10th step is kept), so variables listed in `output.envelope` also get `<name>:min` and `<name>:max`
@@ -65,6 +67,7 @@ class Recorder(Observer):
         self.hi = list(self.lo)
         self._write(t)
         self.n = ex.grid.n
+        self.written, self.held = 0, None  # the step of the last row; (k, row values) not yet written
 
     def _reset(self):
         self.lo = [float("inf")] * len(self.wide)
@@ -94,6 +97,9 @@ class Recorder(Observer):
                 self.hi[j] = x
         if k % self.every == 0 or k == self.n:
             self._write(t)
+            self.written = k
+        elif self.every > 1:
+            self.held = (k, [t] + [values[i] for values, i in self.slots])
 
     def post_block(self, ex, block):
         import numpy as np
@@ -109,8 +115,15 @@ class Recorder(Observer):
             start = i + 1
         if wide is not None and start < len(ks):
             self._extend(wide[start:])
+        if rows:
+            self.written = int(ks[rows[-1]])
+        if start < len(ks):
+            self.held = (int(ks[-1]), values[-1].tolist())
 
     def post_terminate(self, ex, error):
+        stop = getattr(ex, "stopped", None)
+        if stop and self.written != stop["step"] and self.held and self.held[0] == stop["step"]:
+            self._row(self.held[1])  # the last completed point of a run an FMU ended
         if self.fh is not None:
             self.fh.close()
 

@@ -43,15 +43,18 @@ def write_json(path: Path, data) -> None:
 
 
 def manifest(plan, started: datetime, execution, error: str | None, status: str | None = None) -> dict:
-    """status: ok without an error, else failed unless given (interrupted)."""
+    """status: ok without an error, else failed unless given (interrupted); stopped when an FMU asked to
+    end the simulation (stopped_by: which instance, at which time and step; None otherwise)."""
     grid = execution.grid
+    stopped = getattr(execution, "stopped", None)
     return {
         "scenario": plan.scenario.name,
         "started": started.isoformat(timespec="seconds"),
         "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "wall_time_s": execution.wall_time,
-        "status": status or ("ok" if error is None else "failed"),
+        "status": status or ("failed" if error is not None else "stopped" if stopped else "ok"),
         "error": error,
+        "stopped_by": stopped,
         "algorithm": plan.scenario.master.algorithm,
         "order": list(plan.order),
         "loop": execution.loop,  # "compiled" or "python" (cosim/master.py), None when the run did not start

@@ -9,7 +9,8 @@
 
 A failed or interrupted run keeps everything written so far (the partial trace, the error in
 manifest.json, whose status is ok, failed or interrupted) and re-raises the error; an interrupted run
-draws no figure, to stop at once.
+draws no figure, to stop at once. A run that an FMU asked to end early (master.py) is no failure: its
+status is stopped and manifest.json's stopped_by (and a row of events.csv) say which instance and when.
 """
 from __future__ import annotations
 
@@ -48,6 +49,11 @@ class RunResult:
             return self.recorder.trace()
         path = self.out_dir / "trace.csv"
         return structured(*read_trace(path)) if path.exists() else None
+
+    @property
+    def stopped_by(self) -> dict | None:
+        """{"instance", "time", "step"} when an FMU asked to end the simulation early, else None."""
+        return self.manifest.get("stopped_by")
 
 
 class Progress(Observer):

@@ -10,8 +10,14 @@ Lifecycle, in this order (FMI 2.0 co-simulation state machine):
     inst.terminate()
     inst.free()                         # always, also after an error (see System.started)
 
-Every FMI call is checked in one place (_check): a status of error or fatal raises FMUError naming
-the instance, the function, the simulation time and the FMU's last log message. A KeyboardInterrupt
+Every FMI call is checked in one place (_check): a status of discard, error or fatal raises FMUError
+naming the instance, the function, the simulation time and the FMU's last log message. The one
+exception is FMI 2.0's way for an FMU to end the simulation: fmi2DoStep returns fmi2Discard and
+fmi2GetBooleanStatus(fmi2Terminated) then succeeds (ok or warning) with fmi2True; that raises
+StopRequested, which the master turns into a clean end after the last completed step (asks_to_stop).
+Unless the FMU's last log message has status error or fatal: pythonfmu 0.7.0 answers fmi2Terminated
+= true after every unsuccessful do_step, also one that failed, and pneucosim's FMUs fail a step by
+logging the error and returning False (fmu_src/fmi_support.guarded), so such a discard stays a failure. A KeyboardInterrupt
 that arrived while the FMU's Python code ran (same interpreter: Ctrl-C) comes back as a failed status
 (its log says "KeyboardInterrupt()" or only "unknown error"); _check raises KeyboardInterrupt when a
 SIGINT arrived since the instance was made (counted by _note_sigint, installed over Python's default
@@ -40,10 +46,12 @@ from fmpy import calloc, extract, free
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference)
 
-from ..errors import FMUDivergenceError, FMUError
+from ..errors import FMUDivergenceError, FMUError, StopRequested
 from .model import ModelInfo
 
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+DISCARD = 2
+TERMINATED = 3  # fmi2Terminated, the fmi2StatusKind that fmi2GetBooleanStatus answers after a discard
 
 
 _EXTRACTED: dict = {}
@@ -106,6 +114,7 @@ class FMUInstance:
         self.name, self.info = name, info
         self.time = 0.0
         self.log = deque(maxlen=20)
+        self.log_status = 0  # the fmi2Status of the last log message
         self._fmu = FMU2Slave(guid=info.guid, unzipDirectory=_unzipped(info),
                               modelIdentifier=info.model_identifier, instanceName=name)
         self._fns = f = self._fmu._functions
@@ -121,11 +130,15 @@ class FMUInstance:
     def _logger(self, env, instance, status, category, message):
         text = (message or b"").decode("utf-8", "replace").strip()
         self.log.append(text.splitlines()[-1] if text else text)
+        self.log_status = status
+
+    def _interrupted(self) -> bool:
+        return _SIGINTS[0] > self._sigints or any("KeyboardInterrupt" in line for line in self.log)
 
     def _check(self, function, status):
         if status > 1:
             label = STATUS[status] if status < len(STATUS) else status
-            if _SIGINTS[0] > self._sigints or any("KeyboardInterrupt" in line for line in self.log):
+            if self._interrupted():
                 self._sigints = _SIGINTS[0]
                 gc.disable()  # the interrupted FMU's objects can crash the cycle collector (docs/reliability.md)
                 raise KeyboardInterrupt  # Ctrl-C landed in the FMU's Python code (see _note_sigint)
@@ -170,8 +183,10 @@ class FMUInstance:
             self._check("fmi2GetReal", self._get_real(self.component, vrs, len(vrs), values))
 
     def do_step(self, t: float, h: float):
+        status = self._do_step(self.component, t, h, 1)
+        if status > 1:
+            self.fail("fmi2DoStep", status, t)
         self.time = t
-        self._check("fmi2DoStep", self._do_step(self.component, t, h, 1))
 
     def prepared(self, port_in, port_out) -> Calls:
         """The hot-loop calls over two ports of real_port (see the module docstring)."""
@@ -190,9 +205,29 @@ class FMUInstance:
         return Calls(set_real, set_args, raw("fmi2DoStep"), component, get_real, get_args)
 
     def fail(self, function: str, status: int, t: float):
-        """Raise the error of a failed hot-loop call (status > 1) made at simulation time t."""
+        """Raise the error of a failed hot-loop call (status > 1) made at simulation time t, or
+        StopRequested when the call was an fmi2DoStep whose discard means the FMU asks to stop."""
         self.time = t
+        if function == "fmi2DoStep" and status == DISCARD and not self._interrupted() and self.asks_to_stop():
+            raise StopRequested(self.name, t)
         self._check(function, status)
+
+    def asks_to_stop(self) -> bool:
+        """After fmi2DoStep returned fmi2Discard: True if the FMU's last log message is not an error
+        (status error or fatal, see the module docstring) and fmi2GetBooleanStatus(fmi2Terminated)
+        succeeds (ok or warning) with fmi2True. Whatever the inquiry logs is dropped, so that a failure
+        keeps the FMU's own message about the step."""
+        if self.log and self.log_status >= 3:
+            return False
+        kept, kept_status = list(self.log), self.log_status
+        value = ctypes.c_int(0)  # fmi2Boolean
+        try:
+            status = self._fns["fmi2GetBooleanStatus"](self.component, TERMINATED, ctypes.byref(value))
+        finally:
+            self.log.clear()
+            self.log.extend(kept)
+            self.log_status = kept_status
+        return status <= 1 and bool(value.value)
 
     def terminate(self):
         self._call("fmi2Terminate")

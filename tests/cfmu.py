@@ -1,0 +1,66 @@
+"""Build the tests' tiny C FMU (tests/c_fmu/counter.c): compiled with the system C compiler against
+fmpy's FMI 2.0 headers, a hand-written modelDescription.xml beside it, zipped into an .fmu.
+
+Its variables and behaviour are described in counter.c: Real x, y, u, stop_at; Integer counter, mode;
+Boolean odd. It asks to stop (fmi2Discard, then fmi2Terminated = true) at the first step at or
+after stop_at when mode = 0, as the Reference FMU Stair does at t = 9 s.
+"""
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import fmpy
+import pytest
+
+SOURCE = Path(__file__).parent / "c_fmu" / "counter.c"
+GUID = "{7b2ad1c4-5d0e-4c1b-9f7e-counter00001}"
+CC = shutil.which("cc") or shutil.which("gcc")
+needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler on this machine")
+
+VARIABLES = [  # name, type, vr, causality, variability, start
+    ("x", "Real", 0, "output", "continuous", "0"),
+    ("u", "Real", 1, "input", "continuous", "0"),
+    ("y", "Real", 2, "output", "continuous", "0"),
+    ("stop_at", "Real", 3, "parameter", "fixed", "1e300"),
+    ("counter", "Integer", 0, "output", "discrete", "0"),
+    ("mode", "Integer", 1, "parameter", "fixed", "0"),
+    ("odd", "Boolean", 0, "output", "discrete", "false"),
+]
+
+
+def _description() -> str:
+    rows = []
+    for name, kind, vr, causality, variability, start in VARIABLES:
+        initial = ' initial="exact"' if causality == "output" else ""
+        attrs = f' start="{start}"' if start is not None else ""
+        rows.append(f'    <ScalarVariable name="{name}" valueReference="{vr}" causality="{causality}" '
+                    f'variability="{variability}"{initial}><{kind}{attrs}/></ScalarVariable>')
+    outputs = "".join(f'<Unknown index="{i + 1}"/>' for i, v in enumerate(VARIABLES) if v[3] == "output")
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Counter" guid="{GUID}" description="tests/c_fmu/counter.c"
+  variableNamingConvention="flat" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="counter" canHandleVariableCommunicationStepSize="true"/>
+  <ModelVariables>
+{chr(10).join(rows)}
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>{outputs}</Outputs>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def build_counter(folder: Path) -> Path:
+    """folder/Counter.fmu, built from tests/c_fmu/counter.c."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    library = folder / "counter.so"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    subprocess.run([CC, "-shared", "-fPIC", "-O1", "-Wall", "-Werror", "-I", str(headers), "-o", str(library),
+                    str(SOURCE)], check=True, capture_output=True, text=True)
+    fmu = folder / "Counter.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr("modelDescription.xml", _description())
+        z.write(library, "binaries/linux64/counter.so")
+    return fmu

@@ -1,0 +1,140 @@
+"""An FMU that asks to end the simulation (FMI 2.0: fmi2DoStep returns fmi2Discard, then
+fmi2GetBooleanStatus(fmi2Terminated) succeeds with true) ends the run cleanly in both loops; any other
+answer keeps the discard a failure. The FMU is tests/c_fmu/counter.c (tests/cfmu.py), whose outputs
+after k steps of h are known by hand: x = k·h, counter = k."""
+import csv
+import json
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+
+from cfmu import build_counter, needs_cc
+from pneucosim.cli import main
+from pneucosim.config import scenario
+from pneucosim.cosim import runner
+from pneucosim.cosim.recorder import read_trace
+from pneucosim.errors import FMUError
+
+pytestmark = [pytest.mark.integration, needs_cc]
+
+H, STOP_AT = 0.1, 0.9 - 1e-9  # the step starting at t_9 = 0.9 is refused: 9 steps complete
+
+
+@pytest.fixture(scope="module")
+def counter(tmp_path_factory):
+    return build_counter(tmp_path_factory.mktemp("counter"))
+
+
+def _raw(counter, mode=0, interval=2 * H, second=False):
+    fmus = {"a": {"fmu": str(counter), "parameters": {"stop_at": STOP_AT, "mode": mode}}}
+    raw = {"name": "counter", "master": {"algorithm": "gauss-seidel", "step": H, "stop_time": 2.0},
+           "fmus": fmus, "metrics": None, "output": {"interval": interval}}
+    if second:  # b steps first and then a asks to stop: b has already taken the step a refused
+        fmus["b"] = {"fmu": str(counter), "parameters": {}}
+        raw["master"]["order"] = ["b", "a"]
+        raw["connections"] = [["b.x", "a.u"]]
+        raw["output"]["variables"] = ["a.x", "b.x", "a.y"]
+    else:
+        raw["output"]["variables"] = ["a.x"]
+    return raw
+
+
+def _run(raw, folder, monkeypatch, loop):
+    monkeypatch.setenv("PNEUCOSIM_KERNEL", loop)
+    result = runner.run(scenario.parse(raw), folder, plot=False)
+    names, data = read_trace(folder / "trace.csv")
+    return result, {n: data[:, i] for i, n in enumerate(names)}
+
+
+@pytest.mark.parametrize("loop", ["python", "c"])
+def test_the_run_ends_after_the_last_completed_step(counter, tmp_path, monkeypatch, loop):
+    result, trace = _run(_raw(counter), tmp_path, monkeypatch, loop)
+    assert result.manifest["loop"] == ("python" if loop == "python" else "compiled")
+    k = np.arange(0, 10, 2).tolist() + [9]  # every 2nd step, and the last completed one (step 9)
+    assert trace["time"] == pytest.approx(np.array(k) * H, abs=1e-12)
+    assert trace["a.x"] == pytest.approx(np.array(k) * H, abs=1e-12)  # x = t after the step
+    assert result.stopped_by == {"instance": "a", "time": pytest.approx(0.9, abs=1e-12), "step": 9}
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert manifest["status"] == "stopped" and manifest["error"] is None and manifest["steps_done"] == 9
+    assert manifest["stopped_by"]["instance"] == "a" and manifest["end_time"] == pytest.approx(0.9, abs=1e-12)
+    assert result.metrics["steps"] == 9
+    with open(tmp_path / "events.csv") as fh:
+        (row,) = list(csv.DictReader(fh))
+    assert row["target"] == "a" and row["value"] == "stop" and row["step"] == "9"
+    assert float(row["applied_time"]) == pytest.approx(0.9, abs=1e-12)
+
+
+def test_fmpys_own_master_ends_at_the_same_point(counter, tmp_path, monkeypatch):
+    """fmpy.simulate_fmu handles the same rule (it then records the FMU at fmi2LastSuccessfulTime)."""
+    theirs = fmpy.simulate_fmu(str(counter), stop_time=2.0, step_size=H, output_interval=H,
+                               start_values={"stop_at": STOP_AT}, output=["x"])
+    _, ours = _run(_raw(counter, interval=H), tmp_path, monkeypatch, "c")
+    assert theirs["time"][-1] == pytest.approx(ours["time"][-1], abs=1e-12)
+    steps = np.unique(np.round(theirs["time"] / H).astype(int))
+    assert ours["time"] == pytest.approx(steps * H, abs=1e-12)
+    assert ours["a.x"] == pytest.approx(theirs["x"][np.unique(np.round(theirs["time"] / H), return_index=True)[1]],
+                                        abs=1e-12)
+
+
+def test_a_second_instance_that_already_stepped_leaves_the_trace_at_the_last_completed_step(
+        counter, tmp_path, monkeypatch):
+    """b runs first and takes step 9, then a refuses it: the last row is still the point after step 8
+    (t = 0.9), in both loops alike. a's last step (0.8 -> 0.9) saw b's x after b's same step, 0.9."""
+    traces = [_run(_raw(counter, second=True), tmp_path / loop, monkeypatch, loop)[1] for loop in ("python", "c")]
+    for trace in traces:
+        assert trace["time"][-1] == pytest.approx(0.9, abs=1e-12)
+        assert trace["b.x"][-1] == pytest.approx(0.9, abs=1e-12) and trace["a.x"][-1] == pytest.approx(0.9, abs=1e-12)
+        assert trace["a.y"][-1] == pytest.approx(0.9, abs=1e-12)  # Gauss-Seidel: b's new x within the step
+    assert all(np.array_equal(traces[0][n], traces[1][n]) for n in traces[0])
+
+
+def test_the_command_exits_0_with_one_line(counter, tmp_path, capsys):
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(_raw(counter)))
+    assert main(["run", str(path), "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == "pneucosim: a asked to stop the simulation at t = 0.9 s\n" and captured.out == ""
+
+
+@pytest.mark.parametrize("loop", ["python", "c"])
+@pytest.mark.parametrize("mode,why", [(1, "says false"), (2, "discards the inquiry"), (3, "fails the inquiry")])
+def test_a_discard_without_a_request_to_stop_stays_a_failure(counter, tmp_path, monkeypatch, loop, mode, why):
+    """The message is the FMU's own about the step, not the status inquiry's log line."""
+    with pytest.raises(FMUError) as info:
+        _run(_raw(counter, mode=mode), tmp_path, monkeypatch, loop)
+    assert str(info.value) == "a: fmi2DoStep failed with status discard at t=0.9: the counter stops at t=0.9 (stop_at=0.9)"
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert manifest["status"] == "failed" and manifest["stopped_by"] is None and manifest["steps_done"] == 9
+
+
+def test_the_command_fails_as_before_when_the_fmu_does_not_ask_to_stop(counter, tmp_path, capsys):
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(_raw(counter, mode=1)))
+    assert main(["run", str(path), "--out", str(tmp_path / "o"), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("pneucosim: failed: a: fmi2DoStep failed with status discard")
+
+
+@pytest.fixture(scope="module")
+def stopper(tmp_path_factory):
+    from pythonfmu.builder import FmuBuilder
+    return FmuBuilder.build_FMU(Path(__file__).parent / "py_fmu" / "stopper.py", dest=tmp_path_factory.mktemp("stopper"))
+
+
+@pytest.mark.parametrize("loop", ["python", "c"])
+@pytest.mark.parametrize("fail", [0, 1])
+def test_a_pythonfmu_slave_asks_to_stop_by_returning_false_unless_it_logged_an_error(stopper, monkeypatch, loop, fail):
+    """pythonfmu answers fmi2Terminated = true after any do_step that returned False; a step whose FMU
+    logged an error (as pneucosim's own FMUs do when they fail) stays a failure."""
+    monkeypatch.setenv("PNEUCOSIM_KERNEL", loop)
+    raw = {"name": "stopper", "master": {"algorithm": "gauss-seidel", "step": 0.5, "stop_time": 10.0}, "metrics": None,
+           "fmus": {"s": {"fmu": str(stopper), "parameters": {"stop_at": 9.0, "fail": fail}}}}
+    if fail:
+        with pytest.raises(FMUError, match=r"^s: fmi2DoStep failed with status discard at t=9: the stopper failed$"):
+            runner.run(scenario.parse(raw), None)
+        return
+    result = runner.run(scenario.parse(raw), None)
+    assert result.stopped_by == {"instance": "s", "time": 9.0, "step": 18}
+    assert result.trace["time"][-1] == 9.0 and len(result.trace) == 19
