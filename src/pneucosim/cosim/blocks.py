@@ -21,11 +21,13 @@ def run_blocks(ex, units):
     """The compiled loop: blocks of steps in C, the block hooks once per block."""
     obs, plan, grid = ex.observers, ex.plan, ex.grid
     drives = list(dict.fromkeys(r for o in obs for r in o.drives(plan)))
-    taps = list(dict.fromkeys([r for o in obs for r in o.reads(plan)] + [r for o in obs for r in o.watches(plan)]))
+    read = list(dict.fromkeys([r for o in obs for r in o.reads(plan)] + [r for o in obs for r in o.watches(plan)]))
+    itaps = [r for r in read if ex.kind(r) in ("int", "bool")]  # Integer and Boolean, after the Real taps
+    taps = [r for r in read if r not in itaps]
     watch = sorted({taps.index(r) for o in obs for r in o.watches(plan)})
     loop = kernel.CompiledLoop(units, plan.scenario.master.algorithm == "jacobi", [ex.buffer(r) for r in drives],
-                               [ex.buffer(r) for r in taps], watch, BLOCK_STEPS)
-    columns = ({r: i for i, r in enumerate(drives)}, {r: i for i, r in enumerate(taps)})
+                               [ex.buffer(r) for r in taps], watch, BLOCK_STEPS, ex.gets, [ex.buffer(r) for r in itaps])
+    columns = ({r: i for i, r in enumerate(drives)}, {r: i for i, r in enumerate(taps + itaps)})
     pre = [o.pre_block for o in obs if overrides(o, "pre_block")]
     post = [o.post_block for o in obs if overrides(o, "post_block")]
     n, h, t0 = grid.n, grid.h, grid.start

@@ -7,8 +7,11 @@
  *   2. Gauss-Seidel: for each unit in order: copy its links (input slot <- output slot), fmi2SetReal
  *      of its input port, fmi2DoStep(t_k, step), fmi2GetReal of its output port;
  *      Jacobi: links and fmi2SetReal for every unit, then every fmi2DoStep, then every fmi2GetReal;
- *   3. tap[i][j] = *taps[j] (the values the observers read after the step);
- *   4. a watched tap that is not finite ends the block after this step.
+ *   3. every Integer / Boolean read: fmi2GetInteger or fmi2GetBoolean of one instance's port (none
+ *      in a system whose observers read only Reals);
+ *   4. tap[i][j] = *taps[j] (the Real values the observers read after the step), then
+ *      tap[i][n_taps + j] = *itaps[j] (the Integer and Boolean ones, as doubles: exact for 32 bits);
+ *   5. a watched tap that is not finite ends the block after this step.
  * t_k = t0 + k*h, computed from the integer k exactly as the Python loop does.
  *
  * Only plain C and the fmi2 calling convention: no Python headers (the FMUs' own Python runs inside
@@ -19,6 +22,7 @@
 
 typedef int (*pc_set_get)(void *component, const unsigned int *vr, size_t n, double *values);
 typedef int (*pc_do_step)(void *component, double t, double h, int no_set_prior_state);
+typedef int (*pc_get_int)(void *component, const unsigned int *vr, size_t n, int *values);
 
 typedef struct {
     double *dst;
@@ -40,6 +44,17 @@ typedef struct {
     size_t n_links;
 } pc_unit;
 
+/* One fmi2GetInteger or fmi2GetBoolean (fmi2Integer and fmi2Boolean are int) after every step. */
+typedef struct {
+    void *component;
+    pc_get_int get;
+    const unsigned int *vr;
+    size_t n;
+    int *values;
+    long unit;  /* index into units, for the failure */
+    int call;   /* 3 fmi2GetInteger, 4 fmi2GetBoolean */
+} pc_get;
+
 typedef struct {
     const pc_unit *units;
     size_t n_units;
@@ -50,9 +65,14 @@ typedef struct {
     size_t n_taps;
     const size_t *watch;  /* indices into taps that must stay finite */
     size_t n_watch;
+    const pc_get *gets;  /* Integer and Boolean reads */
+    size_t n_gets;
+    const int *const *itaps;  /* int slots copied into tap[i][n_taps ..] after each step */
+    size_t n_itaps;
 } pc_loop;
 
-/* Where a block stopped early: the failing call (unit index, 0 set / 1 step / 2 get, its status). */
+/* Where a block stopped early: the failing call (unit index, 0 set / 1 step / 2 get / 3 get integer
+ * / 4 get boolean, its status). */
 typedef struct {
     long unit;
     int call;
@@ -112,8 +132,19 @@ static int step_jacobi(const pc_loop *L, double t, double step, pc_failure *out)
     return PC_DONE;
 }
 
+static int get_discrete(const pc_loop *L, pc_failure *out)
+{
+    for (size_t g = 0; g < L->n_gets; g++) {
+        const pc_get *d = L->gets + g;
+        int s;
+        if ((s = d->get(d->component, d->vr, d->n, d->values)) > 1)
+            return fail(out, (size_t)d->unit, d->call, s);
+    }
+    return PC_DONE;
+}
+
 /* Run steps k0 .. k0 + m - 1 with step size `step` (h, or the grid's shorter last step).
- * drive: m rows of n_drives values; tap: m rows of n_taps values, filled here.
+ * drive: m rows of n_drives values; tap: m rows of n_taps + n_itaps values, filled here.
  * Returns PC_DONE, PC_FAILED (the failing call in *out; *done steps completed before it) or
  * PC_NOT_FINITE (a watched tap of step k0 + *done - 1 is not finite; its row is written). */
 int pc_run(const pc_loop *L, double t0, double h, double step, long k0, long m,
@@ -122,15 +153,19 @@ int pc_run(const pc_loop *L, double t0, double h, double step, long k0, long m,
     int (*one)(const pc_loop *, double, double, pc_failure *) = L->jacobi ? step_jacobi : step_gauss_seidel;
     for (long i = 0; i < m; i++) {
         const double *d = drive + (size_t)i * L->n_drives;
-        double *row = tap + (size_t)i * L->n_taps;
+        double *row = tap + (size_t)i * (L->n_taps + L->n_itaps);
         size_t j;
         *done = i;
         for (j = 0; j < L->n_drives; j++)
             *L->drives[j] = d[j];
         if (one(L, t0 + (double)(k0 + i) * h, step, out) != PC_DONE)
             return PC_FAILED;
+        if (L->n_gets && get_discrete(L, out) != PC_DONE)
+            return PC_FAILED;
         for (j = 0; j < L->n_taps; j++)
             row[j] = *L->taps[j];
+        for (j = 0; j < L->n_itaps; j++)
+            row[L->n_taps + j] = (double)*L->itaps[j];
         *done = i + 1;
         for (j = 0; j < L->n_watch; j++)
             if (!isfinite(row[L->watch[j]]))

@@ -22,7 +22,7 @@ import numpy as np
 from . import native
 
 SOURCE = Path(__file__).with_name("kernel.c")
-CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
+CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean")
 DONE, FAILED, NOT_FINITE = 0, 1, 2
 
 _p = ctypes.c_void_p
@@ -38,10 +38,16 @@ class _Unit(ctypes.Structure):
                 ("n_get", ctypes.c_size_t), ("get_values", _p), ("links", _p), ("n_links", ctypes.c_size_t)]
 
 
+class _Get(ctypes.Structure):
+    _fields_ = [("component", _p), ("get", _p), ("vr", _p), ("n", ctypes.c_size_t), ("values", _p),
+                ("unit", ctypes.c_long), ("call", ctypes.c_int)]
+
+
 class _Loop(ctypes.Structure):
     _fields_ = [("units", _p), ("n_units", ctypes.c_size_t), ("jacobi", ctypes.c_int),
                 ("drives", _p), ("n_drives", ctypes.c_size_t), ("taps", _p), ("n_taps", ctypes.c_size_t),
-                ("watch", _p), ("n_watch", ctypes.c_size_t)]
+                ("watch", _p), ("n_watch", ctypes.c_size_t), ("gets", _p), ("n_gets", ctypes.c_size_t),
+                ("itaps", _p), ("n_itaps", ctypes.c_size_t)]
 
 
 class _Failure(ctypes.Structure):
@@ -71,9 +77,9 @@ def available() -> tuple[bool, str | None]:
 
 
 def _address(slot) -> int:
-    """The address of one double: (ctypes array, index)."""
+    """The address of one element, a double or an int: (ctypes array, index)."""
     values, i = slot
-    return ctypes.addressof(values) + i * ctypes.sizeof(ctypes.c_double)
+    return ctypes.addressof(values) + i * ctypes.sizeof(values._type_)
 
 
 def _pointer(function) -> int | None:
@@ -83,9 +89,11 @@ def _pointer(function) -> int | None:
 class CompiledLoop:
     """One run's units, driven inputs, taps and watched taps as kernel.c's structures."""
 
-    def __init__(self, units, jacobi: bool, drives: list, taps: list, watch: list[int], rows: int):
+    def __init__(self, units, jacobi: bool, drives: list, taps: list, watch: list[int], rows: int,
+                 gets=(), itaps=()):
         """units: master.Unit records of prepared FMUInstances, in stepping order; drives and taps:
-        (ctypes array, index) slots; watch: indices into taps; rows: the largest block."""
+        (ctypes array, index) slots of doubles; watch: indices into taps; rows: the largest block;
+        gets: master.Execution.gets (the Integer and Boolean reads); itaps: int slots, tapped after taps."""
         self.run_block = _library()[0]
         self.units = list(units)
         self._keep = []  # every ctypes object the structures point into
@@ -107,11 +115,17 @@ class CompiledLoop:
         drive_p = (_p * max(1, len(drives)))(*map(_address, drives))
         tap_p = (_p * max(1, len(taps)))(*map(_address, taps))
         watch_a = (ctypes.c_size_t * max(1, len(watch)))(*watch)
-        self._keep += [array, drive_p, tap_p, watch_a]
+        order = [u.fmu for u in units]
+        get_a = (_Get * max(1, len(gets)))(*[
+            _Get(args[0].value, _pointer(call), ctypes.addressof(args[1]), args[2].value, ctypes.addressof(args[3]),
+                 order.index(fmu), CALLS.index(function)) for fmu, function, call, args in gets])
+        itap_p = (_p * max(1, len(itaps)))(*map(_address, itaps))
+        self._keep += [array, drive_p, tap_p, watch_a, get_a, itap_p, list(gets)]
         self.loop = _Loop(ctypes.addressof(array), len(units), int(jacobi), ctypes.addressof(drive_p), len(drives),
-                          ctypes.addressof(tap_p), len(taps), ctypes.addressof(watch_a), len(watch))
+                          ctypes.addressof(tap_p), len(taps), ctypes.addressof(watch_a), len(watch),
+                          ctypes.addressof(get_a), len(gets), ctypes.addressof(itap_p), len(itaps))
         self.drive = np.zeros((rows, len(drives)))
-        self.tap = np.zeros((rows, len(taps)))
+        self.tap = np.zeros((rows, len(taps) + len(itaps)))
         self._done, self._failure = ctypes.c_long(), _Failure()
 
     def run(self, t0: float, h: float, step: float, k0: int, m: int):

@@ -27,6 +27,11 @@ Two loops run these algorithms, with the same calls in the same order and bitwis
               observer has only per-step hooks, an instance is not an FMUInstance (the test fakes),
               PNEUCOSIM_KERNEL=python, or the kernel cannot be compiled. Execution.loop says which ran.
 
+Integer (and Enumeration) and Boolean outputs that an observer reads (the recorder: connections are
+Real only) are fetched after every step with one fmi2GetInteger / fmi2GetBoolean per instance, after
+the step's other calls: in C by the compiled loop, by _fetch_discrete in the Python loop; a system
+without them makes no such call.
+
 In the Python loop each instance's three FMI calls are prepared once (FMUInstance.prepared: fmi2
 function pointers with fixed argument tuples) and called directly, with the status checked inline;
 only a failing call goes through the instance's error path (fail). An instance without prepared()
@@ -47,6 +52,9 @@ from .blocks import run_blocks
 from .grid import Grid
 from .observer import overrides, supports_blocks
 
+
+
+DISCRETE = {"Integer": "int", "Enumeration": "int", "Boolean": "bool"}  # buffer kind of non-Real reads
 
 
 class Link(NamedTuple):
@@ -100,29 +108,46 @@ class Execution:
         self._ports()
 
     def _ports(self):
-        """Per instance: the Real outputs to read after each step and the Real inputs to set before."""
+        """Per instance: the outputs to read after each step (Real; Integer and Enumeration; Boolean:
+        fetched with fmi2GetReal, fmi2GetInteger, fmi2GetBoolean) and the Real inputs to set before."""
         s = self.plan.scenario
-        wanted = {name: [] for name in self.plan.infos}
+        wanted = {kind: {name: [] for name in self.plan.infos} for kind in ("out", "int", "bool")}
         read = [r for o in self.observers for r in o.reads(self.plan) + o.watches(self.plan)]
         refs = [src for src, _ in s.connections] + read
         for ref in refs:
-            if ref[1] not in wanted[ref[0]]:
-                wanted[ref[0]].append(ref[1])
-        self.outputs = wanted
+            kind = DISCRETE.get(self.plan.infos[ref[0]].variables[ref[1]].type, "out")
+            if ref[1] not in wanted[kind][ref[0]]:
+                wanted[kind][ref[0]].append(ref[1])
+        self.outputs, self.discrete = wanted["out"], {k: wanted[k] for k in ("int", "bool")}
         self.inputs = {name: [] for name in self.plan.infos}
         for _, dst in s.connections:
             self.inputs[dst[0]].append(dst[1])
         for sig in s.signals:
             self.inputs[sig.target[0]].append(sig.target[1])
-        self.index = {}  # (instance, variable) -> ("out" | "in", slot)
+        self.index = {}  # (instance, variable) -> ("out" | "in" | "int" | "bool", slot)
         for name in self.plan.infos:
-            self.index.update({(name, v): ("out", i) for i, v in enumerate(self.outputs[name])})
-            self.index.update({(name, v): ("in", i) for i, v in enumerate(self.inputs[name])})
+            for kind, names in (("out", self.outputs), ("int", wanted["int"]), ("bool", wanted["bool"]),
+                                ("in", self.inputs)):
+                self.index.update({(name, v): (kind, i) for i, v in enumerate(names[name])})
 
     def buffer(self, ref):
         """(ctypes array, slot) holding the current value of an instance's output or driven input."""
         kind, slot = self.index[ref]
-        return (self._out if kind == "out" else self._in)[ref[0]][1], slot
+        return self._ports_of[kind][ref[0]][1], slot
+
+    def kind(self, ref) -> str:
+        """Which buffer holds ref: "out" or "in" (Real), "int" (Integer, Enumeration) or "bool"."""
+        return self.index[ref][0]
+
+    def _discrete_gets(self, inst):
+        """[(instance, fmi2 function, pointer, arguments)] of every Integer and Boolean read, in plan order."""
+        gets = []
+        for kind, function in (("int", "fmi2GetInteger"), ("bool", "fmi2GetBoolean")):
+            for name in self.plan.order:
+                port = self._ports_of[kind][name]
+                if len(port[0]):
+                    gets.append((inst[name], function, *inst[name].prepared_get(function, port)))
+        return gets
 
     def run(self):
         """Run to stop_time; returns self. Observers see every step; errors propagate after cleanup."""
@@ -133,11 +158,17 @@ class Execution:
                 inst = system.instances
                 self._out = {n: inst[n].real_port(self.outputs[n]) for n in inst}
                 self._in = {n: inst[n].real_port(self.inputs[n]) for n in inst}
+                self._ports_of = {"out": self._out, "in": self._in, **{
+                    kind: {n: inst[n].discrete_port(names[n]) if names[n] else ((), ()) for n in inst}
+                    for kind, names in self.discrete.items()}}
                 units = self._units(inst)
+                self.gets = self._discrete_gets(inst)
                 compiled = self._compiled(units)
                 self.loop = "compiled" if compiled else "python"
                 for n in inst:
                     inst[n].get_reals(self._out[n])
+                for fmu, function, _, args in self.gets:
+                    fmu.get_discrete(function, (args[1], args[3]))
                 for o in self.observers:
                     o.post_init(self, self.grid.time(0))
                 try:
@@ -172,6 +203,8 @@ class Execution:
         """The Python loop: one call of the step function and of every per-step hook per step."""
         pre = [o.pre_step for o in self.observers if overrides(o, "pre_step")]
         post = [o.post_step for o in self.observers if overrides(o, "post_step")]
+        if self.gets:  # Integer and Boolean reads, after the step and before the observers see it
+            post.insert(0, self._fetch_discrete)
         grid, n, h = self.grid, self.grid.n, self.grid.h
         t0 = grid.start
         for k in range(n - 1):
@@ -196,6 +229,12 @@ class Execution:
         for hook in post:
             hook(self, k + 1, grid.time(k + 1))
         self.k = k + 1
+
+    def _fetch_discrete(self, ex, k, t):
+        for fmu, function, call, args in self.gets:
+            status = call(*args)
+            if status > 1:
+                fmu.fail(function, status, self.grid.time(k - 1))
 
     def _units(self, inst):
         """The instances in stepping order as Unit records over the preallocated buffers."""

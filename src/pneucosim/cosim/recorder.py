@@ -7,6 +7,9 @@ Row at t_k holds the outputs after the step that ended at t_k (the first row: af
 A run that an FMU ended early (Execution.stopped) also gets its last completed point, as a full run
 gets its last point: the values after that step are kept until the next row is written.
 
+Integer (and Enumeration) and Boolean variables are recorded as well: in the CSV as integers and
+0/1, in the structured array (trace()) as int32 and bool fields, the other columns float.
+
 Decimation aliases per-step phenomena (a value alternating every step looks constant when every
 10th step is kept), so variables listed in `output.envelope` also get `<name>:min` and `<name>:max`
 columns: the extremes over every step since the previous row.
@@ -23,6 +26,18 @@ def decimation(interval: float | None, h: float) -> int:
     """Steps between rows: interval/h rounded (default interval max(h, 1 ms)), at least 1."""
     interval = max(h, 1e-3) if interval is None else interval
     return max(1, round(interval / h))
+
+
+def _integer(x) -> str:
+    return str(int(x))
+
+
+def _boolean(x) -> str:
+    return "1" if x else "0"
+
+
+FORMATS = {"Integer": _integer, "Enumeration": _integer, "Boolean": _boolean}  # repr for Real: exact
+DTYPES = {"Integer": "int32", "Enumeration": "int32", "Boolean": "bool"}
 
 
 class _Memory:
@@ -46,12 +61,17 @@ class Recorder(Observer):
         self.rows = 0
         self.fh = None
         self.memory = _Memory() if path is None else None
+        self.dtypes = None  # the trace's field types, from post_init
 
     def reads(self, plan):
         return list(plan.recorded)
 
     def post_init(self, ex, t):
         self.refs = list(ex.plan.recorded)
+        kinds = [ex.plan.infos[r[0]].variables[r[1]].type for r in self.refs]
+        self.formats = [repr] + [FORMATS.get(kind, repr) for kind in kinds]
+        self.real = all(f is repr for f in self.formats)  # the common case: one repr per value
+        self.dtypes = [float] + [DTYPES.get(kind, float) for kind in kinds] + [float] * 2 * len(ex.plan.scenario.output.envelope)
         self.slots = [ex.buffer(r) for r in self.refs]
         self.envelope = list(ex.plan.scenario.output.envelope)
         self.wide = [ex.buffer(r) for r in self.envelope]
@@ -79,7 +99,10 @@ class Recorder(Observer):
     def _row(self, values):
         """One row (floats); then the extremes start again, so each row covers the steps since the last one."""
         extremes = [repr(x) for pair in zip(self.lo, self.hi) for x in pair]  # repr: exact in the CSV
-        self.writer.writerow([repr(x) for x in values] + extremes)
+        if self.real:
+            self.writer.writerow([repr(x) for x in values] + extremes)
+        else:
+            self.writer.writerow([f(x) for f, x in zip(self.formats, values)] + extremes)
         self.rows += 1
         self._reset()
 
@@ -134,8 +157,8 @@ class Recorder(Observer):
                 return None
             import numpy as np
             data = np.array(self.memory.rows, dtype=float).reshape(-1, len(self.memory.header))
-            return structured(self.memory.header, data)
-        return structured(*read_trace(self.path)) if self.path.exists() else None
+            return structured(self.memory.header, data, self.dtypes)
+        return structured(*read_trace(self.path), self.dtypes) if self.path.exists() else None
 
 
 def read_trace(path: Path):
@@ -147,10 +170,11 @@ def read_trace(path: Path):
     return names, data
 
 
-def structured(names, data):
-    """A numpy structured array with one float field per column name ('time', 'plant.y', ...)."""
+def structured(names, data, dtypes=None):
+    """A numpy structured array with one field per column name ('time', 'plant.y', ...): float, or the
+    given dtype of each column (Recorder.dtypes: int32 and bool for Integer and Boolean variables)."""
     import numpy as np
-    out = np.empty(len(data), dtype=[(name, float) for name in names])
+    out = np.empty(len(data), dtype=list(zip(names, dtypes or [float] * len(names))))
     for i, name in enumerate(names):
         out[name] = data[:, i]
     return out

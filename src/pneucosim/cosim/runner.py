@@ -48,7 +48,7 @@ class RunResult:
         if self.recorder.memory is not None or self.out_dir is None:
             return self.recorder.trace()
         path = self.out_dir / "trace.csv"
-        return structured(*read_trace(path)) if path.exists() else None
+        return structured(*read_trace(path), getattr(self.recorder, "dtypes", None)) if path.exists() else None
 
     @property
     def stopped_by(self) -> dict | None:

@@ -182,6 +182,25 @@ class FMUInstance:
         if len(vrs):
             self._check("fmi2GetReal", self._get_real(self.component, vrs, len(vrs), values))
 
+    def discrete_port(self, names):
+        """(value references, int buffer) ctypes arrays for batched Integer (and Enumeration) or Boolean
+        access to `names` (fmi2Integer and fmi2Boolean are both int in FMI 2.0)."""
+        vrs = (fmi2ValueReference * len(names))(*(self.info.variables[n].vr for n in names))
+        return vrs, (ctypes.c_int * len(names))()
+
+    def get_discrete(self, function: str, port):
+        """fmi2GetInteger or fmi2GetBoolean (function) of a discrete_port, checked."""
+        vrs, values = port
+        if len(vrs):
+            self._check(function, self._fns[function](self.component, vrs, len(vrs), values))
+
+    def prepared_get(self, function: str, port):
+        """(pointer, argument tuple) of fmi2GetInteger or fmi2GetBoolean over a discrete_port, for the loops."""
+        vrs, values = port
+        f = self._fmu.dll[function]  # a new pointer object without argtypes, as prepared()'s
+        f.restype = ctypes.c_int
+        return f, (ctypes.c_void_p(self.component), vrs, ctypes.c_size_t(len(vrs)), values)
+
     def do_step(self, t: float, h: float):
         status = self._do_step(self.component, t, h, 1)
         if status > 1:

@@ -19,6 +19,7 @@ from .model import ModelInfo, model_info
 Ref = tuple[str, str]  # (instance, variable)
 
 TYPES = {"Real": (int, float), "Integer": (int,), "Boolean": (bool,)}
+RECORDABLE = ("Real", "Integer", "Enumeration", "Boolean")  # the trace's types; connections are Real only
 
 
 @dataclass(frozen=True)
@@ -124,18 +125,23 @@ def _check_events(scenario, infos, driven) -> None:
 
 
 def _recorded(scenario, infos) -> tuple:
-    """The Real variables of the trace (default every Real output); enveloped ones must be among them."""
+    """The variables of the trace (default every Real, Integer, Enumeration and Boolean output, as
+    fmpy records); enveloped ones must be Real and among them."""
     recorded = scenario.output.variables
     if recorded is None:
         recorded = tuple((i, n) for i, info in infos.items() for n, var in info.variables.items()
-                         if var.causality == "output" and var.type == "Real")
+                         if var.causality == "output" and var.type in RECORDABLE)
     for k, ref in enumerate(recorded):
-        if infos[ref[0]].variable(ref[1], f"output.variables[{k}]").type != "Real":
-            raise ScenarioError(f"output.variables[{k}]: only Real variables can be recorded")
+        var = infos[ref[0]].variable(ref[1], f"output.variables[{k}]")
+        if var.type not in RECORDABLE:
+            raise ScenarioError(f"output.variables[{k}]: {'.'.join(ref)} is a {var.type}; only Real, Integer, "
+                                f"Enumeration and Boolean variables can be recorded")
     for k, ref in enumerate(scenario.output.envelope):
         if ref not in recorded:
             raise ScenarioError(f"output.envelope[{k}]: {'.'.join(ref)} is not a recorded variable; "
                                 f"list it in output.variables")
+        if infos[ref[0]].variables[ref[1]].type != "Real":
+            raise ScenarioError(f"output.envelope[{k}]: {'.'.join(ref)} is not Real; only Real variables have an envelope")
     return tuple(recorded)
 
 
@@ -149,7 +155,8 @@ def _check_metrics(scenario, infos) -> None:
         if ref[0] not in infos:
             raise ScenarioError(f"{where}: unknown instance '{ref[0]}'; set metrics.{key} to one of "
                                 f"your instance.variable names, or metrics: null")
-        infos[ref[0]].variable(ref[1], where)
+        if infos[ref[0]].variable(ref[1], where).type != "Real":
+            raise ScenarioError(f"{where}: {'.'.join(ref)} is not Real; the metrics read Real variables")
 
 
 def _order(scenario, infos):
