@@ -18,7 +18,7 @@ from fmpy import read_model_description
 
 OUTPUT = Path(__file__).resolve().parent / "fmu-variables.md"
 FMUS = ("PneumaticCylinder", "SlidingModeController", "SignalSource")
-COLUMNS = ("name", "vr", "causality", "variability", "type", "unit", "start", "description")
+COLUMNS = ("name", "causality", "variability", "type", "unit", "start", "description", "vr")
 
 INTRO = """\
 # FMU variables
@@ -69,7 +69,7 @@ def render(fmu_paths: list[Path]) -> str:
         lines = [f"## {md.modelName}", "", _cell(md.description), "",
                  "| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
         for v in md.modelVariables:
-            cells = (f"`{v.name}`", v.valueReference, v.causality, v.variability, v.type, v.unit, v.start, v.description)
+            cells = (f"`{v.name}`", v.causality, v.variability, v.type, v.unit, v.start, v.description, v.valueReference)
             lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
         parts.append("\n".join(lines) + "\n")
     return "\n".join(parts)

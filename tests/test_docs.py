@@ -70,7 +70,7 @@ def test_the_variable_tables_give_the_value_references_of_the_fmus(fmu_dir):
     text = (DOCS / "fmu-variables.md").read_text(encoding="utf-8")
     for name in gen.FMUS:
         section = text.split(f"## {name}\n", 1)[1].split("\n## ", 1)[0]
-        rows = [line.split("|")[1:3] for line in section.splitlines() if line.startswith("| `")]
-        table = {cell.strip().strip("`"): int(vr) for cell, vr in rows}
+        rows = [line.strip().strip("|").split(" | ") for line in section.splitlines() if line.startswith("| `")]
+        table = {cells[0].strip().strip("`"): int(cells[-1]) for cells in rows}
         md = read_model_description(str(fmu_dir / f"{name}.fmu"))
         assert table == {v.name: v.valueReference for v in md.modelVariables}
