@@ -191,7 +191,7 @@ def test_bad_option_values_give_one_line_and_exit_2(option, value, folder, capsy
     would start a study or a sweep, so those are recognised first and not run (see below)."""
     command, flag = option
     target = folder / ("sweep_quick.yaml" if command == "sweep" else "quickstart.yaml")
-    if flag == "--steps" and _accepted_steps(value) or flag == "--workers" and value.strip().isdigit() and int(value) > 0 \
+    if flag == "--steps" and _accepted_steps(value) or flag == "--workers" and value.strip().isdecimal() and int(value) > 0 \
             or flag == "--scheduler" or flag == "--interval" and _positive(value):
         if flag == "--scheduler":  # any text is an address: give it an invalid sweep so nothing connects
             bad = folder / "bad.yaml"
