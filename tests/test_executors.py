@@ -109,7 +109,7 @@ def _check_tiny(out):
 def pool_metrics(tiny_sweep, fmu_dir):
     out = tiny_sweep.parent / "pool"
     assert main(["sweep", str(tiny_sweep), "--out", str(out), "--workers", "2", "--quiet",
-                 "--fmu-dir", str(fmu_dir)]) == 0
+                 "--fmu-dir", str(fmu_dir)]) == 1  # 2 points failed (issue 17: exit 1, the store kept)
     return _check_tiny(out)
 
 
@@ -123,7 +123,7 @@ def test_a_dask_local_cluster_gives_the_same_results(tiny_sweep, fmu_dir, pool_m
     pytest.importorskip("distributed")
     out = tiny_sweep.parent / "dask"
     assert main(["sweep", str(tiny_sweep), "--out", str(out), "--scheduler", "local", "--workers", "2",
-                 "--fmu-dir", str(fmu_dir)]) == 0
+                 "--fmu-dir", str(fmu_dir)]) == 1
     assert "4 points (2 ok, 2 failed, 0 diverged), 4 run" in capsys.readouterr().out
     assert _check_tiny(out) == pool_metrics
 
@@ -145,5 +145,5 @@ def test_a_running_dask_cluster_is_used_by_address(tiny_sweep, fmu_dir, pool_met
                                   silence_logs=logging.ERROR) as cluster:
         out = tiny_sweep.parent / "remote"
         assert main(["sweep", str(tiny_sweep), "--out", str(out), "--scheduler", cluster.scheduler_address,
-                     "--quiet", "--fmu-dir", str(fmu_dir)]) == 0
+                     "--quiet", "--fmu-dir", str(fmu_dir)]) == 1
     assert _check_tiny(out) == pool_metrics

@@ -31,14 +31,16 @@ def test_known_bad_files_are_one_line(paper_raw, tmp_path, capsys, text, fragmen
 
 def test_boundary_on_a_scenario_too_short_to_chatter_reports_the_failed_pair(paper_raw, tmp_path, capsys):
     """It used to end in `ValueError: delta_min_observed: no chattering even at delta=...` and a traceback;
-    now the pair is recorded as failed with its one-line error, in report.md."""
+    now the pair is recorded as failed with its one-line error, in report.md, and (issue 17) the command
+    exits 1 with one line counting the failed pairs."""
     path = tmp_path / "s.json"
     path.write_text(json.dumps(paper_raw))
     code = main(["boundary", str(path), "--steps", "1e-3", "--algorithm", "gauss-seidel", "--quiet",
                  "--out", str(tmp_path / "b"), "--set", "master.stop_time=0.003", "--set", "metrics.transient=0"])
     err = capsys.readouterr().err
-    assert code == 0 and "Traceback" not in err
-    assert all(line.startswith("pneucosim: warning:") for line in err.splitlines()), err
+    assert code == 1 and "Traceback" not in err
+    lines = [line for line in err.splitlines() if not line.startswith("pneucosim: warning:")]
+    assert lines == [f"pneucosim: 1 of 1 pairs failed; see {tmp_path / 'b' / 'report.md'}"], err
     report = (tmp_path / "b" / "report.md").read_text()
     assert "Failed pairs (1" in report and "no chattering even at delta=" in report
 

@@ -8,7 +8,9 @@ A scenario argument is a path to a YAML file, a mapping (the file's content) or 
 config.scenario.Scenario; `set` is a mapping of dotted keys to values ({"master.step": 1e-4}), applied
 as `--set` is. Without `out=` a job writes no files and returns its results; with `out=` it writes the
 folder exactly as the CLI does. Errors are the domain errors of errors.py (ScenarioError for bad input,
-SimulationError for a failed run): nothing here prints or exits.
+SimulationError for a failed run): nothing here prints or exits. A study or sweep whose pairs, rows,
+steps or points fail one by one returns them instead, each with its one-line error: `result.failed`
+lists them (empty when none failed), and the CLI then exits 1.
 """
 from __future__ import annotations
 
@@ -93,6 +95,11 @@ class SweepResult:
     figures: tuple
     out_dir: Path | None
 
+    @property
+    def failed(self) -> list:
+        """The rows with status failed, each with its one-line error (diverged points are results)."""
+        return [r for r in self.rows if r["status"] == "failed"]
+
 
 def sweep(sweep_file, *, out=None, resume=False, workers=None, scheduler=None, progress=False, fmu_dir=None):
     """Run a sweep file (a path, or a sweeps.spec.Sweep already read) on a local process pool or on Dask
@@ -118,6 +125,11 @@ class BoundaryResult:
     rows: list
     wall_time_s: float
     out_dir: Path | None
+
+    @property
+    def failed(self) -> list:
+        """The rows of the pairs that failed (status failed), each with its one-line error."""
+        return [r for r in self.rows if r["status"] == "failed"]
 
 
 def boundary(scenario, steps, *, algorithms=ALGORITHMS, set=None, out=None, overwrite=False,  # noqa: A002
@@ -197,11 +209,12 @@ def _dead_times(value):
 
 
 def design(scenario, steps, *, algorithms=ALGORITHMS, dead_times=None, margin=1.2, verify=False,
-           set=None, fmu_dir=None) -> list[dict]:  # noqa: A002
+           set=None, fmu_dir=None):  # noqa: A002 - returns analysis.design.Rows, a list of dicts
     """Recommend δ for every step, dead time and algorithm from the time-varying model (no
     co-simulation; analysis/design.py): rows with h, algorithm, dead_time, delta_min, delta_recommended
-    = margin·delta_min, predicted_max_abs_error (and predicted_max_abs_S for a sign-law scenario).
-    verify co-simulates each recommendation and adds chattering and the measured error."""
+    = margin·delta_min, predicted_max_abs_error (and predicted_max_abs_S for a sign-law scenario), status.
+    verify co-simulates each recommendation and adds chattering and the measured error. A row that fails
+    has status failed and its one-line error instead of numbers; the result's .failed lists them."""
     from .analysis import design as design_mod
     s = load(scenario, set)
     steps, algorithms = _steps(steps), _algorithms(algorithms)
@@ -230,7 +243,8 @@ def reference(scenario, *, set=None, out=None, overwrite=False, interval=None, p
 
 def convergence(scenario, steps, *, set=None, out=None, overwrite=False, fmu_dir=None):  # noqa: A002
     """Error of the co-simulation against the continuous reference over h, and the fitted order; returns
-    analysis.convergence.Convergence. out: writes convergence.csv and convergence.png there."""
+    analysis.convergence.Convergence (.failed: the steps whose co-simulation failed, with their error).
+    out: writes convergence.csv (h, max_abs_y_error, status, error) and convergence.png there."""
     import csv
 
     from .analysis import convergence as conv
@@ -243,8 +257,10 @@ def convergence(scenario, steps, *, set=None, out=None, overwrite=False, fmu_dir
         result = conv.convergence(s, steps, png=folder / "convergence.png", fmu_dir=fmu_dir)
         with atomic_write(folder / "convergence.csv", newline="") as fh:
             writer = csv.writer(fh)
-            writer.writerow(["h", "max_abs_y_error"])
-            writer.writerows(zip(result.steps, result.errors))
+            writer.writerow(["h", "max_abs_y_error", "status", "error"])
+            failed = dict(result.failed)
+            writer.writerows((h, e, "failed" if h in failed else "ok", failed.get(h, ""))
+                             for h, e in zip(result.steps, result.errors))
     return dataclasses.replace(result, figure=Path(out) / "convergence.png")
 
 

@@ -1,14 +1,15 @@
 """The `pneucosim` command: parses arguments, delegates to the Python API (api.py), maps errors to exit codes.
 
-Exit codes: 0 success, 1 simulation failure (partial results kept), 2 bad input, 130 interrupted.
-User mistakes get one line on stderr, never a traceback.
+Exit codes: 0 success, 1 simulation failure (partial results kept; also a study or sweep in which some
+pair, row, step or point failed: its results are written and one line counts the failures), 2 bad
+input, 130 interrupted, 141 the reader of stdout went away. User mistakes get one line on stderr,
+never a traceback.
 """
 from __future__ import annotations
 
 import argparse
 import atexit
 import json
-import math
 import os
 import sys
 import warnings
@@ -136,25 +137,22 @@ def main(argv=None) -> int:
         return 2
 
 
-def _values(args) -> dict:
-    """The --set KEY=VALUE items as a mapping for the API (values read as YAML)."""
-    return dict(overrides.parse_override(item) for item in args.overrides)
-
-
 def _steps(text: str) -> list[float]:
-    """--steps LO:HI:N or a list: at most MAX_STEPS finite steps (study.parse_steps does the parsing)."""
+    """--steps LO:HI:N or a list: at most MAX_STEPS finite steps (study.parse_steps)."""
     from .analysis import study
-    parts = text.split(":")
-    if len(parts) == 3 and parts[2].strip().lstrip("+").isdigit() and int(parts[2]) > MAX_STEPS:
-        raise ScenarioError(f"--steps {text}: at most {MAX_STEPS} steps, got N = {int(parts[2])}")
-    steps = study.parse_steps(text)
-    if len(steps) > MAX_STEPS or not all(math.isfinite(h) for h in steps):
-        raise ScenarioError(f"--steps {text}: give at most {MAX_STEPS} finite steps > 0")
-    return steps
+    return study.parse_steps(text, limit=MAX_STEPS)
+
+
+def _failures(failed: int, total: int, what: str, where: str) -> int:
+    """0, or 1 after one line on stderr counting the failed pairs, rows, steps or points of a study."""
+    if failed:
+        print(f"pneucosim: {failed} of {total} {what} failed; {where}", file=sys.stderr)
+    return 1 if failed else 0
 
 
 def _scenario(args):
-    return api.load(args.scenario, _values(args))
+    """The scenario file with its --set KEY=VALUE items applied (values read as YAML)."""
+    return api.load(args.scenario, dict(overrides.parse_override(item) for item in args.overrides))
 
 
 def cmd_run(args) -> int:
@@ -217,7 +215,7 @@ def cmd_sweep(args) -> int:
         c = done.counts
         print(f"{name}: {done.total} points ({c['ok']} ok, {c['failed']} failed, {c['diverged']} diverged), "
               f"{done.ran} run in {done.wall_time_s:.1f} s -> {out}/")
-    return 0
+    return _failures(len(done.failed), done.total, "points", f"see {out / 'sweep.csv'} (status, error)")
 
 
 def cmd_boundary(args) -> int:
@@ -225,12 +223,12 @@ def cmd_boundary(args) -> int:
     steps = _steps(args.steps)
     algorithms = api.ALGORITHMS if args.algorithm == "both" else (args.algorithm,)
     out = args.out or Path("results") / f"{s.name}-boundary"
-    api.boundary(s, steps, algorithms=algorithms, out=out, overwrite=args.overwrite, resume=args.resume,
-                 workers=args.workers, scheduler=args.scheduler, progress=not args.quiet, fmu_dir=args.fmu_dir,
-                 dead_times=args.dead_times)
+    result = api.boundary(s, steps, algorithms=algorithms, out=out, overwrite=args.overwrite, resume=args.resume,
+                          workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
+                          fmu_dir=args.fmu_dir, dead_times=args.dead_times)
     if not args.quiet:
         print((out / "report.md").read_text())
-    return 0
+    return _failures(len(result.failed), len(result.rows), "pairs", f"see {out / 'report.md'}")
 
 
 def cmd_design(args) -> int:
@@ -243,7 +241,9 @@ def cmd_design(args) -> int:
         print(json.dumps(rows, indent=1))
     elif not args.quiet:
         print("\n".join(design.table(rows)))
-    return 0
+    first = rows.failed[0]["error"] if rows.failed else ""
+    return _failures(len(rows.failed), len(rows), "rows", "see the JSON" if args.json else f"the first: {first}"
+                     if args.quiet else "listed above")
 
 
 def cmd_reference(args) -> int:
@@ -262,7 +262,7 @@ def cmd_convergence(args) -> int:
     conv = api.convergence(s, _steps(args.steps), out=out, overwrite=args.overwrite, fmu_dir=args.fmu_dir)
     if not args.quiet:
         print(f"{s.name}: fitted order {conv.order:.3f} over h = {conv.steps[0]:g} .. {conv.steps[-1]:g} -> {out}/")
-    return 0
+    return _failures(len(conv.failed), len(conv.steps), "steps", f"see {out / 'convergence.csv'} (status, error)")
 
 
 def cmd_export_ssp(args) -> int:

@@ -1,7 +1,11 @@
 """Domain errors. Each subclasses the builtin it refines, so callers can catch either.
 
-The CLI maps them to exit codes: ScenarioError -> 2 (bad input), SimulationError -> 1.
+The CLI maps them to exit codes: ScenarioError -> 2 (bad input), SimulationError -> 1. describe()
+words any failure on one line for the user, without Python exception class names.
 """
+import re
+
+_CLASS_NAME = re.compile(r"\b[A-Z][A-Za-z0-9_]*(?:Error|Exception|Warning): ")
 
 
 class PneucosimError(Exception):
@@ -39,6 +43,19 @@ class DivergenceError(SimulationError, ArithmeticError):
 
 class FMUDivergenceError(FMUError, DivergenceError):
     """An FMU call failed because the FMU's state diverged (its log says so)."""
+
+
+class NoBoundaryError(SimulationError, ValueError):
+    """A study found no chattering boundary: no δ chatters (often: a window after the transient too
+    short for the chattering rule, which the message then says with its numbers) or every δ does."""
+
+
+def describe(exc: BaseException) -> str:
+    """One line for the user: a domain error's message, else 'unexpected error: <message>'; Python
+    class names are left out, also from an FMU's logged message ('ValueError: delta must be > 0')."""
+    text = str(exc) if isinstance(exc, PneucosimError) else f"unexpected error: {exc}" if str(exc) \
+        else "unexpected error without a message"
+    return " ".join(_CLASS_NAME.sub("", text).split())
 
 
 class StopRequested(PneucosimError):

@@ -4,6 +4,8 @@ For each h the scenario is co-simulated (runner.run, trace on a common output gr
 compared with reference.solve at the same times: err(h) = max |y_cosim − y_ref|. The order is the
 least-squares slope of log err against log h. The zero-order hold on u (and on r inside the
 controller's exact reference step) makes the coupling first order, so the slope is 1 where g·h ≪ 1.
+A step whose co-simulation fails (an FMU error, a divergence) is recorded with its one-line error and
+a nan error, and the order is fitted over the others (nan with fewer than two).
 """
 from __future__ import annotations
 
@@ -14,19 +16,21 @@ import numpy as np
 
 from ..config import scenario as scenario_mod
 from ..cosim import runner
-from ..errors import ScenarioError
+from ..errors import ScenarioError, SimulationError, describe
 from . import reference
 from .numerics import fit_order
 
 
 @dataclass(frozen=True)
 class Convergence:
-    """Steps h, errors max|Δy|, the fitted order and the figure path (None if not drawn)."""
+    """Steps h, errors max|Δy| (nan for a failed step), the fitted order, the figure path (None if not
+    drawn) and the failed steps as (h, one-line error) pairs."""
 
     steps: tuple
     errors: tuple
     order: float
     figure: Path | None
+    failed: tuple = ()
 
 
 def check_steps(steps, interval=None) -> tuple[tuple, float]:
@@ -58,14 +62,19 @@ def convergence(s, steps, *, interval=None, png=None, fmu_dir=None, **reference_
     png: where to draw the log-log figure (nothing drawn when None).
     """
     steps, interval = check_steps(steps, interval)
-    errors = []
+    errors, failed = [], []
     for h in steps:
-        t, y = cosim_y(s, h, interval, fmu_dir)
+        try:
+            t, y = cosim_y(s, h, interval, fmu_dir)
+        except SimulationError as exc:  # this step fails, the others go on
+            errors.append(float("nan"))
+            failed.append((h, describe(exc)))
+            continue
         ref = reference.solve(s, t, **reference_options)
         errors.append(float(np.max(np.abs(y - ref.y))))
     order = fit_order(steps, errors)
     figure = plot(steps, errors, order, png, s.name) if png else None
-    return Convergence(steps, tuple(errors), order, figure)
+    return Convergence(steps, tuple(errors), order, figure, tuple(failed))
 
 
 def plot(steps, errors, order, png, title="") -> Path:
@@ -73,11 +82,15 @@ def plot(steps, errors, order, png, title="") -> Path:
     from ..figures import save, subplots
 
     steps, errors = np.asarray(steps), np.asarray(errors)
+    ok = np.isfinite(errors) & (errors > 0)  # a failed step has no point
+    steps, errors = steps[ok], errors[ok]
     fig, ax = subplots(figsize=(5.5, 4.0))
     ax.loglog(steps, errors, "o", label="max |y_cosim − y_ref|")
-    coef = np.polyfit(np.log(steps), np.log(errors), 1)
-    ax.loglog(steps, np.exp(np.polyval(coef, np.log(steps))), "-", label=f"fit: order {order:.3f}")
-    ax.loglog(steps, errors[-1] * steps / steps[-1], ":", color="gray", label="order 1")
+    if len(steps) >= 2:
+        coef = np.polyfit(np.log(steps), np.log(errors), 1)
+        ax.loglog(steps, np.exp(np.polyval(coef, np.log(steps))), "-", label=f"fit: order {order:.3f}")
+    if len(steps):
+        ax.loglog(steps, errors[-1] * steps / steps[-1], ":", color="gray", label="order 1")
     ax.set_xlabel("communication step h [s]")
     ax.set_ylabel("max |Δy| [mm]")
     ax.set_title(f"{title}: convergence to the continuous loop".strip(": "))

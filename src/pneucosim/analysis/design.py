@@ -8,7 +8,9 @@ For every (h, τ, algorithm), without co-simulation (docs/theory.md §12):
     predicted_max_abs_error   max |e| after the transient of the model at delta_recommended
     predicted_max_abs_S       (law: sign) the sign law's quasi-sliding band, model (band.model_band)
 verify co-simulates each recommendation (law sat at delta_recommended; for a sign-law scenario also the
-scenario itself) and adds the measured values beside the predictions.
+scenario itself) and adds the measured values beside the predictions. Every row has a status: ok, or
+failed with its one-line error (no boundary in the model, e.g. a window after the transient too short
+for the chattering rule, or a failed verification run) and no numbers; Rows.failed lists those.
 """
 from __future__ import annotations
 
@@ -16,12 +18,20 @@ import time
 
 from ..config import scenario as scenario_mod
 from ..cosim import runner
-from ..errors import DivergenceError, ScenarioError
+from ..errors import DivergenceError, ScenarioError, SimulationError, describe
 from ..fmu_src import smc
 from . import band, theory
 from .loop import loop
 
 KEYS = ("h", "algorithm", "dead_time", "delta_min", "delta_recommended", "predicted_max_abs_error")
+
+
+class Rows(list):
+    """design()'s rows (a list of dicts, as JSON prints them); failed: those with status failed."""
+
+    @property
+    def failed(self) -> list:
+        return [r for r in self if r["status"] == "failed"]
 
 
 def check_margin(margin: float) -> float:
@@ -91,13 +101,21 @@ def design(s, steps, algorithms, dead_times=None, margin=1.2, verify=False, fmu_
     for algorithm in algorithms:
         for h in steps:
             for tau in (dead_times(h) if dead_times else [None]):
-                row = design_point(variant(s, h, algorithm, {}), h, algorithm, tau, margin)
-                rows.append(verify_point(s, row, fmu_dir) if verify else row)
-    return sorted(rows, key=lambda r: (r["algorithm"], r["dead_time"] / r["h"], r["h"]))
+                try:
+                    row = design_point(variant(s, h, algorithm, {}), h, algorithm, tau, margin)
+                    row = {**(verify_point(s, row, fmu_dir) if verify else row), "status": "ok", "error": None}
+                except SimulationError as exc:  # this row fails, the others go on
+                    tau = loop(s).dead_time if tau is None else float(tau)
+                    row = {"h": h, "algorithm": algorithm, "dead_time": tau, "status": "failed", "error": describe(exc)}
+                rows.append(row)
+    return Rows(sorted(rows, key=lambda r: (r["algorithm"], r["dead_time"] / r["h"], r["h"])))
 
 
 def table(rows) -> list[str]:
-    """A plain-text table of the rows (the CLI's output without --json)."""
+    """A plain-text table of the rows (the CLI's output without --json); failed rows listed below it."""
+    failed = [f"failed: h = {r['h']:.3g}, {r['algorithm']}, tau/h = {r['dead_time'] / r['h']:.4g}: {r['error']}"
+              for r in rows if r["status"] == "failed"]
+    rows = [r for r in rows if r["status"] == "ok"]
     sign = any("predicted_max_abs_S" in r for r in rows)
     verified = any("chattering" in r for r in rows)
     head = ["h", "algorithm", "tau/h", "delta_min", "delta_rec", "pred max|e|"]
@@ -113,4 +131,4 @@ def table(rows) -> list[str]:
             cells += [str(r["chattering"]), f"{r['measured_max_abs_error']:.4g}"]
             cells += [f"{r['measured_max_abs_S']:.4g}"] if sign else []
         lines.append("  ".join(f"{x:>12s}" for x in cells))
-    return lines
+    return lines + failed

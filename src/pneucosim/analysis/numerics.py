@@ -126,8 +126,8 @@ class BracketSearch:
         limit = self.guess * self.reach ** sign  # the farthest δ tried on this side
         if (base - limit) * sign >= -1e-12 * limit:
             what = "still chattering" if sign > 0 else "no chattering even"
-            raise ValueError(f"{what} at delta={base:g} ({base / self.guess:.3g} x the prediction "
-                             f"{self.guess:g}); no boundary within {self.reach:g} x of it")
+            raise ValueError(f"{what} at delta={base:.3g} ({base / self.guess:.3g} times the model's prediction "
+                             f"{self.guess:.3g}): no boundary within a factor {self.reach:g} of it")
         points = [base * self.q ** (sign * self.stride * i) for i in range(1, k + 1)]
         self.stride *= 2
         clipped = sorted({min(d, limit) if sign > 0 else max(d, limit) for d in points})

@@ -33,12 +33,13 @@ from pathlib import Path
 import numpy as np
 
 from ..config import scenario
-from ..errors import PneucosimError, ScenarioError, SimulationError
+from ..errors import ScenarioError, SimulationError, describe
 from ..files import atomic_write
 from ..fmi import build as fmus, system
 from ..sweeps import executors
 from ..sweeps.store import canonical
 from . import boundary, theory
+from .failures import short_window, window_steps
 from .loop import loop
 from .numerics import BracketSearch
 
@@ -48,8 +49,12 @@ COLUMNS = ("h", "algorithm", "dead_time", "delta_min_observed", "delta_lo", "del
 REL_TOL = 0.02
 
 
-def parse_steps(text: str) -> list[float]:
-    """'1e-6:1e-3:7' (n log-spaced steps, ends included) or '1e-5,1e-4' into a list of steps."""
+def parse_steps(text: str, limit: int | None = None) -> list[float]:
+    """'1e-6:1e-3:7' (n log-spaced steps, ends included) or '1e-5,1e-4' into a list of steps; with a
+    limit, at most that many finite steps (the CLI's --steps: more is a typo, not a plan)."""
+    parts = text.split(":")
+    if limit and len(parts) == 3 and parts[2].strip().lstrip("+").isdigit() and int(parts[2]) > limit:
+        raise ScenarioError(f"--steps {text}: at most {limit} steps, got N = {int(parts[2])}")
     try:
         if ":" in text:
             lo, hi, n = text.split(":")
@@ -61,6 +66,8 @@ def parse_steps(text: str) -> list[float]:
         raise ScenarioError(f"--steps {text}: expected LO:HI:N (log-spaced) or a list like 1e-5,1e-4") from None
     if not steps or any(not h > 0 for h in steps):
         raise ScenarioError(f"--steps {text}: every step must be > 0")
+    if limit and (len(steps) > limit or not all(math.isfinite(h) for h in steps)):
+        raise ScenarioError(f"--steps {text}: give at most {limit} finite steps > 0")
     return [float(h) for h in steps]
 
 
@@ -84,9 +91,12 @@ def pair_scenario(s, pair: dict):
     return boundary.with_step(s, pair["h"], pair["algorithm"], extra)
 
 
-def _one_line(exc: BaseException) -> str:
-    text = str(exc) if isinstance(exc, PneucosimError) else f"{type(exc).__name__}: {exc}"
-    return " ".join(text.split())
+def window_note(trial) -> str:
+    """failures.short_window for a pair's trial scenario: '' when its window holds the chattering rule."""
+    m = trial.master
+    transient = trial.metrics.transient if trial.metrics is not None else 0.0
+    steps = window_steps(m.start_time, m.stop_time, transient, m.step)
+    return short_window(steps, theory.delay_of(m.algorithm, m.step, loop(trial).dead_time), m.step)
 
 
 def theory_task(raw: dict, base_dir: str, pair: dict) -> dict:
@@ -98,7 +108,7 @@ def theory_task(raw: dict, base_dir: str, pair: dict) -> dict:
                   "dead_time": th["dead_time"]}
         error = None
     except Exception as exc:  # noqa: BLE001 - a failed pair is a result
-        result, error = None, _one_line(exc)
+        result, error = None, describe(exc)
     return {"theory": result, "error": error, "wall_time_s": time.perf_counter() - started}
 
 
@@ -109,7 +119,7 @@ def trial_task(raw: dict, base_dir: str, fmu_dir: str, pair: dict, delta: float)
         trial = pair_scenario(scenario.parse(raw, base_dir=Path(base_dir)), pair)
         metrics, error = boundary.trial_metrics(trial, delta, Path(fmu_dir)), None
     except Exception as exc:  # noqa: BLE001 - a failed pair is a result
-        metrics, error = None, _one_line(exc)
+        metrics, error = None, describe(exc)
     return {"metrics": metrics, "error": error, "wall_time_s": time.perf_counter() - started}
 
 
@@ -166,7 +176,6 @@ class _Pair:
         return self.row
 
 
-
 def run_study(s, steps, algorithms, *, workers=None, scheduler=None, fmu_dir=None, quiet=True,
               store=None, dead_times=None) -> list[dict]:
     """All rows (ok and failed), sorted by algorithm, dead time, then h. The FMUs are built once here,
@@ -190,7 +199,8 @@ def run_study(s, steps, algorithms, *, workers=None, scheduler=None, fmu_dir=Non
         bar = tqdm(total=len(pairs), initial=len(pairs) - len(todo), disable=quiet, unit="pair")
         cancel = True
         try:
-            _drive(todo, executor, (s.raw, str(Path(s.base_dir).resolve()), str(fmu_dir)), store, bar)
+            _drive(todo, executor, (s.raw, str(Path(s.base_dir).resolve()), str(fmu_dir)), store, bar,
+                   lambda pair: window_note(pair_scenario(s, pair)))
             cancel = False
         finally:
             bar.close()
@@ -217,8 +227,9 @@ def _name(pair) -> str:
     return f"h={pair['h']:g} {pair['algorithm']}" + ("" if tau is None else f" dead_time={tau:g}")
 
 
-def _drive(todo, executor, data, store, bar) -> None:
-    """Keep the workers busy until every pair has a row; store each result as it arrives."""
+def _drive(todo, executor, data, store, bar, note) -> None:
+    """Keep the workers busy until every pair has a row; store each result as it arrives. note(pair):
+    what to add to a search that found no boundary (a window too short for the chattering rule)."""
     raw, base_dir, fmu_dir = data
     width = max(1, getattr(executor, "workers", 1))
     pending = {}  # future -> (pair, δ or None for the theory)
@@ -241,8 +252,8 @@ def _drive(todo, executor, data, store, bar) -> None:
             k = 1 if waiting else max(1, free // len(idle))
             try:
                 points = p.search.propose(min(k, free))
-            except ValueError as exc:
-                done(p, p.fail(f"{_name(p.pair)}: {exc}"))
+            except ValueError as exc:  # no boundary within reach of the prediction
+                done(p, p.fail(f"{_name(p.pair)}: {exc}{note(p.pair)}"))
                 continue
             for delta in points:
                 pending[executor.submit(trial_task, raw, base_dir, fmu_dir, p.pair, delta)] = (p, delta)

@@ -29,9 +29,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..cosim.metrics import burst_sign_changes, burst_steps, chattering
+from ..errors import NoBoundaryError
 from ..fmu_src import cylinder, smc
 from . import deadtime
 from .deadtime import jury_stable  # noqa: F401 - part of this module's interface
+from .failures import short_window
 from .loop import loop
 from .numerics import bisect_boundary
 
@@ -235,14 +237,18 @@ def delta_min_model(s: Samples, h: float, coupling: str, window, rel_tol=0.005, 
             break
         lo /= 2
     else:
-        raise ValueError(f"delta_min_model: no chattering even at delta={lo:g} (h={h:g}, {coupling}, dead time {dead_time:g})")
+        steps = int(np.count_nonzero(s.t[1:] >= window[0] - 1e-12))
+        why = short_window(steps, delay_of(coupling, h, dead_time), h) or \
+            f" (the frozen-coefficient limit is {frozen:.3g}): the model of this loop does not chatter at any δ"
+        raise NoBoundaryError(f"no chattering even at delta={lo:.3g} in the time-varying model{why}")
     hi = frozen * 1.05
     for _ in range(40):
         if not chatters(hi):
             break
         hi *= 1.5
     else:
-        raise ValueError(f"delta_min_model: still chattering at delta={hi:g} (h={h:g}, {coupling}, dead time {dead_time:g})")
+        raise NoBoundaryError(f"still chattering at delta={hi:.3g} in the time-varying model ({hi / frozen:.3g} times "
+                              f"the frozen-coefficient limit {frozen:.3g}): no chatter-free δ")
     return bisect_boundary(chatters, lo, hi, rel_tol, check=False).value
 
 

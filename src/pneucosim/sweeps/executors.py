@@ -29,7 +29,7 @@ import threading
 import time
 from pathlib import Path
 
-from ..errors import DivergenceError, PneucosimError, ScenarioError
+from ..errors import DivergenceError, ScenarioError, describe
 
 INSTALL_HINT = "pip install -e '.[cluster]'"
 
@@ -50,7 +50,7 @@ def run_point(raw: dict, base_dir: str, fmu_dir: str | None) -> dict:
         status, error = "diverged", str(exc)
     except Exception as exc:  # noqa: BLE001 - any failure of one point is recorded, the sweep goes on
         status = "failed"
-        error = str(exc) if isinstance(exc, PneucosimError) else f"{type(exc).__name__}: {exc}"
+        error = describe(exc)
     return {"status": status, "error": error, "metrics": metrics,
             "point_wall_time_s": time.perf_counter() - started}
 
