@@ -37,7 +37,7 @@ def _raw(counter, mode=0, interval=2 * H, second=False):
         raw["connections"] = [["b.x", "a.u"]]
         raw["output"]["variables"] = ["a.x", "b.x", "a.y"]
     else:
-        raw["output"]["variables"] = ["a.x"]
+        raw["output"]["variables"] = ["a.x", "a.counter"]
     return raw
 
 
@@ -55,6 +55,7 @@ def test_the_run_ends_after_the_last_completed_step(counter, tmp_path, monkeypat
     k = np.arange(0, 10, 2).tolist() + [9]  # every 2nd step, and the last completed one (step 9)
     assert trace["time"] == pytest.approx(np.array(k) * H, abs=1e-12)
     assert trace["a.x"] == pytest.approx(np.array(k) * H, abs=1e-12)  # x = t after the step
+    assert result.trace["a.counter"].tolist() == k  # the Integer output too, also in the last row
     assert result.stopped_by == {"instance": "a", "time": pytest.approx(0.9, abs=1e-12), "step": 9}
     manifest = json.loads((tmp_path / "manifest.json").read_text())
     assert manifest["status"] == "stopped" and manifest["error"] is None and manifest["steps_done"] == 9
