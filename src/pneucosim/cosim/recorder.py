@@ -37,20 +37,20 @@ def _boolean(x) -> str:
 
 
 FORMATS = {"Integer": _integer, "Enumeration": _integer, "Boolean": _boolean}  # repr for Real: exact
+NUMBERS = {"Integer": lambda x: float(int(x)), "Enumeration": lambda x: float(int(x)),  # the CSV's value,
+           "Boolean": lambda x: 1.0 if x else 0.0}                                      # read back
 DTYPES = {"Integer": "int32", "Enumeration": "int32", "Boolean": "bool"}
 
 
 class _Memory:
-    """A csv.writer stand-in that keeps the rows as float tuples."""
+    """A csv.writer stand-in for the header; the recorder appends the rows as float tuples (the
+    values the CSV would hold read back, without the text in between)."""
 
     def __init__(self):
         self.header, self.rows = None, []
 
     def writerow(self, row):
-        if self.header is None:
-            self.header = list(row)
-        else:
-            self.rows.append(tuple(map(float, row)))
+        self.header = list(row)
 
 
 class Recorder(Observer):
@@ -71,6 +71,7 @@ class Recorder(Observer):
         kinds = [ex.plan.infos[r[0]].variables[r[1]].type for r in self.refs]
         self.formats = [repr] + [FORMATS.get(kind, repr) for kind in kinds]
         self.real = all(f is repr for f in self.formats)  # the common case: one repr per value
+        self.numbers = [float] + [NUMBERS.get(kind, float) for kind in kinds]
         self.dtypes = [float] + [DTYPES.get(kind, float) for kind in kinds] + [float] * 2 * len(ex.plan.scenario.output.envelope)
         self.slots = [ex.buffer(r) for r in self.refs]
         self.envelope = list(ex.plan.scenario.output.envelope)
@@ -98,6 +99,13 @@ class Recorder(Observer):
 
     def _row(self, values):
         """One row (floats); then the extremes start again, so each row covers the steps since the last one."""
+        if self.memory is not None:
+            extremes = tuple(x for pair in zip(self.lo, self.hi) for x in pair)
+            numbers = map(float, values) if self.real else (f(x) for f, x in zip(self.numbers, values))
+            self.memory.rows.append((*numbers, *extremes))
+            self.rows += 1
+            self._reset()
+            return
         extremes = [repr(x) for pair in zip(self.lo, self.hi) for x in pair]  # repr: exact in the CSV
         if self.real:
             self.writer.writerow([repr(x) for x in values] + extremes)
