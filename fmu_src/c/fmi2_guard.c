@@ -15,25 +15,31 @@
 
 static const char *const STATE_NAMES[] = {"instantiated", "initializationMode", "stepComplete", "stepFailed",
                                           "terminated", "error", "fatal"};
+static const char *const STATE_NAMES_3[] = {"Instantiated", "InitializationMode", "StepMode", "StepDiscarded",
+                                            "Terminated", "error", "fatal"};
 static const char *const TYPE_NAMES[] = {"Real", "Integer", "Boolean", "String"};
+static const char *const TYPE_NAMES_3[] = {"Float64", "Int32", "Boolean", "String"};
 static const char *const CAUSALITY_NAMES[] = {"parameter", "input", "output", "local"};
 static const char *const VARIABILITY_NAMES[] = {"fixed", "tunable", "discrete", "continuous"};
 
-static const char *state_name(int state)
+#define STATE_NAME(g, i) ((g)->fmi_version == 3 ? STATE_NAMES_3 : STATE_NAMES)[i]
+#define TYPE_NAME(g, t) ((g)->fmi_version == 3 ? TYPE_NAMES_3 : TYPE_NAMES)[t]
+
+static const char *state_name(const pc_guard *g, int state)
 {
     for (int i = 0; i < 7; i++)
         if (state == 1 << i)
-            return STATE_NAMES[i];
+            return STATE_NAME(g, i);
     return "unknown";
 }
 
-static void states_text(int mask, char *buf, size_t size)
+static void states_text(const pc_guard *g, int mask, char *buf, size_t size)
 {
     buf[0] = '\0';
     for (int i = 0; i < 7; i++) {
         if (mask & (1 << i)) {
             size_t used = strlen(buf);
-            snprintf(buf + used, size - used, "%s%s", used ? ", " : "", STATE_NAMES[i]);
+            snprintf(buf + used, size - used, "%s%s", used ? ", " : "", STATE_NAME(g, i));
         }
     }
 }
@@ -74,18 +80,21 @@ void pc_log(const pc_guard *g, fmi2Status status, const char *format, ...)
 {
     char message[1024];
     va_list args;
-    if (!g || !g->logger || (status < fmi2Discard && !g->logging_on))
+    const char *category = status == fmi2OK ? "logAll" : status == fmi2Warning ? "logStatusWarning"
+        : status == fmi2Discard ? "logStatusDiscard" : status == fmi2Error ? "logStatusError" : "logStatusFatal";
+    if (!g || !(g->logger || g->emit) || (status < fmi2Discard && !g->logging_on))
         return;
     va_start(args, format);
     vsnprintf(message, sizeof message, format, args);
     va_end(args);
+    if (g->emit) {  /* FMI 3.0: the message is plain text */
+        g->emit(g, status, category, message);
+        return;
+    }
     for (char *p = message; *p; p++)
         if (*p == '%')  /* the host's logger takes a format: the text carries no directives */
             *p = '_';
-    g->logger(g->environment, g->name,
-              status, status == fmi2OK ? "logAll" : status == fmi2Warning ? "logStatusWarning"
-              : status == fmi2Discard ? "logStatusDiscard" : status == fmi2Error ? "logStatusError"
-              : "logStatusFatal", message);
+    g->logger(g->environment, g->name, status, category, message);
 }
 
 const char *pc_repr(double x, char *buf, size_t size)
@@ -109,20 +118,18 @@ int pc_allowed(pc_guard *g, const char *function, int mask)
     char allowed[160];
     if (g->state & mask)
         return 1;
-    states_text(mask, allowed, sizeof allowed);
-    pc_log(g, fmi2Error, "%s: not allowed in state %s (only in %s)", function, state_name(g->state), allowed);
+    states_text(g, mask, allowed, sizeof allowed);
+    pc_log(g, fmi2Error, "%s: not allowed in state %s (only in %s)", function, state_name(g, g->state), allowed);
     if (g->state != PC_FATAL)
         g->state = PC_ERROR;
     return 0;
 }
 
-static int refuse(pc_guard *g, const char *format, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 2, 3)))
-#endif
-    ;
+#define refuse pc_refuse
 
-static int refuse(pc_guard *g, const char *format, ...)
+const char *pc_type_name(const pc_guard *g, pc_type type) { return TYPE_NAME(g, type); }
+
+int pc_refuse(pc_guard *g, const char *format, ...)
 {
     char message[768];
     va_list args;
@@ -155,19 +162,23 @@ int pc_check_access(pc_guard *g, const char *function, pc_type type, int set, co
         return refuse(g, "%s: nvr = %lu but the %s array is NULL", function, (unsigned long) nvr, vr ? "value" : "vr");
     for (size_t i = 0; i < nvr; i++) {
         const pc_variable *v = vr[i] < g->n_variables ? &g->variables[vr[i]] : NULL;
+        if (!v && g->fmi_version == 3 && vr[i] == g->n_variables)
+            return refuse(g, "%s: value reference %u is Float64 'time', not %s", function, vr[i], TYPE_NAME(g, type));
         if (!v)
             return refuse(g, "%s: unknown value reference %u (this FMU has 0..%lu)", function, vr[i],
-                          (unsigned long) g->n_variables - 1);
+                          (unsigned long) g->n_variables - (g->fmi_version == 3 ? 0 : 1));  /* 3.0: + time */
         if (v->type != type)
-            return refuse(g, "%s: value reference %u is %s '%s', not %s", function, vr[i], TYPE_NAMES[v->type],
-                          v->name, TYPE_NAMES[type]);
+            return refuse(g, "%s: value reference %u is %s '%s', not %s", function, vr[i], TYPE_NAME(g, v->type),
+                          v->name, TYPE_NAME(g, type));
         if (set && !settable(g, v))
             return refuse(g, "%s: '%s' is a %s %s and cannot be set in state %s", function, v->name,
-                          VARIABILITY_NAMES[v->variability], CAUSALITY_NAMES[v->causality], state_name(g->state));
+                          VARIABILITY_NAMES[v->variability], CAUSALITY_NAMES[v->causality], state_name(g, g->state));
         if (set && type == PC_REAL && !isfinite(((const fmi2Real *) values)[i]))
             return refuse(g, "%s: '%s' = %s: only finite values are allowed", function, v->name,
                           pc_repr(((const fmi2Real *) values)[i], text, sizeof text));
-        if (set && type == PC_BOOLEAN && ((const fmi2Boolean *) values)[i] != fmi2True
+        if (set && type == PC_BOOLEAN && g->fmi_version == 3 && ((const unsigned char *) values)[i] > 1)
+            return refuse(g, "%s: '%s' = %d: a Boolean is 0 or 1", function, v->name, ((const unsigned char *) values)[i]);
+        if (set && type == PC_BOOLEAN && g->fmi_version != 3 && ((const fmi2Boolean *) values)[i] != fmi2True
             && ((const fmi2Boolean *) values)[i] != fmi2False)
             return refuse(g, "%s: '%s' = %d: a Boolean is 0 or 1", function, v->name, ((const fmi2Boolean *) values)[i]);
         if (set && type == PC_STRING && !((const fmi2String *) values)[i])
@@ -180,16 +191,17 @@ int pc_check_step(pc_guard *g, fmi2Real t, fmi2Real h)
 {
     char a[40], b[40];
     double slack;
-    if (!pc_allowed(g, "fmi2DoStep", PC_MASK_fmi2DoStep))
+    const char *function = PC_FN(g, "fmi2DoStep", "fmi3DoStep");
+    if (!pc_allowed(g, function, PC_MASK_fmi2DoStep))
         return 0;
     if (!(h > 0.0) || !isfinite(h))
-        return refuse(g, "fmi2DoStep: communicationStepSize = %s: it must be finite and > 0", pc_repr(h, a, sizeof a));
+        return refuse(g, "%s: communicationStepSize = %s: it must be finite and > 0", function, pc_repr(h, a, sizeof a));
     if (!isfinite(t) || !isfinite(t + h))
-        return refuse(g, "fmi2DoStep: currentCommunicationPoint = %s: it must be finite", pc_repr(t, a, sizeof a));
+        return refuse(g, "%s: currentCommunicationPoint = %s: it must be finite", function, pc_repr(t, a, sizeof a));
     slack = PC_TIME_SLACK_STEP * h + PC_TIME_SLACK_TIME * fabs(g->next_time);
     if (fabs(t - g->next_time) > slack)
-        return refuse(g, "fmi2DoStep: currentCommunicationPoint = %s, but the last step ended at %s "
-                      "(a step starts where the last one ended)", pc_repr(t, a, sizeof a),
+        return refuse(g, "%s: currentCommunicationPoint = %s, but the last step ended at %s "
+                      "(a step starts where the last one ended)", function, pc_repr(t, a, sizeof a),
                       pc_repr(g->next_time, b, sizeof b));
     return 1;
 }

@@ -23,6 +23,12 @@
  * array with nvr > 0, a Real value that is not finite, a Boolean other than 0 or 1, and a step that
  * is zero, negative or not finite or that does not start where the last one ended. A NULL or
  * foreign fmi2Component gets fmi2Error without a message: it carries no logger.
+ *
+ * The FMI 3.0 wrapper (fmi3_wrapper.c) runs its calls through the same guard with fmi_version = 3:
+ * the co-simulation states map one to one (stepComplete is FMI 3.0's Step Mode, stepFailed its Step
+ * Discarded state after an fmi3DoStep that returned fmi3Discard), the statuses have the same values,
+ * and the messages use FMI 3.0's names (fmi3DoStep, Float64, StepMode); the log goes through the
+ * wrapper's emit function, since FMI 3.0's logMessage callback has another signature.
  */
 #ifndef PC_FMI2_GUARD_H
 #define PC_FMI2_GUARD_H
@@ -70,7 +76,7 @@ typedef struct {
     double start; /* the value after fmi2Instantiate (Integer and Boolean ones too) */
 } pc_variable;
 
-typedef struct {
+typedef struct pc_guard {
     unsigned magic;            /* PC_GUARD_MAGIC while the instance lives */
     int state;                 /* one pc_state */
     char *name;                /* the instance name (owned) */
@@ -82,7 +88,14 @@ typedef struct {
     int terminate_requested;   /* the model asked to end the simulation (fmi2GetBooleanStatus) */
     const pc_variable *variables;
     size_t n_variables;
+    int fmi_version;           /* 3 for the FMI 3.0 wrapper; 0 (memset by pc_guard_init) means FMI 2.0 */
+    /* FMI 3.0: delivers a message instead of logger (NULL: the FMI 2.0 logger above is used) */
+    void (*emit)(const struct pc_guard *g, fmi2Status status, const char *category, const char *message);
+    void (*emit_target)(void); /* the FMI 3.0 wrapper's logMessage callback */
 } pc_guard;
+
+/* The name of a function in the guard's FMI version, e.g. PC_FN(g, "fmi2GetReal", "fmi3GetFloat64"). */
+#define PC_FN(g, fmi2_name, fmi3_name) ((g)->fmi_version == 3 ? (fmi3_name) : (fmi2_name))
 
 /* Fill g for a new instance (state instantiated). Returns 0, or -1 when out of memory. */
 int pc_guard_init(pc_guard *g, fmi2String instance_name, const fmi2CallbackFunctions *functions,
@@ -101,6 +114,16 @@ void pc_log(const pc_guard *g, fmi2Status status, const char *format, ...)
 
 /* Shortest text that reads back as x (like Python's repr of a float), into buf. */
 const char *pc_repr(double x, char *buf, size_t size);
+
+/* The name of a type in the guard's FMI version (Real or Float64, ...). */
+const char *pc_type_name(const pc_guard *g, pc_type type);
+
+/* Refuse a call: one message (status error), the error state; returns 0. */
+int pc_refuse(pc_guard *g, const char *format, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
 
 /* 1 when the call may go on; else logs, enters the error state and returns 0. */
 int pc_allowed(pc_guard *g, const char *function, int mask);

@@ -101,6 +101,7 @@ fmi2Status pc_model_get_real(pc_instance *m, fmi2ValueReference vr, double *valu
         *value = m->value[vr];
     }
     if (err != PY_OK)
-        pc_log(&m->guard, fmi2Error, "fmi2GetReal: %s (computing %s)", py_error_text(err), pc_variables[vr].name);
+        pc_log(&m->guard, fmi2Error, "%s: %s (computing %s)", PC_FN(&m->guard, "fmi2GetReal", "fmi3GetFloat64"),
+               py_error_text(err), pc_variables[vr].name);
     return err == PY_OK ? fmi2OK : fmi2Error;
 }

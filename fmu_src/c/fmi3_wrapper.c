@@ -1,0 +1,503 @@
+/* The FMI 3.0 co-simulation entry points of every native pneucosim FMU, once: the same models (model.h)
+ * and the same guard (fmi2_guard.h, with fmi_version = 3) as the FMI 2.0 wrapper, fmi2_wrapper.c.
+ * Compiled together with one model file and the model's generated pc_variables.h and pc_model_id.h.
+ *
+ * Lifecycle (FMI 3.0, co-simulation without Event Mode, section 4.2):
+ *
+ *   fmi3InstantiateCoSimulation (eventModeUsed = false) -> Instantiated
+ *   fmi3Set* (parameters, inputs)                                    Instantiated
+ *   fmi3EnterInitializationMode(start time) -> InitializationMode
+ *   fmi3Set* (parameters, inputs), fmi3Get*                          InitializationMode
+ *   fmi3ExitInitializationMode -> StepMode
+ *   fmi3DoStep: OK/Warning -> StepMode, Discard -> StepDiscarded, Error -> error, Fatal -> fatal
+ *   fmi3Set* (inputs, tunable parameters), fmi3Get*                  StepMode
+ *   fmi3Get*                                                        StepDiscarded, Terminated
+ *   fmi3Terminate (StepMode, StepDiscarded) -> Terminated
+ *   fmi3Reset (any state but fatal) -> Instantiated
+ *   fmi3FreeInstance (any state)
+ *
+ * Every variable is a scalar: nValues must equal nValueReferences. The independent variable `time`
+ * (value reference PC_VR_TIME, after the model's variables) can be read, never set. What these FMUs do
+ * not have (Event Mode, clocks, FMU state, derivatives, model exchange, scheduled execution) is
+ * refused with fmi3Error and one message naming the function.
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi3Functions.h"
+#include "model.h"
+#include "pc_model_id.h"
+
+#define PC_VR_TIME PC_N_VARIABLES /* the independent variable of the FMI 3.0 model description */
+
+#define PC_MASK_fmi3SetDebugLogging PC_ANY_BUT_FATAL
+#define PC_MASK_fmi3EnterInitializationMode PC_INSTANTIATED
+#define PC_MASK_fmi3ExitInitializationMode PC_INITIALIZATION
+#define PC_MASK_fmi3Terminate (PC_STEP_COMPLETE | PC_STEP_FAILED)
+#define PC_MASK_fmi3Reset PC_ANY_BUT_FATAL
+
+/* The guard of an instance, or return fmi3Error from the calling function (a NULL or foreign instance). */
+#define GUARD(instance, g) pc_guard *g = pc_guard_of(instance); if (!g) return fmi3Error
+/* ... and the call must be allowed in the current state. */
+#define ENTER(instance, g, m, function) GUARD(instance, g); pc_instance *m = (pc_instance *) g; (void) m; \
+    if (!pc_allowed(g, #function, PC_MASK_##function)) return fmi3Error
+#define STATUS(status) ((fmi3Status) (status))
+
+static const char *const NO_STATE = "canGetAndSetFMUState is false: no FMU state can be stored";
+static const char *const NO_CLOCKS = "this FMU has no clocks";
+static const char *const NO_ME = "this is a co-simulation FMU: Model Exchange functions are not provided";
+
+fmi2Status pc_fail_step(pc_instance *m, const char *format, ...)
+{
+    char message[768];
+    va_list args;
+    va_start(args, format);
+    vsnprintf(message, sizeof message, format, args);
+    va_end(args);
+    pc_log(&m->guard, fmi2Error, "%s", message);
+    return fmi2Discard;
+}
+
+static void emit(const pc_guard *g, fmi2Status status, const char *category, const char *message)
+{
+    ((fmi3LogMessageCallback) g->emit_target)(g->environment, STATUS(status), category, message);
+}
+
+static void start_values(pc_instance *m)
+{
+    for (size_t i = 0; i < PC_N_VARIABLES; i++)
+        m->value[i] = pc_variables[i].start;
+    m->guard.start_time = m->guard.next_time = 0.0;
+    pc_model_reset(m);
+}
+
+const char *fmi3GetVersion(void) { return fmi3Version; }
+
+/* Why a co-simulation instance with these arguments cannot be made, or NULL. */
+static const char *instantiate_problem(fmi3String name, fmi3String token, fmi3Boolean eventModeUsed,
+                                       size_t nRequiredIntermediateVariables)
+{
+    if (!name || !name[0])
+        return "fmi3InstantiateCoSimulation: instanceName must be a non-empty string";
+    if (!token || strcmp(token, PC_GUID) != 0)
+        return "fmi3InstantiateCoSimulation: instantiationToken does not match " PC_GUID " of this binary "
+               "(another build of " PC_MODEL_IDENTIFIER "?)";
+    if (eventModeUsed)
+        return "fmi3InstantiateCoSimulation: hasEventMode is false: instantiate with eventModeUsed = false";
+    if (nRequiredIntermediateVariables > 0)
+        return "fmi3InstantiateCoSimulation: providesIntermediateUpdate is false: no intermediate variables";
+    return NULL;
+}
+
+fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
+                                         fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                         fmi3Boolean eventModeUsed, fmi3Boolean earlyReturnAllowed,
+                                         const fmi3ValueReference requiredIntermediateVariables[],
+                                         size_t nRequiredIntermediateVariables,
+                                         fmi3InstanceEnvironment instanceEnvironment,
+                                         fmi3LogMessageCallback logMessage,
+                                         fmi3IntermediateUpdateCallback intermediateUpdate)
+{
+    pc_instance *m = calloc(1, sizeof *m);
+    const char *problem = instantiate_problem(instanceName, instantiationToken, eventModeUsed,
+                                              nRequiredIntermediateVariables);
+    (void) resourcePath, (void) visible, (void) earlyReturnAllowed, (void) requiredIntermediateVariables;
+    (void) intermediateUpdate;
+    if (!m || pc_guard_init(&m->guard, instanceName, NULL, loggingOn, pc_variables, PC_N_VARIABLES) != 0) {
+        free(m);
+        return NULL;
+    }
+    m->guard.fmi_version = 3;
+    m->guard.environment = instanceEnvironment;
+    if (logMessage) {
+        m->guard.emit = emit;
+        m->guard.emit_target = (void (*)(void)) logMessage;
+    }
+    m->model = problem ? NULL : pc_model_new();
+    if (!m->model) {
+        pc_log(&m->guard, fmi2Error, "%s", problem ? problem : "fmi3InstantiateCoSimulation: out of memory");
+        pc_guard_release(&m->guard);
+        free(m);
+        return NULL;
+    }
+    start_values(m);
+    return m;
+}
+
+static void refuse_instance(fmi3InstanceEnvironment environment, fmi3LogMessageCallback logMessage,
+                            const char *message)
+{
+    if (logMessage)
+        logMessage(environment, fmi3Error, "logStatusError", message);
+}
+
+fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
+                                          fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                          fmi3InstanceEnvironment instanceEnvironment,
+                                          fmi3LogMessageCallback logMessage)
+{
+    (void) instanceName, (void) instantiationToken, (void) resourcePath, (void) visible, (void) loggingOn;
+    refuse_instance(instanceEnvironment, logMessage, "fmi3InstantiateModelExchange: " PC_MODEL_IDENTIFIER
+                    " is a co-simulation FMU (use fmi3InstantiateCoSimulation)");
+    return NULL;
+}
+
+fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
+                                               fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                               fmi3InstanceEnvironment instanceEnvironment,
+                                               fmi3LogMessageCallback logMessage, fmi3ClockUpdateCallback clockUpdate,
+                                               fmi3LockPreemptionCallback lockPreemption,
+                                               fmi3UnlockPreemptionCallback unlockPreemption)
+{
+    (void) instanceName, (void) instantiationToken, (void) resourcePath, (void) visible, (void) loggingOn;
+    (void) clockUpdate, (void) lockPreemption, (void) unlockPreemption;
+    refuse_instance(instanceEnvironment, logMessage, "fmi3InstantiateScheduledExecution: " PC_MODEL_IDENTIFIER
+                    " is a co-simulation FMU (use fmi3InstantiateCoSimulation)");
+    return NULL;
+}
+
+void fmi3FreeInstance(fmi3Instance instance)
+{
+    pc_guard *g = pc_guard_of(instance);
+    if (!g)
+        return;
+    pc_model_free(((pc_instance *) g)->model);
+    pc_guard_release(g);
+    free(g);
+}
+
+fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
+                               const fmi3String categories[])
+{
+    ENTER(instance, g, m, fmi3SetDebugLogging);
+    if (nCategories > 0 && !categories)
+        return pc_refuse(g, "fmi3SetDebugLogging: nCategories = %lu but categories is NULL",
+                         (unsigned long) nCategories), fmi3Error;
+    g->logging_on = loggingOn;
+    return fmi3OK;
+}
+
+fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
+                                       fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime)
+{
+    char text[40];
+    ENTER(instance, g, m, fmi3EnterInitializationMode);
+    (void) toleranceDefined, (void) tolerance, (void) stopTimeDefined, (void) stopTime;
+    if (!isfinite(startTime))
+        return pc_refuse(g, "fmi3EnterInitializationMode: startTime = %s: it must be finite",
+                         pc_repr(startTime, text, sizeof text)), fmi3Error;
+    g->start_time = g->next_time = startTime;
+    pc_model_setup(m, startTime);
+    g->state = PC_INITIALIZATION;
+    return fmi3OK;
+}
+
+fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
+{
+    fmi2Status status;
+    ENTER(instance, g, m, fmi3ExitInitializationMode);
+    status = pc_model_exit_initialization(m);
+    if (status <= fmi2Warning) {
+        g->state = PC_STEP_COMPLETE;
+        g->next_time = g->start_time;
+    }
+    return STATUS(pc_result(g, status));
+}
+
+fmi3Status fmi3Terminate(fmi3Instance instance)
+{
+    ENTER(instance, g, m, fmi3Terminate);
+    g->state = PC_TERMINATED;
+    return fmi3OK;
+}
+
+fmi3Status fmi3Reset(fmi3Instance instance)
+{
+    ENTER(instance, g, m, fmi3Reset);
+    start_values(m);
+    g->state = PC_INSTANTIATED;
+    g->terminate_requested = 0;
+    return fmi3OK;
+}
+
+/* Event Mode does not exist here (hasEventMode = false): entering it breaks the state machine. */
+static fmi3Status no_event_mode(fmi3Instance instance, const char *function)
+{
+    GUARD(instance, g);
+    return pc_refuse(g, "%s: hasEventMode is false: this FMU has no Event Mode", function), fmi3Error;
+}
+
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) { return no_event_mode(instance, "fmi3EnterEventMode"); }
+fmi3Status fmi3EnterStepMode(fmi3Instance instance) { return no_event_mode(instance, "fmi3EnterStepMode"); }
+
+/* 1 when nValues fits nValueReferences (every variable is a scalar), else 0 after one message. */
+static int scalars(pc_guard *g, const char *function, size_t nvr, size_t nValues)
+{
+    if (nValues == nvr)
+        return 1;
+    return pc_refuse(g, "%s: nValues = %lu but nValueReferences = %lu (every variable of this FMU is a scalar)",
+                     function, (unsigned long) nValues, (unsigned long) nvr);
+}
+
+static int names_time(const fmi3ValueReference vr[], size_t nvr)
+{
+    for (size_t i = 0; vr && i < nvr; i++)
+        if (vr[i] == PC_VR_TIME)
+            return 1;
+    return 0;
+}
+
+/* fmi3GetFloat64 of a list that holds `time`: element by element. */
+static fmi3Status get_with_time(pc_guard *g, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 value[])
+{
+    if (!pc_check_access(g, "fmi3GetFloat64", PC_REAL, 0, NULL, 0, NULL))  /* the state */
+        return fmi3Error;
+    if (!value)
+        return pc_check_access(g, "fmi3GetFloat64", PC_REAL, 0, vr, nvr, value) ? fmi3OK : fmi3Error;
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] == PC_VR_TIME)
+            value[i] = g->next_time;
+        else if (!pc_check_access(g, "fmi3GetFloat64", PC_REAL, 0, &vr[i], 1, &value[i]))
+            return fmi3Error;
+        else if (pc_model_get_real((pc_instance *) g, vr[i], &value[i]) != fmi2OK)
+            return STATUS(pc_result(g, fmi2Error));
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 value[],
+                          size_t nValues)
+{
+    GUARD(instance, g);
+    if (!scalars(g, "fmi3GetFloat64", nvr, nValues))
+        return fmi3Error;
+    if (names_time(vr, nvr))
+        return get_with_time(g, vr, nvr, value);
+    if (!pc_check_access(g, "fmi3GetFloat64", PC_REAL, 0, vr, nvr, value))
+        return fmi3Error;
+    for (size_t i = 0; i < nvr; i++)
+        if (pc_model_get_real((pc_instance *) g, vr[i], &value[i]) != fmi2OK)
+            return STATUS(pc_result(g, fmi2Error));
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                          const fmi3Float64 value[], size_t nValues)
+{
+    GUARD(instance, g);
+    if (!scalars(g, "fmi3SetFloat64", nvr, nValues))
+        return fmi3Error;
+    if (names_time(vr, nvr))
+        return pc_refuse(g, "fmi3SetFloat64: 'time' is the independent variable: it cannot be set"), fmi3Error;
+    if (!pc_check_access(g, "fmi3SetFloat64", PC_REAL, 1, vr, nvr, value))
+        return fmi3Error;
+    for (size_t i = 0; i < nvr; i++)
+        ((pc_instance *) g)->value[vr[i]] = value[i];
+    return fmi3OK;
+}
+
+/* Int32, Boolean and String: checked by the guard; values live in m->value as doubles. */
+#define GET_SET(Type, ctype, pc_type, to_value, from_value)                                                      \
+    fmi3Status fmi3Get##Type(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, ctype value[],      \
+                             size_t nValues)                                                                     \
+    {                                                                                                            \
+        GUARD(instance, g);                                                                                      \
+        if (!scalars(g, "fmi3Get" #Type, nvr, nValues) ||                                                        \
+            !pc_check_access(g, "fmi3Get" #Type, pc_type, 0, vr, nvr, value))                                    \
+            return fmi3Error;                                                                                    \
+        for (size_t i = 0; i < nvr; i++)                                                                         \
+            to_value;                                                                                            \
+        return fmi3OK;                                                                                           \
+    }                                                                                                            \
+    fmi3Status fmi3Set##Type(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const ctype value[],\
+                             size_t nValues)                                                                     \
+    {                                                                                                            \
+        GUARD(instance, g);                                                                                      \
+        if (!scalars(g, "fmi3Set" #Type, nvr, nValues) || !pc_check_access(g, "fmi3Set" #Type, pc_type, 1, vr, nvr, value)) \
+            return fmi3Error;                                                                                    \
+        for (size_t i = 0; i < nvr; i++)                                                                         \
+            from_value;                                                                                          \
+        return fmi3OK;                                                                                           \
+    }
+
+GET_SET(Int32, fmi3Int32, PC_INTEGER, value[i] = (fmi3Int32) ((pc_instance *) g)->value[vr[i]],
+        ((pc_instance *) g)->value[vr[i]] = value[i])
+GET_SET(Boolean, fmi3Boolean, PC_BOOLEAN, value[i] = ((pc_instance *) g)->value[vr[i]] != 0.0,
+        ((pc_instance *) g)->value[vr[i]] = value[i])
+GET_SET(String, fmi3String, PC_STRING, (void) value, (void) value)
+
+/* A type this FMU has no variable of: every value reference is refused, naming its variable's type. */
+static fmi3Status no_such_type(fmi3Instance instance, const char *function, const char *type, int set,
+                               const fmi3ValueReference vr[], size_t nvr, const void *values)
+{
+    GUARD(instance, g);
+    if (!pc_check_access(g, function, PC_REAL, set, NULL, 0, NULL))  /* the state */
+        return fmi3Error;
+    if (nvr == 0)
+        return fmi3OK;
+    if (!vr || !values)
+        return pc_refuse(g, "%s: nValueReferences = %lu but the %s array is NULL", function, (unsigned long) nvr,
+                         vr ? "value" : "valueReferences"), fmi3Error;
+    if (vr[0] == PC_VR_TIME)
+        return pc_refuse(g, "%s: value reference %u is Float64 'time', not %s", function, vr[0], type), fmi3Error;
+    if (vr[0] >= PC_N_VARIABLES)
+        return pc_refuse(g, "%s: unknown value reference %u (this FMU has 0..%d)", function, vr[0], PC_VR_TIME),
+               fmi3Error;
+    return pc_refuse(g, "%s: value reference %u is %s '%s', not %s", function, vr[0],
+                     pc_type_name(g, pc_variables[vr[0]].type), pc_variables[vr[0]].name, type), fmi3Error;
+}
+
+#define NO_SUCH_TYPE(Type, ctype)                                                                                \
+    fmi3Status fmi3Get##Type(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, ctype values[],    \
+                             size_t nValues)                                                                     \
+    {                                                                                                            \
+        GUARD(instance, g);                                                                                      \
+        return scalars(g, "fmi3Get" #Type, nvr, nValues)                                                         \
+            ? no_such_type(instance, "fmi3Get" #Type, #Type, 0, vr, nvr, values) : fmi3Error;                    \
+    }                                                                                                            \
+    fmi3Status fmi3Set##Type(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,                   \
+                             const ctype values[], size_t nValues)                                               \
+    {                                                                                                            \
+        GUARD(instance, g);                                                                                      \
+        return scalars(g, "fmi3Set" #Type, nvr, nValues)                                                         \
+            ? no_such_type(instance, "fmi3Set" #Type, #Type, 1, vr, nvr, values) : fmi3Error;                    \
+    }
+
+NO_SUCH_TYPE(Float32, fmi3Float32)
+NO_SUCH_TYPE(Int8, fmi3Int8)
+NO_SUCH_TYPE(UInt8, fmi3UInt8)
+NO_SUCH_TYPE(Int16, fmi3Int16)
+NO_SUCH_TYPE(UInt16, fmi3UInt16)
+NO_SUCH_TYPE(UInt32, fmi3UInt32)
+NO_SUCH_TYPE(Int64, fmi3Int64)
+NO_SUCH_TYPE(UInt64, fmi3UInt64)
+
+fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, size_t valueSizes[],
+                         fmi3Binary values[], size_t nValues)
+{
+    GUARD(instance, g);
+    if (!scalars(g, "fmi3GetBinary", nvr, nValues))
+        return fmi3Error;
+    return no_such_type(instance, "fmi3GetBinary", "Binary", 0, vr, nvr, valueSizes && values ? values : NULL);
+}
+
+fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const size_t valueSizes[],
+                         const fmi3Binary values[], size_t nValues)
+{
+    GUARD(instance, g);
+    if (!scalars(g, "fmi3SetBinary", nvr, nValues))
+        return fmi3Error;
+    return no_such_type(instance, "fmi3SetBinary", "Binary", 1, vr, nvr, valueSizes && values ? values : NULL);
+}
+
+fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Clock values[])
+{
+    return no_such_type(instance, "fmi3GetClock", "Clock", 0, vr, nvr, values);
+}
+
+fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Clock values[])
+{
+    return no_such_type(instance, "fmi3SetClock", "Clock", 1, vr, nvr, values);
+}
+
+fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint, fmi3Float64 communicationStepSize,
+                      fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean *eventHandlingNeeded,
+                      fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime)
+{
+    fmi2Status status;
+    double t = currentCommunicationPoint, h = communicationStepSize;
+    GUARD(instance, g);
+    (void) noSetFMUStatePriorToCurrentPoint;
+    if (!pc_check_step(g, t, h))
+        return fmi3Error;
+    if (!eventHandlingNeeded || !terminateSimulation || !earlyReturn || !lastSuccessfulTime)
+        return pc_refuse(g, "fmi3DoStep: eventHandlingNeeded, terminateSimulation, earlyReturn and "
+                         "lastSuccessfulTime must not be NULL"), fmi3Error;
+    status = pc_model_do_step((pc_instance *) g, t, h);
+    pc_after_step(g, t, h, status);
+    *eventHandlingNeeded = fmi3False;
+    *earlyReturn = fmi3False;
+    *terminateSimulation = g->terminate_requested ? fmi3True : fmi3False;
+    *lastSuccessfulTime = status <= fmi2Warning ? t + h : t;
+    return STATUS(status);
+}
+
+/* A capability these FMUs do not have: one message, fmi3Error, the state stays (a host may probe). */
+#define UNSUPPORTED(function, why, params)                                                                       \
+    fmi3Status function params { return STATUS(pc_unsupported(instance, #function, why)); }
+
+#if defined(__GNUC__)
+#pragma GCC diagnostic ignored "-Wunused-parameter" /* the arguments of a function that only refuses */
+#endif
+
+UNSUPPORTED(fmi3GetNumberOfVariableDependencies, "providesPerElementDependencies is false: read the ModelStructure",
+            (fmi3Instance instance, fmi3ValueReference valueReference, size_t *nDependencies))
+UNSUPPORTED(fmi3GetVariableDependencies, "providesPerElementDependencies is false: read the ModelStructure",
+            (fmi3Instance instance, fmi3ValueReference dependent, size_t elementIndicesOfDependent[],
+             fmi3ValueReference independents[], size_t elementIndicesOfIndependents[],
+             fmi3DependencyKind dependencyKinds[], size_t nDependencies))
+UNSUPPORTED(fmi3GetFMUState, NO_STATE, (fmi3Instance instance, fmi3FMUState *FMUState))
+UNSUPPORTED(fmi3SetFMUState, NO_STATE, (fmi3Instance instance, fmi3FMUState FMUState))
+UNSUPPORTED(fmi3FreeFMUState, NO_STATE, (fmi3Instance instance, fmi3FMUState *FMUState))
+UNSUPPORTED(fmi3SerializedFMUStateSize, NO_STATE, (fmi3Instance instance, fmi3FMUState FMUState, size_t *size))
+UNSUPPORTED(fmi3SerializeFMUState, NO_STATE,
+            (fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[], size_t size))
+UNSUPPORTED(fmi3DeserializeFMUState, NO_STATE,
+            (fmi3Instance instance, const fmi3Byte serializedState[], size_t size, fmi3FMUState *FMUState))
+UNSUPPORTED(fmi3GetDirectionalDerivative, "providesDirectionalDerivatives is false",
+            (fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,
+             const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed,
+             fmi3Float64 sensitivity[], size_t nSensitivity))
+UNSUPPORTED(fmi3GetAdjointDerivative, "providesAdjointDerivatives is false",
+            (fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,
+             const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed,
+             fmi3Float64 sensitivity[], size_t nSensitivity))
+UNSUPPORTED(fmi3EnterConfigurationMode, "this FMU has no structural parameters", (fmi3Instance instance))
+UNSUPPORTED(fmi3ExitConfigurationMode, "this FMU has no structural parameters", (fmi3Instance instance))
+UNSUPPORTED(fmi3GetIntervalDecimal, NO_CLOCKS,
+            (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 intervals[],
+             fmi3IntervalQualifier qualifiers[]))
+UNSUPPORTED(fmi3GetIntervalFraction, NO_CLOCKS,
+            (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3UInt64 counters[],
+             fmi3UInt64 resolutions[], fmi3IntervalQualifier qualifiers[]))
+UNSUPPORTED(fmi3GetShiftDecimal, NO_CLOCKS,
+            (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 shifts[]))
+UNSUPPORTED(fmi3GetShiftFraction, NO_CLOCKS,
+            (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3UInt64 counters[],
+             fmi3UInt64 resolutions[]))
+UNSUPPORTED(fmi3SetIntervalDecimal, NO_CLOCKS,
+            (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Float64 intervals[]))
+UNSUPPORTED(fmi3SetIntervalFraction, NO_CLOCKS,
+            (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3UInt64 counters[],
+             const fmi3UInt64 resolutions[]))
+UNSUPPORTED(fmi3SetShiftDecimal, NO_CLOCKS,
+            (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Float64 shifts[]))
+UNSUPPORTED(fmi3SetShiftFraction, NO_CLOCKS,
+            (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3UInt64 counters[],
+             const fmi3UInt64 resolutions[]))
+UNSUPPORTED(fmi3EvaluateDiscreteStates, "hasEventMode is false: there are no discrete states to evaluate",
+            (fmi3Instance instance))
+UNSUPPORTED(fmi3UpdateDiscreteStates, "hasEventMode is false: there is no event iteration",
+            (fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate, fmi3Boolean *terminateSimulation,
+             fmi3Boolean *nominalsOfContinuousStatesChanged, fmi3Boolean *valuesOfContinuousStatesChanged,
+             fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime))
+UNSUPPORTED(fmi3EnterContinuousTimeMode, NO_ME, (fmi3Instance instance))
+UNSUPPORTED(fmi3CompletedIntegratorStep, NO_ME,
+            (fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean *enterEventMode,
+             fmi3Boolean *terminateSimulation))
+UNSUPPORTED(fmi3SetTime, NO_ME, (fmi3Instance instance, fmi3Float64 time))
+UNSUPPORTED(fmi3SetContinuousStates, NO_ME, (fmi3Instance instance, const fmi3Float64 x[], size_t nx))
+UNSUPPORTED(fmi3GetContinuousStateDerivatives, NO_ME, (fmi3Instance instance, fmi3Float64 dx[], size_t nx))
+UNSUPPORTED(fmi3GetEventIndicators, NO_ME, (fmi3Instance instance, fmi3Float64 z[], size_t nz))
+UNSUPPORTED(fmi3GetContinuousStates, NO_ME, (fmi3Instance instance, fmi3Float64 x[], size_t nx))
+UNSUPPORTED(fmi3GetNominalsOfContinuousStates, NO_ME, (fmi3Instance instance, fmi3Float64 x[], size_t nx))
+UNSUPPORTED(fmi3GetNumberOfEventIndicators, NO_ME, (fmi3Instance instance, size_t *nz))
+UNSUPPORTED(fmi3GetNumberOfContinuousStates, NO_ME, (fmi3Instance instance, size_t *nx))
+UNSUPPORTED(fmi3GetOutputDerivatives, "maxOutputDerivativeOrder is 0",
+            (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Int32 orders[],
+             fmi3Float64 values[], size_t nValues))
+UNSUPPORTED(fmi3ActivateModelPartition, "this is a co-simulation FMU: no scheduled execution",
+            (fmi3Instance instance, fmi3ValueReference clockReference, fmi3Float64 activationTime))
