@@ -41,6 +41,15 @@ def native_fmu_dir(tmp_path_factory):
     return out
 
 
+@pytest.fixture(scope="session")
+def native3_fmu_dir(tmp_path_factory):
+    """A folder holding freshly built native FMI 3.0 FMUs of the three built-in models."""
+    from pneucosim.fmi import native
+    out = tmp_path_factory.mktemp("native3_fmus")
+    native.build_all(out, force=True, fmi=3)
+    return out
+
+
 @pytest.fixture(autouse=True)
 def _fmu_dir_env(request, monkeypatch):
     """Point on-demand builds at the session folder, so no test builds into the work tree."""

@@ -45,6 +45,7 @@ def _parser() -> argparse.ArgumentParser:
     build.add_argument("--standalone", action=argparse.BooleanOptionalAction, default=True,
                        help="pythonfmu FMUs whose linux64 binaries load in non-Python FMI hosts (default; docs/interop.md)")
     build.add_argument("--native", action="store_true", help="native FMUs in C: no Python on the target (docs/interop.md)")
+    build.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of --native FMUs (default 2)")
     build.add_argument("--quiet", action="store_true")
     sweep = sub.add_parser("sweep", help="run a grid of scenarios (a sweep file) into an SQLite store")
     sweep.add_argument("sweep", type=Path, metavar="SWEEP.yaml")
@@ -189,9 +190,8 @@ def cmd_validate(args) -> int:
 def cmd_build(args) -> int:
     from .analysis import deadtime
     from .cosim import kernel, native
-    for path in api.build(args.out, force=args.force, standalone=args.standalone, native=args.native):
+    for path in api.build(args.out, force=args.force, standalone=args.standalone, native=args.native, fmi=args.fmi):
         print(path) if not args.quiet else None
-    # the compiled helpers (cosim/native.py), built into the cache with the FMUs
     for what, source, (compiled, why) in (("loop", kernel.SOURCE, kernel.available()),
                                           ("recursion", deadtime.RECURSION, deadtime.available())):
         if not args.quiet:
