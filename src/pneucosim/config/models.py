@@ -20,6 +20,7 @@ from .signals import KINDS, parse_signal
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 FMU_KINDS = ("auto", "native", "python")
+FMI_VERSIONS = ("auto", 2, 3)
 METRIC_SIGNALS = {"error": "controller.e", "command": "controller.u", "surface": "controller.S",
                   "boundary": "controller.delta"}
 FILE_NAME = r"^[^./\\\x00-\x1f\x7f][^/\\\x00-\x1f\x7f]*$"
@@ -85,6 +86,8 @@ class Master(Strict):
     fmu_kind: Literal[FMU_KINDS] = Field("auto", description="the built-in models' FMUs: native (C), python "
                                          "(pythonfmu) or auto (a current build in the FMU folder, else native "
                                          "where a C compiler exists)")
+    fmi_version: Literal[FMI_VERSIONS] = Field("auto", description="the built-in models' FMI version: 2, 3 (native "
+                                               "only) or auto (a current build in the FMU folder, else 2)")
 
 
 class Instance(Strict):
@@ -93,6 +96,8 @@ class Instance(Strict):
     fmu: str = Field(description="SlidingModeController, PneumaticCylinder, SignalSource or a path to an .fmu")
     parameters: dict[str, Value] = Field(default_factory=dict)
     kind: Literal[FMU_KINDS] | None = Field(None, description="this instance's FMU kind (default: master.fmu_kind)")
+    fmi_version: Literal[FMI_VERSIONS] | None = Field(None, description="this instance's FMI version "
+                                                      "(default: master.fmi_version)")
 
     @model_validator(mode="before")
     @classmethod

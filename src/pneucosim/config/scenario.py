@@ -30,6 +30,7 @@ class Master:
     start_time: float = 0.0
     stop_time: float = 1.0
     fmu_kind: str = "auto"  # the built-in models' FMU kind for the whole run (instances may differ)
+    fmi_version: Any = "auto"  # the built-in models' FMI version: "auto", 2 or 3 (fmi/kinds.py)
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,7 @@ class Instance:
     fmu: str
     parameters: tuple[tuple[str, Any], ...] = ()
     kind: str = "auto"  # of a built-in model: auto, native (C) or python (pythonfmu); see fmi/kinds.py
+    fmi_version: Any = "auto"  # of a built-in model: "auto", 2 or 3 (FMI 3.0: native only)
 
 
 @dataclass(frozen=True)
@@ -128,15 +130,22 @@ def _split(ref: str) -> tuple[str, str]:
     return instance, variable
 
 
+def _instance(name: str, i, m) -> Instance:
+    kind, fmi = i.kind or m.fmu_kind, i.fmi_version or m.fmi_version
+    if kind == "python" and fmi == 3:
+        where = f"fmus.{name}" if i.kind == "python" or i.fmi_version == 3 else "master"
+        raise ScenarioError(f"{where}: fmi_version 3 needs kind native or auto; the pythonfmu FMUs are FMI 2.0 only")
+    return Instance(name, i.fmu, tuple(i.parameters.items()), kind, fmi)
+
+
 def _scenario(model: models.ScenarioModel, default_name: str, base_dir: Path, raw) -> Scenario:
     m, out, met = model.master, model.output, model.metrics
     return Scenario(
         name=model.name if model.name is not None else default_name,
         description=model.description,
         master=Master(m.algorithm, None if m.order is None else tuple(m.order), float(m.step),
-                      float(m.start_time), float(m.stop_time), m.fmu_kind),
-        instances=tuple(Instance(name, i.fmu, tuple(i.parameters.items()), i.kind or m.fmu_kind)
-                        for name, i in model.fmus.items()),
+                      float(m.start_time), float(m.stop_time), m.fmu_kind, m.fmi_version),
+        instances=tuple(_instance(name, i, m) for name, i in model.fmus.items()),
         connections=tuple((_split(a), _split(b)) for a, b in model.connections),
         signals=tuple(Signal(_split(t), tuple(spec.model_dump(exclude_unset=True).items()))
                       for t, spec in model.signals.items()),

@@ -48,6 +48,9 @@ def run_blocks(ex, units):
             _post(ex, post, block.rows(done - 1, done))
         else:
             _post(ex, post, block.rows(0, done))
+        if isinstance(outcome, tuple) and outcome[0] == kernel.TERMINATED:  # FMI 3.0 terminateSimulation
+            ex.stop_requests.append((outcome[1].fmu.name, float(times[done])))
+            return ex.stop(k + done)
         if isinstance(outcome, tuple):
             unit, function, status = outcome
             ex.k = k + done

@@ -11,14 +11,22 @@
  *   4. a watched tap that is not finite ends the block after this step.
  * t_k = t0 + k*h, computed from the integer k exactly as the Python loop does.
  *
- * Only plain C and the fmi2 calling convention: no Python headers (the FMUs' own Python runs inside
+ * Only plain C and the FMI calling conventions: no Python headers (the FMUs' own Python runs inside
  * the fmi2 calls, in this thread, with the GIL held by the caller).
+ *
+ * A unit with fmi3 = 1 is an FMI 3.0 instance: the same three calls are fmi3SetFloat64 and
+ * fmi3GetFloat64 (with nValues = n) and fmi3DoStep (with its four output arguments); when its
+ * terminateSimulation comes back true, the block ends after the step (PC_TERMINATED, out->terminate).
  */
 #include <math.h>
+#include <stdbool.h>
 #include <stddef.h>
 
 typedef int (*pc_set_get)(void *component, const unsigned int *vr, size_t n, double *values);
 typedef int (*pc_do_step)(void *component, double t, double h, int no_set_prior_state);
+typedef int (*pc_set_get3)(void *component, const unsigned int *vr, size_t n, double *values, size_t n_values);
+typedef int (*pc_do_step3)(void *component, double t, double h, bool no_set_prior_state, bool *event_handling_needed,
+                           bool *terminate_simulation, bool *early_return, double *last_successful_time);
 
 typedef struct {
     double *dst;
@@ -38,6 +46,7 @@ typedef struct {
     double *get_values;
     const pc_copy *links;
     size_t n_links;
+    int fmi3;             /* the calls are FMI 3.0's (see the top of the file) */
 } pc_unit;
 
 typedef struct {
@@ -57,9 +66,10 @@ typedef struct {
     long unit;
     int call;
     int status;
+    long terminate;  /* the FMI 3.0 unit whose fmi3DoStep asked to terminate the simulation, else -1 */
 } pc_failure;
 
-enum { PC_DONE = 0, PC_FAILED = 1, PC_NOT_FINITE = 2 };
+enum { PC_DONE = 0, PC_FAILED = 1, PC_NOT_FINITE = 2, PC_TERMINATED = 3 };
 
 static int fail(pc_failure *out, size_t unit, int call, int status)
 {
@@ -75,17 +85,42 @@ static void copy_links(const pc_unit *u)
         *u->links[j].dst = *u->links[j].src;
 }
 
+static int set_real(const pc_unit *u)
+{
+    return u->fmi3 ? ((pc_set_get3)u->set_real)(u->component, u->set_vr, u->n_set, u->set_values, u->n_set)
+                   : u->set_real(u->component, u->set_vr, u->n_set, u->set_values);
+}
+
+static int get_real(const pc_unit *u)
+{
+    return u->fmi3 ? ((pc_set_get3)u->get_real)(u->component, u->get_vr, u->n_get, u->get_values, u->n_get)
+                   : u->get_real(u->component, u->get_vr, u->n_get, u->get_values);
+}
+
+static int do_step(const pc_unit *u, size_t i, double t, double step, pc_failure *out)
+{
+    bool event, terminate = false, early;
+    double last;
+    int s;
+    if (!u->fmi3)
+        return u->do_step(u->component, t, step, 1);
+    s = ((pc_do_step3)u->do_step)(u->component, t, step, true, &event, &terminate, &early, &last);
+    if (terminate && s <= 1 && out->terminate < 0)
+        out->terminate = (long)i;
+    return s;
+}
+
 static int step_gauss_seidel(const pc_loop *L, double t, double step, pc_failure *out)
 {
     for (size_t i = 0; i < L->n_units; i++) {
         const pc_unit *u = L->units + i;
         int s;
         copy_links(u);
-        if (u->set_real && (s = u->set_real(u->component, u->set_vr, u->n_set, u->set_values)) > 1)
+        if (u->set_real && (s = set_real(u)) > 1)
             return fail(out, i, 0, s);
-        if ((s = u->do_step(u->component, t, step, 1)) > 1)
+        if ((s = do_step(u, i, t, step, out)) > 1)
             return fail(out, i, 1, s);
-        if (u->get_real && (s = u->get_real(u->component, u->get_vr, u->n_get, u->get_values)) > 1)
+        if (u->get_real && (s = get_real(u)) > 1)
             return fail(out, i, 2, s);
     }
     return PC_DONE;
@@ -98,15 +133,15 @@ static int step_jacobi(const pc_loop *L, double t, double step, pc_failure *out)
     for (i = 0; i < L->n_units; i++) {
         const pc_unit *u = L->units + i;
         copy_links(u);
-        if (u->set_real && (s = u->set_real(u->component, u->set_vr, u->n_set, u->set_values)) > 1)
+        if (u->set_real && (s = set_real(u)) > 1)
             return fail(out, i, 0, s);
     }
     for (i = 0; i < L->n_units; i++)
-        if ((s = L->units[i].do_step(L->units[i].component, t, step, 1)) > 1)
+        if ((s = do_step(L->units + i, i, t, step, out)) > 1)
             return fail(out, i, 1, s);
     for (i = 0; i < L->n_units; i++) {
         const pc_unit *u = L->units + i;
-        if (u->get_real && (s = u->get_real(u->component, u->get_vr, u->n_get, u->get_values)) > 1)
+        if (u->get_real && (s = get_real(u)) > 1)
             return fail(out, i, 2, s);
     }
     return PC_DONE;
@@ -115,11 +150,13 @@ static int step_jacobi(const pc_loop *L, double t, double step, pc_failure *out)
 /* Run steps k0 .. k0 + m - 1 with step size `step` (h, or the grid's shorter last step).
  * drive: m rows of n_drives values; tap: m rows of n_taps values, filled here.
  * Returns PC_DONE, PC_FAILED (the failing call in *out; *done steps completed before it) or
- * PC_NOT_FINITE (a watched tap of step k0 + *done - 1 is not finite; its row is written). */
+ * PC_NOT_FINITE (a watched tap of step k0 + *done - 1 is not finite; its row is written) or
+ * PC_TERMINATED (an FMI 3.0 unit, out->terminate, asked to end after step k0 + *done - 1; its row is written). */
 int pc_run(const pc_loop *L, double t0, double h, double step, long k0, long m,
            const double *drive, double *tap, long *done, pc_failure *out)
 {
     int (*one)(const pc_loop *, double, double, pc_failure *) = L->jacobi ? step_jacobi : step_gauss_seidel;
+    out->terminate = -1;
     for (long i = 0; i < m; i++) {
         const double *d = drive + (size_t)i * L->n_drives;
         double *row = tap + (size_t)i * L->n_taps;
@@ -132,6 +169,8 @@ int pc_run(const pc_loop *L, double t0, double h, double step, long k0, long m,
         for (j = 0; j < L->n_taps; j++)
             row[j] = *L->taps[j];
         *done = i + 1;
+        if (out->terminate >= 0)
+            return PC_TERMINATED;
         for (j = 0; j < L->n_watch; j++)
             if (!isfinite(row[L->watch[j]]))
                 return PC_NOT_FINITE;

@@ -23,7 +23,8 @@ from . import native
 
 SOURCE = Path(__file__).with_name("kernel.c")
 CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
-DONE, FAILED, NOT_FINITE = 0, 1, 2
+DONE, FAILED, NOT_FINITE, TERMINATED = 0, 1, 2, 3
+CALLS3 = ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64")
 
 _p = ctypes.c_void_p
 
@@ -35,7 +36,8 @@ class _Copy(ctypes.Structure):
 class _Unit(ctypes.Structure):
     _fields_ = [("component", _p), ("set_real", _p), ("set_vr", _p), ("n_set", ctypes.c_size_t),
                 ("set_values", _p), ("do_step", _p), ("get_real", _p), ("get_vr", _p),
-                ("n_get", ctypes.c_size_t), ("get_values", _p), ("links", _p), ("n_links", ctypes.c_size_t)]
+                ("n_get", ctypes.c_size_t), ("get_values", _p), ("links", _p), ("n_links", ctypes.c_size_t),
+                ("fmi3", ctypes.c_int)]
 
 
 class _Loop(ctypes.Structure):
@@ -45,7 +47,7 @@ class _Loop(ctypes.Structure):
 
 
 class _Failure(ctypes.Structure):
-    _fields_ = [("unit", ctypes.c_long), ("call", ctypes.c_int), ("status", ctypes.c_int)]
+    _fields_ = [("unit", ctypes.c_long), ("call", ctypes.c_int), ("status", ctypes.c_int), ("terminate", ctypes.c_long)]
 
 
 def library_path() -> Path:
@@ -93,14 +95,15 @@ class CompiledLoop:
         for i, u in enumerate(units):
             links = (_Copy * max(1, len(u.links)))(*[_Copy(_address((d, a)), _address((s, b))) for d, a, s, b in u.links])
             self._keep.append(links)
-            fields = dict(component=u.component.value, do_step=_pointer(u.do_step), links=ctypes.addressof(links),
-                          n_links=len(u.links))
+            fmi3 = getattr(u.fmu, "fmi_version", 2) == 3  # FMI 3.0: the raw fmi3DoStep, not the Python loop's
+            fields = dict(component=u.component.value, do_step=_pointer(u.fmu.raw_do_step if fmi3 else u.do_step),
+                          links=ctypes.addressof(links), n_links=len(u.links), fmi3=int(fmi3))
             if u.set_args:
-                _, vrs, n, values = u.set_args
+                _, vrs, n, values = u.set_args[:4]
                 fields.update(set_real=_pointer(u.set_real), set_vr=ctypes.addressof(vrs), n_set=n.value,
                               set_values=ctypes.addressof(values))
             if u.get_args:
-                _, vrs, n, values = u.get_args
+                _, vrs, n, values = u.get_args[:4]
                 fields.update(get_real=_pointer(u.get_real), get_vr=ctypes.addressof(vrs), n_get=n.value,
                               get_values=ctypes.addressof(values))
             array[i] = _Unit(**fields)
@@ -116,10 +119,15 @@ class CompiledLoop:
 
     def run(self, t0: float, h: float, step: float, k0: int, m: int):
         """Steps k0 .. k0 + m - 1 from self.drive's first m rows into self.tap's; returns (steps done,
-        outcome: DONE, NOT_FINITE or (unit, fmi2 function, status) of the failed call)."""
+        outcome: DONE, NOT_FINITE, (unit, FMI function, status) of the failed call, or (TERMINATED, unit)
+        when an FMI 3.0 unit's fmi3DoStep asked to terminate after the last step done)."""
         code = self.run_block(ctypes.byref(self.loop), t0, h, step, k0, m, self.drive.ctypes.data,
                               self.tap.ctypes.data, ctypes.byref(self._done), ctypes.byref(self._failure))
+        f = self._failure
         if code == FAILED:
-            f = self._failure
-            return self._done.value, (self.units[f.unit], CALLS[f.call], f.status)
+            unit = self.units[f.unit]
+            return self._done.value, (unit, (CALLS3 if getattr(unit.fmu, "fmi_version", 2) == 3 else CALLS)[f.call],
+                                      f.status)
+        if code == TERMINATED:
+            return self._done.value, (TERMINATED, self.units[f.terminate])
         return self._done.value, code

@@ -90,6 +90,8 @@ class Execution:
         self.system = System(plan) if factory is None else System(plan, factory)
         self.k = 0
         self.wall_time = 0.0
+        self.stop_requests = []  # (instance, time) from FMI 3.0 terminateSimulation (fmi/instance3.py)
+        self.terminated = None   # the first of them once the run ended there
         self._ports()
 
     def _ports(self):
@@ -173,7 +175,17 @@ class Execution:
             t = t0 + (k + 1) * h  # grid.time(k + 1) for k + 1 < n
             for hook in post:
                 hook(self, k + 1, t)
+            if self.stop_requests:
+                return self.stop(k + 1)
         self._last_step(step, pre, post)
+        if self.stop_requests:
+            self.stop(grid.n)
+
+    def stop(self, k: int):
+        """End the run after step k - 1: an FMU asked to terminate the simulation (FMI 3.0)."""
+        self.k = k
+        name, t = self.stop_requests[0]
+        self.terminated = {"instance": name, "time": t}
 
     def _last_step(self, step, pre, post):
         """Step n - 1: it may be shorter (grid.step) and ends exactly at stop_time."""
@@ -197,6 +209,8 @@ class Execution:
         for n in self.plan.order:
             fmu, ports = inst[n], (self._in[n], self._out[n])
             calls = fmu.prepared(*ports) if hasattr(fmu, "prepared") else _method_calls(fmu, *ports)
+            if hasattr(fmu, "stop_list"):
+                fmu.stop_list = self.stop_requests
             units.append(Unit(fmu, tuple(links[n]), *calls))
         return units
 

@@ -61,8 +61,9 @@ def manifest(plan, started: datetime, execution, error: str | None, status: str 
         "end_time": grid.time(execution.k),
         "last_step": grid.step(grid.n - 1),
         "output_interval": decimation(plan.scenario.output.interval, grid.h) * grid.h,
-        "fmus": {name: {"path": str(info.path), "kind": info.kind, "sha256": file_hash(info.path), "guid": info.guid}
-                 for name, info in plan.infos.items()},
+        "fmus": {name: {"path": str(info.path), "kind": info.kind, "fmi_version": info.fmi_version,
+                        "sha256": file_hash(info.path), "guid": info.guid} for name, info in plan.infos.items()},
+        "terminated": getattr(execution, "terminated", None),  # an FMI 3.0 FMU's terminateSimulation
         "versions": versions(),
         "platform": platform.platform(),
         "command": sys.argv,

@@ -15,6 +15,13 @@ A scenario chooses with master.fmu_kind (the whole run) or fmus.<name>.kind (one
              that kind: the folder's own build if it is of that kind and current, else the build in
              the folder's subfolder native/ or python/ (made on demand), so two kinds never overwrite
              each other.
+
+and the FMI version with master.fmi_version or fmus.<name>.fmi_version:
+
+    auto     the version of the folder's current build (as kind auto), else FMI 2.0
+    2, 3     that version; FMI 3.0 FMUs are native only (kind auto becomes native). A folder whose
+             build is of another version keeps it: the other one goes to the subfolder native-fmi3/
+             (or native/, python/ for FMI 2.0).
 """
 from __future__ import annotations
 
@@ -25,6 +32,7 @@ from ..errors import BuildError, FMUNotFoundError
 from . import build, native
 
 KINDS = ("auto", "native", "python")
+FMI_VERSIONS = ("auto", 2, 3)
 
 
 def preferred() -> str:
@@ -36,38 +44,51 @@ def preferred() -> str:
         return "python"
 
 
-def built_kind(name: str, folder: Path) -> str | None:
-    """The kind of the current build of a built-in model in folder, or None (missing or stale)."""
+def built(name: str, folder: Path) -> tuple[str, int] | None:
+    """(kind, FMI version) of the current build of a built-in model in folder, or None (missing or stale)."""
     try:
         stamp = json.loads((Path(folder) / f"{name}.fmu.json").read_text())
         if not (Path(folder) / f"{name}.fmu").is_file():
             return None
         if stamp.get("kind") == "native":
-            return "native" if native.is_current(stamp, name) else None
-        return "python" if build.is_current(stamp, build.BUILTIN[name], None) else None
+            fmi = stamp.get("fmi", 2)
+            return ("native", fmi) if native.is_current(stamp, name, fmi) else None
+        return ("python", 2) if build.is_current(stamp, build.BUILTIN[name], None) else None
     except (OSError, ValueError, AttributeError):
         return None
 
 
-def builtin(name: str, fmu_dir: Path | None = None, kind: str = "auto") -> Path:
-    """The FMU of a built-in model of the given kind (see the module docstring), built when needed."""
-    if kind not in KINDS:
-        raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+def built_kind(name: str, folder: Path) -> str | None:
+    """The kind of the current build of a built-in model in folder, or None (missing or stale)."""
+    found = built(name, folder)
+    return None if found is None else found[0]
+
+
+def builtin(name: str, fmu_dir: Path | None = None, kind: str = "auto", fmi="auto") -> Path:
+    """The FMU of a built-in model of the given kind and FMI version (see the module docstring)."""
+    if kind not in KINDS or fmi not in FMI_VERSIONS:
+        raise ValueError(f"kind must be one of {', '.join(KINDS)} and fmi one of auto, 2, 3; got {kind!r}, {fmi!r}")
+    if kind == "python" and fmi == 3:
+        raise BuildError("fmi_version 3 needs kind native or auto; the pythonfmu FMUs are FMI 2.0 only")
     folder = Path(fmu_dir or build.default_fmu_dir())
-    found = built_kind(name, folder)
-    if found is not None and kind in ("auto", found):
+    found = built(name, folder)
+    if found is not None and kind in ("auto", found[0]) and fmi in ("auto", found[1]):
         return folder / f"{name}.fmu"
+    kind = "native" if kind == "auto" and fmi == 3 else kind
+    fmi = 2 if fmi == "auto" else fmi
     if kind == "auto":
         kind, target = preferred(), folder
     else:
-        target = folder if found is None and built_kind(name, folder / kind) is None else folder / kind
-    return native.ensure_built(name, target) if kind == "native" else build.ensure_built(name, target)
+        label = "native-fmi3" if fmi == 3 else kind
+        target = folder if found is None and built(name, folder / label) is None else folder / label
+    return native.ensure_built(name, target, fmi) if kind == "native" else build.ensure_built(name, target)
 
 
-def resolve(ref: str, base_dir: Path | None = None, fmu_dir: Path | None = None, kind: str = "auto") -> Path:
+def resolve(ref: str, base_dir: Path | None = None, fmu_dir: Path | None = None, kind: str = "auto",
+            fmi="auto") -> Path:
     """Turn an `fmu:` entry (a built-in name or a path to an .fmu file) into a file path."""
     if ref in build.BUILTIN:
-        return builtin(ref, fmu_dir, kind)
+        return builtin(ref, fmu_dir, kind, fmi)
     path = Path(ref).expanduser()
     if not path.is_absolute() and base_dir is not None:
         path = base_dir / path
@@ -80,4 +101,4 @@ def resolve(ref: str, base_dir: Path | None = None, fmu_dir: Path | None = None,
 def prepare(scenario, fmu_dir: Path | None = None) -> None:
     """Build every built-in FMU the scenario uses (in the parent, before parallel workers need them)."""
     for instance in scenario.instances:
-        resolve(instance.fmu, scenario.base_dir, fmu_dir, instance.kind)
+        resolve(instance.fmu, scenario.base_dir, fmu_dir, instance.kind, instance.fmi_version)

@@ -1,8 +1,12 @@
 """What the master needs from an FMU's modelDescription.xml: its variables, read once and cached.
 
-model_info(path) reads with fmpy's parser (no binary is loaded) and refuses anything but an FMI 2.0
-co-simulation FMU; ModelInfo.variable(name, where) is the one place unknown variable names get their
-one-line error with a close-match suggestion.
+model_info(path) reads with fmpy's parser (no binary is loaded) and refuses anything but an FMI 2.0 or
+FMI 3.0 co-simulation FMU; ModelInfo.variable(name, where) is the one place unknown variable names get
+their one-line error with a close-match suggestion.
+
+Types are the master's: Real, Integer, Boolean (FMI 2.0's names). An FMI 3.0 Float64 is a Real, an
+Int32 an Integer; every other FMI 3.0 type (Float32, Int8 ... UInt64, String, Binary, Clock) keeps
+its FMI 3.0 name, which the master cannot set, connect or record (system.py says so per variable).
 """
 from __future__ import annotations
 
@@ -39,6 +43,7 @@ class ModelInfo:
     guid: str
     variables: dict  # name -> Variable
     kind: str = "other"  # "native" (pneucosim's C FMUs), "pythonfmu" or "other", from generationTool
+    fmi_version: str = "2.0"  # "2.0" or "3.0"
 
     def variable(self, name: str, where: str) -> Variable:
         if name not in self.variables:
@@ -47,18 +52,23 @@ class ModelInfo:
         return self.variables[name]
 
 
+MASTER_TYPES = {"Float64": "Real", "Int32": "Integer"}  # FMI 3.0 -> the master's (FMI 2.0's) names
+
+
 @lru_cache(maxsize=64)
 def _model_info(path: str, stamp: tuple) -> ModelInfo:
     md = read_model_description(path)
-    if md.fmiVersion != "2.0" or md.coSimulation is None:
-        raise ScenarioError(f"{path}: not an FMI 2.0 co-simulation FMU "
+    if md.fmiVersion not in ("2.0", "3.0") or md.coSimulation is None:
+        raise ScenarioError(f"{path}: not an FMI 2.0 or FMI 3.0 co-simulation FMU "
                             f"(fmiVersion {md.fmiVersion}, co-simulation: {md.coSimulation is not None})")
-    variables = {sv.name: Variable(sv.name, sv.valueReference, sv.type, sv.causality, sv.variability,
-                                   sv.description or "", sv.unit or (sv.declaredType.unit if sv.declaredType else None),
+    variables = {sv.name: Variable(sv.name, sv.valueReference, MASTER_TYPES.get(sv.type, sv.type), sv.causality,
+                                   sv.variability, sv.description or "",
+                                   sv.unit or (sv.declaredType.unit if sv.declaredType else None),
                                    sv.start, None if sv.min is None else float(sv.min))
                  for sv in md.modelVariables}
-    return ModelInfo(Path(path), md.modelName, md.coSimulation.modelIdentifier, md.guid, variables,
-                     kind_of(md.generationTool))
+    token = md.instantiationToken if md.fmiVersion == "3.0" else md.guid
+    return ModelInfo(Path(path), md.modelName, md.coSimulation.modelIdentifier, token, variables,
+                     kind_of(md.generationTool), md.fmiVersion)
 
 
 def kind_of(generation_tool: str | None) -> str:

@@ -96,7 +96,7 @@ def _components(plan, fmu_dir):
         feeds[dst[0]].append((dst[1], src))
     out = [(name, plan.infos[name], dict(plan.parameters[name]), feeds[name]) for name in plan.infos]
     if s.signals:
-        info = model_info(kinds.builtin(SOURCE_MODEL, fmu_dir, s.master.fmu_kind))
+        info = model_info(kinds.builtin(SOURCE_MODEL, fmu_dir, s.master.fmu_kind, s.master.fmi_version))
         taken = list(plan.infos)
         for sig in s.signals:
             name = _source_name(sig.target, taken)

@@ -14,6 +14,7 @@ from ..config.scenario import Scenario
 from ..errors import ScenarioError
 from . import build as fmus, kinds
 from .instance import FMUInstance
+from .instance3 import FMU3Instance
 from .model import ModelInfo, model_info
 
 Ref = tuple[str, str]  # (instance, variable)
@@ -36,6 +37,9 @@ class Plan:
 def _value(info: ModelInfo, name: str, value, where: str):
     """Check a value against the variable's type; names (law: sat) map through fmus.ALIASES."""
     var = info.variable(name, where)
+    if var.type not in TYPES:
+        raise ScenarioError(f"{where}: {name} is {var.type}; pneucosim sets Real (Float64), Integer (Int32) "
+                            f"and Boolean variables")
     aliases = fmus.ALIASES.get(info.model_name, {}).get(name, {})
     if isinstance(value, str) and var.type in ("Integer", "Real"):
         if value not in aliases:
@@ -67,7 +71,8 @@ def _settable(info, name, where, *, tunable):
 
 def plan(scenario: Scenario, fmu_dir: Path | None = None) -> Plan:
     """Resolve and check a scenario against its FMUs. Raises ScenarioError naming the key path."""
-    infos = {i.name: model_info(kinds.resolve(i.fmu, scenario.base_dir, fmu_dir, i.kind)) for i in scenario.instances}
+    infos = {i.name: model_info(kinds.resolve(i.fmu, scenario.base_dir, fmu_dir, i.kind, i.fmi_version))
+             for i in scenario.instances}
     parameters = {i.name: [(n, _value(infos[i.name], n, val, f"fmus.{i.name}.parameters.{n}"))
                            for n, val in i.parameters if _settable(infos[i.name], n,
                                                                    f"fmus.{i.name}.parameters.{n}", tunable=False)]
@@ -164,10 +169,15 @@ def _order(scenario, infos):
     return tuple(sorted(names, key=lambda n: (not sampled(n), names.index(n))))
 
 
+def instance(name: str, info: ModelInfo):
+    """The instance class of the FMU's FMI version."""
+    return (FMU3Instance if info.fmi_version == "3.0" else FMUInstance)(name, info)
+
+
 class System:
     """The instances of a plan, created and destroyed together."""
 
-    def __init__(self, plan: Plan, factory=FMUInstance):
+    def __init__(self, plan: Plan, factory=instance):
         self.plan = plan
         self.factory = factory  # (name, ModelInfo) -> instance; tests pass fakes
         self.instances = {}
