@@ -133,7 +133,7 @@ def from_validation_error(exc, root: str, tags=()) -> ScenarioError:
     elif kind == "extra_forbidden":
         message = "unknown key"
     elif kind == "literal_error":
-        allowed = re.findall(r"'([^']*)'", str(ctx.get("expected", "")))
+        allowed = [a or b for a, b in re.findall(r"'([^']*)'|\b(\d+)\b", str(ctx.get("expected", "")))]
         message = f"{value!r} is not allowed{suggest(value, allowed)}; allowed: {', '.join(allowed)}"
     elif kind in ("finite_number",):
         message = f"expected a finite number, got {value}"
