@@ -1,6 +1,6 @@
 """terminateSimulation from fmi3DoStep ends a run cleanly, in both loops: the steps up to the one that
-asked are recorded, every instance is terminated and freed, the run's status is ok and the manifest
-says who ended it and when. The FMU that asks is a SignalSource built with tests/c_host/stopping_source.c."""
+asked are recorded, every instance is terminated and freed, the run's status is stopped and the
+manifest says who ended it and when (stopped_by, as for an FMI 2.0 FMU that asks to stop). The FMU that asks is a SignalSource built with tests/c_host/stopping_source.c."""
 import copy
 import subprocess
 import zipfile
@@ -49,8 +49,8 @@ def test_terminate_simulation_ends_the_run_cleanly(stopping_source, native3_fmu_
     raw["connections"].append(["source.y", "controller.r"])
     result = pneucosim.run(copy.deepcopy(raw), plot=False, fmu_dir=native3_fmu_dir)
     m = result.manifest
-    assert m["status"] == "ok" and m["loop"] == ("compiled" if loop == "c" else "python")
-    assert m["terminated"] == {"instance": "source", "time": 0.25}
+    assert m["status"] == "stopped" and m["loop"] == ("compiled" if loop == "c" else "python")
+    assert m["stopped_by"] == {"instance": "source", "time": 0.25, "step": 250}
     assert m["steps_done"] == 250 and m["end_time"] == 0.25
     assert result.trace["time"][-1] == 0.25 and len(result.trace) == 251
     full = pneucosim.run(copy.deepcopy(raw) | {"fmus": {**raw["fmus"], "source": {

@@ -23,7 +23,7 @@ def test_the_manifest_records_the_fmi_version(native3_fmu_dir, native_fmu_dir, p
     assert {f["fmi_version"] for f in three.manifest["fmus"].values()} == {"3.0"}
     assert {f["fmi_version"] for f in two.manifest["fmus"].values()} == {"2.0"}
     assert {f["kind"] for f in three.manifest["fmus"].values()} == {"native"}
-    assert three.manifest["loop"] == "compiled" and three.manifest["terminated"] is None
+    assert three.manifest["loop"] == "compiled" and three.manifest["stopped_by"] is None
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])

@@ -7,11 +7,11 @@ Lifecycle of a run (Execution.run):
     for k in 0..n-1:  observers.pre_step(k, t_k) -> algorithm.step(t_k, h_k) -> observers.post_step(k+1, t_(k+1))
     terminate -> free (always, also on error) -> observers.post_terminate(error or None)
 
-An FMU that asks to end the simulation (fmi2DoStep returns fmi2Discard and fmi2GetBooleanStatus
-(fmi2Terminated) says true: fmi.instance.FMUInstance.fail raises StopRequested) ends the loop after
-the last completed step k, in either loop: Execution.stopped = {"instance", "time": t_k, "step": k},
-the instances are terminated and freed as after a full run, and the observers' post_terminate gets no
-error (they read ex.stopped). Every other failed call stays an error.
+An FMU that asks to end the simulation ends the loop after the last completed step k, in either loop:
+FMI 2.0 (fmi2DoStep returns fmi2Discard, fmi2GetBooleanStatus(fmi2Terminated) says true: FMUInstance.fail
+raises StopRequested) or FMI 3.0 (fmi3DoStep completes with terminateSimulation: stop()). Then
+Execution.stopped = {"instance", "time": t_k, "step": k}, the instances are terminated and freed, and
+post_terminate gets no error (the observers read ex.stopped). Every other failed call stays an error.
 
 Algorithms (both fixed-step, zero-order hold on every connection):
     gauss-seidel  for each instance in `order`: copy its connected inputs from the latest outputs,
@@ -32,11 +32,10 @@ Real only) are fetched after every step with one fmi2GetInteger / fmi2GetBoolean
 the step's other calls: in C by the compiled loop, by _fetch_discrete in the Python loop; a system
 without them makes no such call.
 
-In the Python loop each instance's three FMI calls are prepared once (FMUInstance.prepared: fmi2
-function pointers with fixed argument tuples) and called directly, with the status checked inline;
-only a failing call goes through the instance's error path (fail). An instance without prepared()
-is driven through set_reals/do_step/get_reals instead. The compiled loop takes the same prepared
-pointers and buffers.
+Each instance's three FMI calls are prepared once (FMUInstance.prepared: function pointers with fixed
+argument tuples), called directly with the status checked inline by the Python loop, and taken with
+the same buffers by the compiled loop; only a failing call goes through the instance's error path
+(fail). An instance without prepared() is driven through set_reals/do_step/get_reals instead.
 """
 from __future__ import annotations
 
@@ -51,8 +50,6 @@ from . import kernel, native
 from .blocks import run_blocks
 from .grid import Grid
 from .observer import overrides, supports_blocks
-
-
 
 DISCRETE = {"Integer": "int", "Enumeration": "int", "Boolean": "bool"}  # buffer kind of non-Real reads
 
@@ -104,9 +101,8 @@ class Execution:
         self.system = System(plan) if factory is None else System(plan, factory)
         self.k = 0
         self.stopped = None  # {"instance", "time", "step"} when an FMU asked to end the simulation
-        self.wall_time = 0.0
         self.stop_requests = []  # (instance, time) from FMI 3.0 terminateSimulation (fmi/instance3.py)
-        self.terminated = None   # the first of them once the run ended there
+        self.wall_time = 0.0
         self._ports()
 
     def _ports(self):
@@ -225,10 +221,10 @@ class Execution:
             self.stop(grid.n)
 
     def stop(self, k: int):
-        """End the run after step k - 1: an FMU asked to terminate the simulation (FMI 3.0)."""
+        """End the run after step k - 1, which an FMI 3.0 FMU completed with terminateSimulation: the
+        same clean end as an FMI 2.0 FMU's request (StopRequested)."""
         self.k = k
-        name, t = self.stop_requests[0]
-        self.terminated = {"instance": name, "time": t}
+        self.stopped = {"instance": self.stop_requests[0][0], "time": self.grid.time(k), "step": k}
 
     def _last_step(self, step, pre, post):
         """Step n - 1: it may be shorter (grid.step) and ends exactly at stop_time."""

@@ -66,7 +66,6 @@ def manifest(plan, started: datetime, execution, error: str | None, status: str 
         "output_interval": decimation(plan.scenario.output.interval, grid.h) * grid.h,
         "fmus": {name: {"path": str(info.path), "kind": info.kind, "fmi_version": info.fmi_version,
                         "sha256": file_hash(info.path), "guid": info.guid} for name, info in plan.infos.items()},
-        "terminated": getattr(execution, "terminated", None),  # an FMI 3.0 FMU's terminateSimulation
         "versions": versions(),
         "platform": platform.platform(),
         "command": sys.argv,
