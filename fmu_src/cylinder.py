@@ -15,6 +15,9 @@ Every function is pure; the FMU class, the reference solver, the theory and the 
 Dead time τ: the plant applies u(t − τ), the input as the master delivered it τ seconds earlier, held
 over each of its steps (and 0 before the first one). advance_pieces integrates one step across the
 switching instants t_j + τ that fall inside it: the RK4 substep holding a switch is split there.
+
+Quantization (quantize): a sensor that resolves y and v to multiples of a quantum, and a D/A converter
+that applies u rounded to a multiple of its quantum; a quantum of 0 leaves the value as it is.
 """
 from collections import namedtuple
 from math import ceil, exp, sin
@@ -127,6 +130,11 @@ def advance_delayed(t, y, v, history, tau, h, max_step, p):
         for lo, hi in zip(cuts, cuts[1:]):
             y, v = rk4_step(lo, y, v, applied_input(history, 0.5 * (lo + hi) - tau), hi - lo, p)
     return y, v
+
+
+def quantize(x, quantum):
+    """x rounded to the nearest multiple of quantum (half to even), or x itself when quantum is 0."""
+    return x if quantum == 0.0 else quantum * round(x / quantum)
 
 
 def prune_history(history, t, tau):

@@ -5,6 +5,9 @@ Lifecycle (FMI 2.0): instantiate -> set parameters -> enter/exit initialization 
 Outputs after do_step(t_k, h) are the values at t_k + h; no output depends directly on u.
 With dead_time τ > 0 the plant applies u(t − τ): each do_step records (t_k, u) and integrates with the
 inputs delivered τ earlier (0 before the first), split exactly at the switching instants t_j + τ.
+With y_quantum, v_quantum > 0 the outputs y and v are the state rounded to those quanta (a sensor's
+resolution; the state itself is not rounded, and M, F, d are computed from it); with u_quantum > 0 the
+plant applies u rounded to a multiple of it (a D/A converter). 0, the default, rounds nothing.
 The physics is in cylinder.py.
 """
 from collections import deque
@@ -14,13 +17,13 @@ from operator import attrgetter
 from pythonfmu import Fmi2Slave
 
 from cylinder import (MAX_SUBSTEPS, PAPER_CYLINDER, CylinderParams, advance, advance_delayed, disturbance, friction, mass,
-                      prune_history)
+                      prune_history, quantize)
 from fmi_support import FastAccess, guarded, register_all
 
 VARIABLES = (
     ("u", "Real", "input", "continuous", None, "valve command (held over each communication step)"),
-    ("y", "Real", "output", "continuous", "mm", "piston position"),
-    ("v", "Real", "output", "continuous", "mm/s", "piston velocity dy/dt"),
+    ("y", "Real", "output", "continuous", "mm", "piston position (rounded to y_quantum when it is > 0)"),
+    ("v", "Real", "output", "continuous", "mm/s", "piston velocity dy/dt (rounded to v_quantum when it is > 0)"),
     ("M", "Real", "output", "continuous", "kg", "load mass M = M0 + M1*|sin y|"),
     ("F", "Real", "output", "continuous", None, "friction F = (friction_coulomb*M + friction_stribeck*exp(-|v|/stribeck_velocity))*sign(v)"),
     ("d", "Real", "output", "continuous", None, "disturbance d = disturbance_amplitude*sin(t)*sin(y)/(1+|y|), in command units"),
@@ -33,6 +36,9 @@ VARIABLES = (
     ("disturbance_amplitude", "Real", "parameter", "tunable", None, "amplitude of the disturbance d"),
     ("max_step", "Real", "parameter", "tunable", "s", "largest internal RK4 substep; a step h uses ceil(h/max_step) equal substeps"),
     ("dead_time", "Real", "parameter", "fixed", "s", "actuator dead time tau >= 0: the plant applies u(t - tau), 0 before the first input"),
+    ("y_quantum", "Real", "parameter", "tunable", "mm", "resolution of the measured y: the output is a multiple of it (0: exact)"),
+    ("v_quantum", "Real", "parameter", "tunable", "mm/s", "resolution of the measured v (0: exact)"),
+    ("u_quantum", "Real", "parameter", "tunable", None, "resolution of the applied command, a D/A converter: u is rounded to a multiple of it (0: exact)"),
     ("y0", "Real", "parameter", "fixed", "mm", "initial position"),
     ("v0", "Real", "parameter", "fixed", "mm/s", "initial velocity"),
 )
@@ -52,9 +58,11 @@ class PneumaticCylinder(FastAccess, Fmi2Slave):
             setattr(self, field, value)
         self.max_step = 1.0e-4
         self.dead_time = 0.0
+        self.y_quantum = self.v_quantum = self.u_quantum = 0.0
         self._history = deque()  # (t_j, u_j) delivered inputs still needed with dead time
         self.y0 = self.v0 = 0.0
         self.u = self.y = self.v = 0.0
+        self._y = self._v = 0.0  # the state; y and v are its measurement
         self._time = 0.0  # time of the current state, for d(t, y)
         self._params_key = self._params = None
         register_all(self, VARIABLES)
@@ -70,21 +78,22 @@ class PneumaticCylinder(FastAccess, Fmi2Slave):
     # M, F and d are computed when read, not on every step.
     @property
     def M(self):
-        return mass(self.y, self.params())
+        return mass(self._y, self.params())
 
     @property
     def F(self):
-        return friction(self.M, self.v, self.params())
+        return friction(self.M, self._v, self.params())
 
     @property
     def d(self):
-        return disturbance(self._time, self.y, self.params())
+        return disturbance(self._time, self._y, self.params())
 
     def setup_experiment(self, start_time, stop_time, tolerance):
         self._time = start_time
 
     def exit_initialization_mode(self):
-        self.y, self.v = self.y0, self.v0
+        self._y, self._v = self.y0, self.v0
+        self.y, self.v = quantize(self._y, self.y_quantum), quantize(self._v, self.v_quantum)
         self._history.clear()
 
     @guarded
@@ -97,20 +106,27 @@ class PneumaticCylinder(FastAccess, Fmi2Slave):
         if not step_size / max_step <= MAX_SUBSTEPS:
             raise ValueError(f"a step of {step_size:g} s needs more than {MAX_SUBSTEPS:g} substeps of "
                              f"max_step = {max_step:g} s")
+        yq, vq, uq = self.y_quantum, self.v_quantum, self.u_quantum
+        if not (0.0 <= yq < inf and 0.0 <= vq < inf and 0.0 <= uq < inf):
+            name, value = next((n, q) for n, q in zip(("y_quantum", "v_quantum", "u_quantum"), (yq, vq, uq))
+                               if not 0.0 <= q < inf)
+            raise ValueError(f"{name} must be >= 0 and finite (0: no rounding), got {value}")
+        u = quantize(self.u, uq)
         try:
             if tau == 0.0:
-                y, v = advance(current_time, self.y, self.v, self.u, step_size, max_step, self.params())
+                y, v = advance(current_time, self._y, self._v, u, step_size, max_step, self.params())
             else:
-                y, v = self._advance_delayed(current_time, step_size, max_step, tau)
+                y, v = self._advance_delayed(current_time, u, step_size, max_step, tau)
         except (ValueError, OverflowError):  # sin(inf), exp overflow: the state has left the reals
             y = v = nan
-        self.y, self.v = y, v
+        self._y, self._v = self.y, self.v = y, v
         if not (isfinite(y) and isfinite(v)):
             raise ArithmeticError(f"plant state diverged in the step from t={current_time:g}: y={y}, v={v}")
+        self.y, self.v = quantize(y, yq), quantize(v, vq)
         self._time = current_time + step_size
         return True
 
-    def _advance_delayed(self, t, h, max_step, tau):
-        self._history.append((t, self.u))
+    def _advance_delayed(self, t, u, h, max_step, tau):
+        self._history.append((t, u))
         prune_history(self._history, t, tau)
-        return advance_delayed(t, self.y, self.v, self._history, tau, h, max_step, self.params())
+        return advance_delayed(t, self._y, self._v, self._history, tau, h, max_step, self.params())

@@ -12,13 +12,20 @@ and Jacobi gives one step of computation delay. (Gauss-Seidel [plant, controller
 the feedback path: the controller's step from t_(k-1) already sees the plant at t_k; only r and the
 reference model are one step late.)
 The law and the reference model are in smc.py.
+
+The sampling-aware laws (law 2 implicit, 3 equivalent) keep a state across steps: the commands sent
+over the last floor(loop_delay) + 2 steps (0 before the first) and, for the estimator, the previous S
+and the estimate ψ. That state is kept for every law (a law changed by an event starts from the
+recent commands); only the equivalent law updates ψ. loop_delay is fixed: it sizes the buffer.
 """
+from math import inf
 from operator import attrgetter
 
 from pythonfmu import Fmi2Slave
 
 from fmi_support import FastAccess, guarded, register_all
-from smc import PAPER_CONTROLLER, ControllerParams, control, reference_step, transition_matrix
+from smc import (LAW_IMPLICIT, MAX_LOOP_DELAY, PAPER_CONTROLLER, ControllerParams, control, delay_split, measure, model_law,
+                 reference_step, transition_matrix)
 
 VARIABLES = (
     ("y", "Real", "input", "continuous", "mm", "measured position"),
@@ -41,7 +48,12 @@ VARIABLES = (
     ("am1", "Real", "parameter", "tunable", "1/s2", "reference model stiffness"),
     ("am2", "Real", "parameter", "tunable", "1/s", "reference model damping"),
     ("bm", "Real", "parameter", "tunable", "1/s2", "reference model input gain"),
-    ("law", "Integer", "parameter", "tunable", None, "0: sat(S/delta), Theorem 3.2; 1: sign(S), Theorem 3.1"),
+    ("law", "Integer", "parameter", "tunable", None, "0: sat(S/delta), Theorem 3.2; 1: sign(S), Theorem 3.1; 2: implicit Euler sign law; 3: discrete equivalent control"),
+    ("M_nominal", "Real", "parameter", "tunable", "kg", "nominal mass of the laws 2, 3: b_hat = gain_nominal/M_nominal (the lightest load, so b_hat >= b)"),
+    ("gain_nominal", "Real", "parameter", "tunable", None, "nominal input gain of the laws 2, 3"),
+    ("estimator_gain", "Real", "parameter", "tunable", None, "low-pass gain lambda of the disturbance estimate of law 3, 0 < lambda <= 1"),
+    ("loop_delay", "Real", "parameter", "fixed", None, "loop delay D in steps from a command to the plant (coupling + dead time/h), predicted over by the laws 2, 3"),
+    ("u_max", "Real", "parameter", "tunable", None, "bound on |u| of the laws 2, 3 beside K = w/q1 (0: none beyond K)"),
     ("ym0", "Real", "parameter", "fixed", "mm", "initial reference position"),
     ("vm0", "Real", "parameter", "fixed", "mm/s", "initial reference velocity"),
 )
@@ -62,6 +74,7 @@ class SlidingModeController(FastAccess, Fmi2Slave):
         self.ym0 = self.vm0 = 0.0
         self.y = self.v = self.r = 0.0
         self._state = (0.0, 0.0)
+        self._reset_memory()
         self._phi_key = self._phi = None
         self._params_key = self._params = None
         self._null_sample()
@@ -87,15 +100,31 @@ class SlidingModeController(FastAccess, Fmi2Slave):
             self._phi_key, self._phi = key, transition_matrix(self.am1, self.am2, h)
         return self._phi
 
+    def _reset_memory(self):
+        D = self.loop_delay
+        q = int(delay_split(D)[0]) if 0.0 <= D <= MAX_LOOP_DELAY else 0  # do_step rejects a bad one
+        self._sent = [0.0] * (q + 2)  # u_(k−q−2) ... u_(k−1), oldest first
+        self._S_prev = None
+        self._psi = 0.0
+
     def exit_initialization_mode(self):
         self._state = (self.ym0, self.vm0)
+        self._reset_memory()
         self._null_sample()
 
     @guarded
     def do_step(self, current_time, step_size):
         c = self.params()
         ym, vm = self._state
-        self.u, self.e, self.S, self.w = control(self.y, self.v, self.r, ym, vm, c)
+        if c.law < LAW_IMPLICIT:
+            self.u, self.e, self.S, self.w = control(self.y, self.v, self.r, ym, vm, c)
+        else:
+            self.e, self.S, self.w = measure(self.y, self.v, self.r, ym, vm, c)
+            self.u, self._psi = model_law(self.S, self.w, step_size, c, self._S_prev, self._psi, self._sent)
+        sent = self._sent
+        del sent[0]
+        sent.append(self.u)
+        self._S_prev = self.S
         self.ym, self.vm = ym, vm
         self._state = reference_step(ym, vm, self.r, self._transition(step_size), c.am1, c.bm)
         return True
@@ -103,10 +132,17 @@ class SlidingModeController(FastAccess, Fmi2Slave):
 
 def check(c):
     """Reject parameter values for which the law or the reference model is undefined."""
-    if (c.law == 0 or c.law == 1) and c.q1 > 0.0 and c.delta > 0.0 and c.am1 > 0.0 and c.am2 > 0.0:
-        return  # the common case, tested without a loop (this runs on every step)
-    if c.law not in (0, 1):
-        raise ValueError(f"law must be 0 (sat) or 1 (sign), got {c.law}")
-    for name in ("q1", "delta", "am1", "am2"):
+    if (c.law == 0 or c.law == 1) and c.q1 > 0.0 and c.delta > 0.0 and c.am1 > 0.0 and c.am2 > 0.0 \
+            and 0.0 <= c.loop_delay <= MAX_LOOP_DELAY:
+        return  # the common case, tested without a loop (this runs when a parameter changed)
+    if c.law not in (0, 1, 2, 3):
+        raise ValueError(f"law must be 0 (sat) or 1 (sign), 2 (implicit) or 3 (equivalent), got {c.law}")
+    for name in ("q1", "delta", "am1", "am2") + (("M_nominal", "gain_nominal", "estimator_gain") if c.law > 1 else ()):
         if not getattr(c, name) > 0.0:
             raise ValueError(f"{name} must be > 0, got {getattr(c, name)}")
+    if c.law > 1 and not c.estimator_gain <= 1.0:
+        raise ValueError(f"estimator_gain must be <= 1, got {c.estimator_gain}")
+    if c.law > 1 and not 0.0 <= c.u_max < inf:
+        raise ValueError(f"u_max must be >= 0 and finite (0: no bound beyond K), got {c.u_max}")
+    if not 0.0 <= c.loop_delay <= MAX_LOOP_DELAY:
+        raise ValueError(f"loop_delay must be >= 0 and <= {MAX_LOOP_DELAY:g} steps, got {c.loop_delay}")

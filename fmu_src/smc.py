@@ -6,6 +6,20 @@
     bound (eq. 18)           w = |am1·ym| + |am2·ẏm| + |bm·r| + q1·|p| + c1·|ė| + q2·(ff·|ẏ| + fp·|y| + fs)
     law (eq. 17 / eq. 30)    u = −(1/q1)·sign(S)·w   or   u = −(1/q1)·sat(S/δ)·w
 
+Two sampling-aware laws (docs/theory.md §13) use the nominal input gain b̂ = gain_nominal/M_nominal,
+the step h, the bound K = w/q1 (U = min(K, u_max), u_max = 0: no bound beyond K) and the loop delay
+D = q + f steps (q whole, 0 <= f < 1) between a command and the plant:
+
+    pending p_k = f·u_(k−q−1) + u_(k−q) + ... + u_(k−1)    the commands sent, not yet applied at t_k
+    implicit     u_k = proj_[−U, U](−S_k/(h·b̂) − p_k)
+    equivalent   ψ_k = ψ_(k−1) + λ·(S_k − S_(k−1) − h·b̂·ū_(k−1) − ψ_(k−1)),   ū_(k−1) = f·u_(k−q−2) + (1−f)·u_(k−q−1)
+                 u_k = proj_[−U, U](−(S_k + (D + 1)·ψ_k)/(h·b̂) − p_k)
+
+implicit is the backward-Euler sign law u_k ∈ −K·Sgn(Ŝ(t_k + (D + 1)·h)) with the nominal prediction
+Ŝ = S_k + h·b̂·(p_k + u_k); equivalent sets the prediction Ŝ(t_k + (D + 1)·h) = S_k + (D + 1)·ψ_k +
+h·b̂·(p_k + u_k) to zero, ψ the low-passed one-step estimate of h·φ in S_(k+1) = S_k + h·b·ū_k + h·φ_k.
+The commands u_j are those sent (clipped), 0 before the first.
+
 The reference model is advanced exactly over a step with r held (zero-order hold): with the
 equilibrium x* = (bm·r/am1, 0) of the held input, x(t+h) = x* + Φ(h)·(x(t) − x*), Φ(h) = exp(A·h),
 A = [[0, 1], [−am1, −am2]]. Φ is computed in closed form, so the reference adds no integration error.
@@ -13,18 +27,25 @@ A = [[0, 1], [−am1, −am2]]. Φ is computed in closed form, so the reference 
 Standard library only: this module runs inside the FMU, in whatever Python hosts it.
 """
 from collections import namedtuple
-from math import cos, cosh, exp, sin, sinh, sqrt
+from math import cos, cosh, exp, floor, sin, sinh, sqrt
 
 LAW_SAT = 0   # Theorem 3.2: boundary layer of width delta
 LAW_SIGN = 1  # Theorem 3.1: discontinuous law
-LAWS = {"sat": LAW_SAT, "sign": LAW_SIGN}
+LAW_IMPLICIT = 2    # implicit (backward) Euler sign law (Acary & Brogliato 2010)
+LAW_EQUIVALENT = 3  # discrete equivalent control, one-step-delayed estimate (Su, Drakunov & Özgüner 2000)
+LAWS = {"sat": LAW_SAT, "sign": LAW_SIGN, "implicit": LAW_IMPLICIT, "equivalent": LAW_EQUIVALENT}
+MAX_LOOP_DELAY = 1000.0  # steps: the command buffer holds floor(loop_delay) + 2 commands
+DELAY_TOL = 1e-9  # a loop_delay within this of a whole number is that number
 
-ControllerParams = namedtuple("ControllerParams", "q1 q2 ff fp fs p c1 delta am1 am2 bm law")
+ControllerParams = namedtuple(
+    "ControllerParams", "q1 q2 ff fp fs p c1 delta am1 am2 bm law M_nominal gain_nominal estimator_gain loop_delay u_max",
+    defaults=(30.0, 13.59, 0.1, 0.0, 0.0))
 ControllerParams.__doc__ = "Design parameters of the controller (see the module docstring)."
 
 PAPER_CONTROLLER = ControllerParams(
     q1=0.005, q2=0.1, ff=4.0, fp=0.5, fs=1000.0, p=500.0, c1=2.0, delta=0.005,
     am1=64.0, am2=16.0, bm=64.0, law=LAW_SAT,
+    M_nominal=30.0, gain_nominal=13.59, estimator_gain=0.1, loop_delay=0.0, u_max=0.0,
 )
 
 
@@ -61,6 +82,73 @@ def control(y, v, r, ym, vm, c):
     S = surface(e, de, c.c1)
     w = bound(y, v, r, ym, vm, de, c)
     return -switching(S, c) * w / c.q1, e, S, w
+
+
+def measure(y, v, r, ym, vm, c):
+    """(e, S, w) of one sample, computed as control() computes them."""
+    e = y - ym
+    de = v - vm
+    return e, surface(e, de, c.c1), bound(y, v, r, ym, vm, de, c)
+
+
+def delay_split(D):
+    """(q, f) with D = q + f, q whole (a float), 0 <= f < 1; within DELAY_TOL of a whole number, f = 0."""
+    q = floor(D + DELAY_TOL)
+    f = D - q
+    return float(q), (0.0 if f < DELAY_TOL else f)
+
+
+def command_bound(w, c):
+    """U = K = w/q1, or u_max when that is smaller (u_max = 0: no bound beyond K)."""
+    K = w / c.q1
+    return K if c.u_max == 0.0 else (c.u_max if c.u_max < K else K)
+
+
+def clip(x, U):
+    """The projection of x onto [−U, U]."""
+    return U if x > U else (-U if x < -U else x)
+
+
+def pending(sent, f):
+    """f·u_(k−q−1) + u_(k−q) + ... + u_(k−1): sent holds u_(k−q−2) ... u_(k−1), oldest first (q + 2 items)."""
+    total = f * sent[1]
+    for i in range(2, len(sent)):
+        total = total + sent[i]
+    return total
+
+
+def applied(sent, f):
+    """ū_(k−1) = f·u_(k−q−2) + (1 − f)·u_(k−q−1), the command the plant applied over [t_(k−1), t_k)."""
+    return f * sent[0] + (1.0 - f) * sent[1]
+
+
+def estimate(psi, S, S_prev, applied_prev, hb, lam):
+    """ψ_k: the low-passed one-step estimate of h·φ from S_k − S_(k−1) − h·b̂·ū_(k−1)."""
+    raw = S - S_prev - hb * applied_prev
+    return psi + lam * (raw - psi)
+
+
+def implicit_command(S, pend, hb, U):
+    """The implicit law: u_k = proj_[−U, U](−S_k/(h·b̂) − p_k)."""
+    return clip(-S / hb - pend, U)
+
+
+def equivalent_command(S, psi, pend, D, hb, U):
+    """The equivalent law: u_k = proj_[−U, U](−(S_k + (D + 1)·ψ_k)/(h·b̂) − p_k)."""
+    return clip(-(S + (D + 1.0) * psi) / hb - pend, U)
+
+
+def model_law(S, w, h, c, S_prev, psi, sent):
+    """(u_k, ψ_k) of the implicit or equivalent law; S_prev is None on the first sample (ψ stays)."""
+    q, f = delay_split(c.loop_delay)
+    hb = h * (c.gain_nominal / c.M_nominal)
+    U = command_bound(w, c)
+    pend = pending(sent, f)
+    if c.law == LAW_IMPLICIT:
+        return implicit_command(S, pend, hb, U), psi
+    if S_prev is not None:
+        psi = estimate(psi, S, S_prev, applied(sent, f), hb, c.estimator_gain)
+    return equivalent_command(S, psi, pend, q + f, hb, U), psi
 
 
 def transition_matrix(am1, am2, h):

@@ -20,7 +20,8 @@ class CylinderParams(ctypes.Structure):
 
 class ControllerParams(ctypes.Structure):
     _fields_ = [(n, ctypes.c_double) for n in ("q1", "q2", "ff", "fp", "fs", "p", "c1", "delta", "am1", "am2", "bm")] \
-        + [("law", ctypes.c_int)]
+        + [("law", ctypes.c_int)] \
+        + [(n, ctypes.c_double) for n in ("M_nominal", "gain_nominal", "estimator_gain", "loop_delay", "u_max")]
 
 
 class Sample(ctypes.Structure):
@@ -49,6 +50,17 @@ SIGNATURES = {
     "pc_bound": (D, [D, D, D, D, D, D, P(ControllerParams)]),
     "pc_switching": (D, [D, P(ControllerParams), P(INT)]),
     "pc_control": (Sample, [D, D, D, D, D, P(ControllerParams), P(INT)]),
+    "pc_measure": (Sample, [D, D, D, D, D, P(ControllerParams)]),
+    "pc_delay_split": (None, [D, P(D), P(D), P(INT)]),
+    "pc_command_bound": (D, [D, P(ControllerParams), P(INT)]),
+    "pc_clip": (D, [D, D]),
+    "pc_pending": (D, [P(D), ctypes.c_size_t, D]),
+    "pc_applied": (D, [P(D), D]),
+    "pc_estimate": (D, [D, D, D, D, D, D]),
+    "pc_implicit_command": (D, [D, D, D, D, P(INT)]),
+    "pc_equivalent_command": (D, [D, D, D, D, D, D, P(INT)]),
+    "pc_model_law": (D, [D, D, D, P(ControllerParams), INT, D, P(D), P(D), ctypes.c_size_t, P(INT)]),
+    "pc_quantize": (D, [D, D, P(INT)]),
     "pc_transition_matrix": (None, [D, D, D, D * 4, P(INT)]),
     "pc_reference_step": (None, [P(D), P(D), D, D * 4, D, D, P(INT)]),
     "pc_sine": (D, [D, D, D, D, D, P(INT)]),

@@ -7,7 +7,7 @@ import sys
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from native_lib import ControllerParams, CylinderParams, History, call, compile_library, history, python, same
+from native_lib import PY_ERRORS, ControllerParams, CylinderParams, History, call, compile_library, history, python, same
 from pneucosim.fmi import build as fmus
 
 sys.path.insert(0, str(fmus.FMU_SRC))
@@ -183,3 +183,58 @@ def test_table_signal(lib, t, steps, values, t0, interpolation):
     c_times, c_values = (ctypes.c_double * len(times))(*times), (ctypes.c_double * len(times))(*values)
     agree(python(signal_math.table, t, times, values, interpolation),
           call(lib.pc_table, t, c_times, c_values, len(times), interpolation))
+
+
+model_params = st.builds(smc.ControllerParams, *([st.one_of(moderate, special)] * 11), st.sampled_from([2, 3]),
+                         st.one_of(st.floats(1, 200), special), st.one_of(st.floats(1, 20), special),
+                         st.one_of(st.floats(0.01, 1), special), st.one_of(st.floats(0, 6), st.sampled_from([0.0, 1.0, 2.0])),
+                         st.one_of(st.just(0.0), st.floats(0, 1e4), special))
+commands = st.lists(st.one_of(moderate, special), min_size=2, max_size=9)
+
+
+def doubles(values):
+    return (ctypes.c_double * len(values))(*values)
+
+
+@EXAMPLES
+@given(D=st.one_of(st.floats(0, 20), special, anything), x=value, U=value, w=value, c=model_params,
+       sent=commands, f=st.one_of(st.floats(0, 1), special))
+def test_the_pieces_of_the_sampling_aware_laws(lib, D, x, U, w, c, sent, f):
+    q_c, f_c, err = ctypes.c_double(), ctypes.c_double(), ctypes.c_int(0)
+    lib.pc_delay_split(D, ctypes.byref(q_c), ctypes.byref(f_c), ctypes.byref(err))
+    agree(python(smc.delay_split, D), ((q_c.value, f_c.value), PY_ERRORS[err.value]))
+    assert same(smc.clip(x, U), lib.pc_clip(x, U))
+    agree(python(smc.command_bound, w, c), call(lib.pc_command_bound, w, c_controller(c)))
+    assert same(smc.pending(sent, f), lib.pc_pending(doubles(sent), len(sent), f))
+    assert same(smc.applied(sent, f), lib.pc_applied(doubles(sent), f))
+
+
+@EXAMPLES
+@given(S=value, psi=value, S_prev=value, ubar=value, hb=st.one_of(st.floats(1e-8, 1e-2), special), lam=value,
+       pend=value, D=st.one_of(st.floats(0, 6), special), U=value)
+def test_the_estimate_and_both_commands(lib, S, psi, S_prev, ubar, hb, lam, pend, D, U):
+    assert same(smc.estimate(psi, S, S_prev, ubar, hb, lam), lib.pc_estimate(psi, S, S_prev, ubar, hb, lam))
+    agree(python(smc.implicit_command, S, pend, hb, U), call(lib.pc_implicit_command, S, pend, hb, U))
+    agree(python(smc.equivalent_command, S, psi, pend, D, hb, U), call(lib.pc_equivalent_command, S, psi, pend, D, hb, U))
+
+
+@EXAMPLES
+@given(y=value, v=value, r=value, ym=value, vm=value, c=model_params, h=st.one_of(st.floats(1e-6, 1e-2), special),
+       S_prev=st.one_of(st.none(), value), psi=value, data=st.data())
+def test_one_sample_of_the_sampling_aware_laws(lib, y, v, r, ym, vm, c, h, S_prev, psi, data):
+    """measure and model_law as the controller calls them, with a command buffer of q + 2 items."""
+    e, S, w = smc.measure(y, v, r, ym, vm, c)
+    sample = lib.pc_measure(y, v, r, ym, vm, c_controller(c))
+    assert all(same(a, b) for a, b in zip((e, S, w), (sample.e, sample.S, sample.w)))
+    q = int(smc.delay_split(c.loop_delay)[0])
+    sent = data.draw(st.lists(st.one_of(moderate, special), min_size=q + 2, max_size=q + 2))
+    c_psi, err = ctypes.c_double(psi), ctypes.c_int(0)
+    u = lib.pc_model_law(S, w, h, c_controller(c), S_prev is not None, 0.0 if S_prev is None else S_prev,
+                         ctypes.byref(c_psi), doubles(sent), len(sent), ctypes.byref(err))
+    agree(python(smc.model_law, S, w, h, c, S_prev, psi, sent), ((u, c_psi.value), PY_ERRORS[err.value]))
+
+
+@EXAMPLES
+@given(x=value, quantum=st.one_of(st.floats(1e-6, 10), special, anything))
+def test_quantization(lib, x, quantum):
+    agree(python(cylinder.quantize, x, quantum), call(lib.pc_quantize, x, quantum))

@@ -1,5 +1,6 @@
 """Whole co-simulations on the native FMUs equal those on the pythonfmu FMUs bit for bit: both couplings,
-dead time (none, fractional, whole steps), events, both laws, every signal kind (the master's and the
+dead time (none, fractional, whole steps), events, all four laws (with the loop delay filled in or given,
+the estimator's options, a law switched by an event), the plant's quantization, every signal kind (the master's and the
 SignalSource FMU's), a failing step and a diverging plant."""
 import copy
 
@@ -43,7 +44,7 @@ def test_the_native_fmus_are_the_native_kind(native_fmu_dir, fmu_dir, paper_raw)
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-@pytest.mark.parametrize("law", ["sat", "sign"])
+@pytest.mark.parametrize("law", ["sat", "sign", "implicit", "equivalent"])
 @pytest.mark.parametrize("dead_time", [0.0, 0.37e-3, 2e-3])
 def test_traces_equal_bit_for_bit(native_fmu_dir, fmu_dir, paper_raw, algorithm, law, dead_time):
     native, python = both(native_fmu_dir, fmu_dir, scenario(paper_raw, algorithm, law, dead_time))
@@ -51,6 +52,26 @@ def test_traces_equal_bit_for_bit(native_fmu_dir, fmu_dir, paper_raw, algorithm,
     assert bits(native.trace) == bits(python.trace)
     timeless = lambda metrics: {k: val for k, val in metrics.items() if k != "wall_time_s"}
     assert timeless(native.metrics) == timeless(python.metrics)
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("case", ["options", "quantized", "law event", "wrong delay"])
+def test_sampling_aware_options_and_quantization_equal(native_fmu_dir, fmu_dir, paper_raw, algorithm, case):
+    raw = scenario(paper_raw, algorithm, "equivalent", 0.5e-3)
+    ctl, plant = raw["fmus"]["controller"]["parameters"], raw["fmus"]["plant"]["parameters"]
+    if case == "options":
+        ctl.update(estimator_gain=0.37, u_max=150.0, M_nominal=41.0, gain_nominal=12.0)
+    elif case == "quantized":
+        plant.update(y_quantum=0.01, v_quantum=0.013, u_quantum=0.05)
+    elif case == "law event":
+        ctl["law"] = "sat"
+        raw["events"].append({"time": 0.9, "set": {"controller.law": "equivalent"}})
+        raw["events"].append({"time": 1.3, "set": {"controller.law": "implicit"}})
+    else:
+        ctl["loop_delay"] = 2.25
+    native, python = both(native_fmu_dir, fmu_dir, raw)
+    assert native.manifest["filled_parameters"] == python.manifest["filled_parameters"]
+    assert bits(native.trace) == bits(python.trace)
 
 
 SOURCES = {

@@ -152,3 +152,8 @@ void pc_advance_delayed(double t, double *y, double *v, const pc_history *hist, 
     for (double i = 0.0; i < n && !*err; i += 1.0)
         delayed_substep(t, t + i * dt, t + (i + 1.0) * dt, dt, y, v, hist, tau, h, p, err);
 }
+
+double pc_quantize(double x, double quantum, py_error *err)
+{
+    return quantum == 0.0 ? x : quantum * py_round(py_div(x, quantum, err), err);
+}

@@ -29,6 +29,8 @@ double pc_substeps(double h, double max_step, py_error *err);
 void pc_advance(double t, double *y, double *v, double u, double h, double max_step, const pc_cylinder_params *p,
                 py_error *err);
 
+double pc_quantize(double x, double quantum, py_error *err);
+
 int pc_history_append(pc_history *hist, double t, double u);  /* 0, or -1 when out of memory */
 void pc_history_clear(pc_history *hist);
 void pc_history_free(pc_history *hist);

@@ -5,8 +5,8 @@
  *   PY_ZERO_DIVISION  x / 0.0 and x / -0.0                    (ZeroDivisionError: float division by zero)
  *   PY_DOMAIN         sin, cos of +-inf; fmod(x, 0), fmod(inf, y) (ValueError: math domain error)
  *   PY_RANGE          exp, cosh, sinh of a finite x whose result overflows (OverflowError: math range error)
- *   PY_INT_INF        ceil, round of +-inf                       (OverflowError: cannot convert float infinity to integer)
- *   PY_INT_NAN        ceil, round of nan                         (ValueError: cannot convert float NaN to integer)
+ *   PY_INT_INF        ceil, floor, round of +-inf                       (OverflowError: cannot convert float infinity to integer)
+ *   PY_INT_NAN        ceil, floor, round of nan                         (ValueError: cannot convert float NaN to integer)
  *
  * As in Python, nan passes through sin, exp, ... without an error. After an error the caller stops
  * where Python's exception would have stopped it; values computed after it mean nothing.
@@ -79,17 +79,18 @@ static inline double py_fmod(double x, double y, py_error *err)
     return fmod(x, y);
 }
 
-/* Python's int(x) from ceil(x) or round(x) (half to even): the value as a double, exact. */
+/* Python's int(x) from ceil(x), floor(x) or round(x) (half to even): the value as a double, exact (-0 becomes +0). */
 static inline double py_integral(double x, py_error *err)
 {
     if (isnan(x))
         py_raise(err, PY_INT_NAN);
     else if (isinf(x))
         py_raise(err, PY_INT_INF);
-    return x;
+    return x == 0.0 ? 0.0 : x;  /* a Python int has no -0: int(-0.0) is 0, and float(0) is +0.0 */
 }
 
 static inline double py_ceil(double x, py_error *err) { return py_integral(ceil(x), err); }
 static inline double py_round(double x, py_error *err) { return py_integral(nearbyint(x), err); }
+static inline double py_floor(double x, py_error *err) { return py_integral(floor(x), err); }
 
 #endif

@@ -98,6 +98,9 @@ def solve(scenario, t_eval, *, method="DOP853", rtol=1e-10, atol=1e-12, max_step
     if any(piece.controller.law == smc.LAW_SIGN for piece in lp.pieces):
         raise ScenarioError("reference: the sign law (Theorem 3.1) has no classical continuous solution "
                             "on S = 0; use law: sat")
+    if any(piece.controller.law in (smc.LAW_IMPLICIT, smc.LAW_EQUIVALENT) for piece in lp.pieces):
+        raise ScenarioError("reference: the implicit and equivalent laws are defined by their sampling step h "
+                            "and have no continuous-time form; use law: sat")
     if lp.dead_time != 0.0:
         raise ScenarioError(f"reference: plant.dead_time = {lp.dead_time:g}: the continuous-time reference "
                             "has no dead time; allowed is 0")

@@ -158,3 +158,11 @@ def to_dict(s: Scenario) -> dict:
     data["name"] = s.name
     data["events"] = sorted(data["events"], key=lambda e: e["time"])
     return data
+
+
+def feedback_delay(scenario, parameters) -> float:
+    """D in steps: 1 for Jacobi (0 Gauss-Seidel) plus every instance's `dead_time` parameter / h.
+
+    parameters: instance -> [(name, value)], as a system plan holds them."""
+    tau = sum(float(value) for values in parameters.values() for name, value in values if name == "dead_time")
+    return (1.0 if scenario.master.algorithm == "jacobi" else 0.0) + tau / scenario.master.step

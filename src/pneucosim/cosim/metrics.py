@@ -22,6 +22,7 @@ from collections import deque
 import numpy as np
 
 from ..errors import DivergenceError
+from ..config import scenario
 from .observer import Observer
 
 BURST_STEPS = 16
@@ -196,6 +197,4 @@ class MetricsObserver(Observer):
 
 def feedback_delay(plan) -> float:
     """D in steps: 1 for Jacobi (0 Gauss-Seidel) plus every instance's `dead_time` parameter / h."""
-    s = plan.scenario
-    tau = sum(float(value) for values in plan.parameters.values() for name, value in values if name == "dead_time")
-    return (1.0 if s.master.algorithm == "jacobi" else 0.0) + tau / s.master.step
+    return scenario.feedback_delay(plan.scenario, plan.parameters)

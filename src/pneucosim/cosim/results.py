@@ -61,6 +61,7 @@ def manifest(plan, started: datetime, execution, error: str | None, status: str 
         "end_time": grid.time(execution.k),
         "last_step": grid.step(grid.n - 1),
         "output_interval": decimation(plan.scenario.output.interval, grid.h) * grid.h,
+        "filled_parameters": plan.filled or {},  # e.g. controller.loop_delay from the coupling and dead time
         "fmus": {name: {"path": str(info.path), "kind": info.kind, "sha256": file_hash(info.path), "guid": info.guid}
                  for name, info in plan.infos.items()},
         "versions": versions(),

@@ -55,7 +55,8 @@ BUILTIN = {
 }
 
 MINIMA = {  # model -> Real parameter -> its least value, declared as min="..." (the FMU checks it too)
-    "PneumaticCylinder": {"dead_time": "0"},
+    "PneumaticCylinder": {"dead_time": "0", "y_quantum": "0", "v_quantum": "0", "u_quantum": "0"},
+    "SlidingModeController": {"loop_delay": "0", "u_max": "0"},
 }
 
 UNITS = {  # unit name -> BaseUnit attributes (SI exponents and factor)

@@ -10,7 +10,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..config.scenario import Scenario
+from ..config.scenario import Scenario, feedback_delay
 from ..errors import ScenarioError
 from . import build as fmus, kinds
 from .instance import FMUInstance
@@ -28,6 +28,7 @@ class Plan:
     parameters: dict[str, list[tuple[str, object]]]  # instance -> [(variable, value of its type)]
     order: tuple[str, ...]                        # Gauss-Seidel order
     recorded: tuple[Ref, ...]                     # written to the trace
+    filled: dict = None                           # instance -> {parameter: value} the plan filled in
 
     def info(self, ref) -> ModelInfo:
         return self.infos[ref[0]]
@@ -77,7 +78,28 @@ def plan(scenario: Scenario, fmu_dir: Path | None = None) -> Plan:
     _check_events(scenario, infos, driven)
     recorded = _recorded(scenario, infos)
     _check_metrics(scenario, infos)
-    return Plan(scenario, infos, parameters, _order(scenario, infos), recorded)
+    filled = _fill_loop_delay(scenario, infos, parameters)
+    return Plan(scenario, infos, parameters, _order(scenario, infos), recorded, filled)
+
+
+MODEL_LAWS = ("implicit", "equivalent", 2, 3)  # the laws that predict over loop_delay
+
+
+def _fill_loop_delay(scenario, infos, parameters) -> dict:
+    """A controller with a sampling-aware law (at the start or by an event) whose loop_delay the scenario
+    leaves out gets D = coupling + dead time/h (feedback_delay); returns what was filled in."""
+    filled = {}
+    for inst in scenario.instances:
+        if infos[inst.name].model_name != "SlidingModeController":
+            continue
+        given = dict(inst.parameters)
+        laws = [given.get("law")] + [v for e in scenario.events for (i, n), v in e.set if (i, n) == (inst.name, "law")]
+        if "loop_delay" in given or not any(law in MODEL_LAWS for law in laws if not isinstance(law, bool)):
+            continue
+        D = feedback_delay(scenario, parameters)  # the metrics' burst window uses the same D
+        parameters[inst.name].append(("loop_delay", D))
+        filled[inst.name] = {"loop_delay": D}
+    return filled
 
 
 def _check_connections(scenario, infos) -> dict:
