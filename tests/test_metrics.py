@@ -115,3 +115,63 @@ def test_a_non_finite_sample_in_a_block_is_divergence_at_its_time():
     with pytest.raises(DivergenceError, match="diverged at t=0.3"):
         m.update_block(t, np.array([0.0, 1.0, 2.0]), np.array([0.0, 0.0, math.inf]), np.zeros(3), np.ones(3))
     assert m.max_abs_error == 1.0  # the samples before it were taken
+
+
+def _ring_aware(S, window=BURST_STEPS):
+    from pneucosim.cosim.metrics import RING_DECAY
+    m = OnlineMetrics(0.0, window, RING_DECAY)
+    for k, si in enumerate(S):
+        m.update(k * 1e-3, 0.0, 0.0, float(si), 1.0)
+    return m.result()
+
+
+def test_a_decaying_ring_is_not_chattering_and_a_sustained_or_growing_mode_is():
+    """Hand-made: a ring of period 8 steps that loses 70 % per period, a flip mode of constant amplitude on an
+    offset (half-cycles alternate in size), a growing delayed mode of period 6; all on a smooth S."""
+    k = np.arange(400)
+    smooth = 1e-3 + 0 * k
+    ring = smooth.copy()
+    ring[100:140] += 0.02 * 0.3 ** ((k[100:140] - 100) / 8) * np.cos(2 * np.pi * (k[100:140] - 100) / 8)
+    r = _ring_aware(ring)
+    assert r["s_burst_sign_changes"] >= BURST_CHANGES and r["s_burst_undamped"] == 0 and not r["chattering"]
+    flip = smooth.copy()
+    flip[100:120] = 0.4e-3 + 1e-3 * (-1.0) ** k[100:120]  # S_eq offset: |S| alternates 1.4e-3, 0.6e-3
+    growing = smooth.copy()
+    growing[100:130] = 1e-4 * 1.05 ** (k[100:130] - 100) * np.cos(2 * np.pi * (k[100:130] - 100) / 6 + 0.3)
+    for S in (flip, growing):
+        r = _ring_aware(S)
+        assert r["chattering"] and r["s_burst_undamped"] == r["s_burst_sign_changes"]
+
+
+@settings(max_examples=80, deadline=None)
+@given(S=arrays(float, 60, elements=st.sampled_from([-2.0, -0.5, -0.1, 0.0, 0.1, 0.5, 3.0])),
+       start=st.integers(0, 59), cuts=st.lists(st.integers(1, 59), max_size=8), window=st.integers(2, 9))
+def test_ring_aware_blocks_equal_samples(S, start, cuts, window):
+    from pneucosim.cosim.metrics import RING_DECAY
+    t = np.arange(60) * 0.01
+    zeros, delta = np.zeros(60), np.full(60, 0.5)
+    one, blocks = OnlineMetrics(t[start], window, RING_DECAY), OnlineMetrics(t[start], window, RING_DECAY)
+    for row in zip(t, zeros, zeros, S, delta):
+        one.update(*row)
+    edges = [0, *sorted(set(cuts)), 60]
+    for a, b in zip(edges, edges[1:]):
+        blocks.update_block(t[a:b], zeros[a:b], zeros[a:b], S[a:b], delta[a:b])
+    assert blocks.result() == one.result()
+
+
+@settings(max_examples=80, deadline=None)
+@given(S=arrays(float, 50, elements=finite), window=st.integers(2, 20))
+def test_ring_aware_count_against_a_direct_computation(S, window):
+    """s_burst_undamped from the half-cycles written out directly."""
+    from pneucosim.cosim.metrics import RING_DECAY
+    flips = [i for i in range(1, 50) if S[i] * S[i - 1] < 0]
+    starts = [0] + flips
+    peaks = [max(abs(S[a:b])) for a, b in zip(starts, flips)]  # the half-cycle ended by each change
+    undamped = [j >= 3 and flips[j] - flips[j - 3] < window and peaks[j] >= RING_DECAY * peaks[j - 2]
+                for j in range(len(flips))]
+    best = 0
+    for f in flips:
+        inside = [i for i in range(len(flips)) if f - window < flips[i] <= f]
+        if any(undamped[i] for i in inside):
+            best = max(best, len(inside))
+    assert _ring_aware(S, window)["s_burst_undamped"] == best

@@ -12,7 +12,19 @@ Samples with t >= start + transient form the window "after the transient".
     max_abs_S_over_delta           max |S|/δ in the window
     max_abs_S                      max |S| in the window (the sign law's quasi-sliding band, docs/theory.md §11)
     s_burst_sign_changes           most sign changes of S within any burst_steps(D) consecutive window steps
+    s_burst_undamped               the same, counted only in windows that hold an undamped sign change (below)
     chattering                     see CHATTERING_RULE
+
+A decaying ring is not chattering. A sign change j ends a half-cycle of S (the samples of one sign since
+change j − 1); it is *undamped* when the three half-cycles up to it are short (change j − 3 lies within
+the burst window before change j: they belong to one oscillation, not to the slow S between zero
+crossings) and its peak |S| is at least RING_DECAY = 1/2 of the peak of the half-cycle of the same sign
+before it, one period earlier. A ring that a kick sets off (the friction's jump at a velocity reversal,
+under the sampling-aware laws) shrinks by more than half per period after its first peak and has no
+undamped change; an unstable or marginal sampled loop keeps or grows its amplitude and has. Comparing
+half-cycles of the same sign keeps an offset S_eq (which makes consecutive half-cycles unequal) out of the
+comparison. A burst of BURST_CHANGES changes within the window always holds one change that can be
+tested, its last.
 """
 from __future__ import annotations
 
@@ -27,9 +39,12 @@ from .observer import Observer
 
 BURST_STEPS = 16
 BURST_CHANGES = 4
-CHATTERING_RULE = (f"chattering = s_burst_sign_changes >= {BURST_CHANGES}: after the transient, S changes "
+RING_DECAY = 0.5
+CHATTERING_RULE = (f"chattering = s_burst_undamped >= {BURST_CHANGES}: after the transient, S changes "
                    f"sign at least {BURST_CHANGES} times within some {BURST_STEPS} consecutive steps "
-                   f"(ceil({BURST_STEPS}·(2D + 1)/3) steps with a feedback delay of D > 1 steps)")
+                   f"(ceil({BURST_STEPS}·(2D + 1)/3) steps with a feedback delay of D > 1 steps), and one of "
+                   f"those changes is undamped: it ends a half-cycle whose peak |S| is at least {RING_DECAY:g} "
+                   f"of the same-sign half-cycle's before it (a decaying ring is not chattering)")
 
 
 def burst_steps(delay_steps: float = 0.0) -> int:
@@ -68,11 +83,21 @@ def burst_sign_changes(S, burst_window: int = BURST_STEPS) -> int:
 
 
 class OnlineMetrics:
-    """Accumulates the metrics one sample at a time; O(1) memory."""
+    """Accumulates the metrics one sample at a time; O(1) memory.
 
-    def __init__(self, window_start: float, burst_window: int = BURST_STEPS):
+    ring_decay: the RING_DECAY of the rule (the MetricsObserver's); None counts every sign change as
+    undamped, so that chattering is the plain burst count (s_burst_undamped = s_burst_sign_changes).
+    """
+
+    def __init__(self, window_start: float, burst_window: int = BURST_STEPS, ring_decay: float | None = None):
         self.window_start = window_start
         self.burst_window = burst_window
+        self.ring_decay = ring_decay
+        self.peak = 0.0  # peak |S| of the current half-cycle
+        self.peaks = (math.nan, math.nan)  # of the two half-cycles before it (nan: none)
+        self.recent_undamped = deque()  # beside recent: whether each of those changes is undamped
+        self.last3 = (-math.inf,) * 3  # the window pairs of the last three sign changes, oldest first
+        self.undamped = 0
         self.max_abs_error = 0.0
         self.max_abs_error_after = 0.0
         self.sum_e2 = 0.0
@@ -107,11 +132,28 @@ class OnlineMetrics:
             self.tv_u += abs(u - u0)
             if S * S0 < 0.0:
                 self.sign_changes += 1
-                self.recent.append(self.pairs)
-                while self.recent[0] <= self.pairs - self.burst_window:
-                    self.recent.popleft()
-                self.burst = max(self.burst, len(self.recent))
+                self._change(self.pairs, abs(S))
+            else:
+                self.peak = max(self.peak, abs(S))
+        else:
+            self.peak = abs(S)
         self.prev = (u, S)
+
+    def _change(self, pair, new_peak):
+        """A sign change at window pair `pair`: the half-cycle that ends, the burst windows."""
+        undamped = self.ring_decay is None or (pair - self.last3[0] < self.burst_window
+                                               and bool(self.peak >= self.ring_decay * self.peaks[0]))
+        self.peaks, self.peak = (self.peaks[1], self.peak), new_peak
+        self.last3 = (*self.last3[1:], pair)
+        self.recent.append(pair)
+        self.recent_undamped.append(undamped)
+        while self.recent[0] <= pair - self.burst_window:
+            self.recent.popleft()
+            self.recent_undamped.popleft()
+        self.burst = max(self.burst, len(self.recent))
+        if any(self.recent_undamped):
+            self.undamped = max(self.undamped, len(self.recent))
+
 
     def update_block(self, t, e, u, S, delta):
         """update() for each sample of numpy arrays in turn (times increasing), in a few array operations;
@@ -141,14 +183,34 @@ class OnlineMetrics:
         first = self.pairs + 1  # the number of the block's first pair (u[0], u[1])
         self.pairs += len(u) - 1
         self.tv_u += float(np.sum(np.abs(np.diff(u))))
-        flips = np.nonzero(S[1:] * S[:-1] < 0.0)[0] + first  # the pair numbers of the sign changes
+        at = np.nonzero(S[1:] * S[:-1] < 0.0)[0] + 1  # sample index (in S) of each sign change
+        flips = at - 1 + first  # the pair numbers of the sign changes
+        segments = np.maximum.reduceat(np.abs(S), np.concatenate(([0], at)))  # peak of each half-cycle piece
+        ended = np.concatenate(([max(self.peak, float(segments[0]))], segments[1:-1])) if len(at) else np.zeros(0)
         if len(flips):
             self.sign_changes += len(flips)
+            full = np.concatenate((self.peaks, ended))
+            pairs = np.concatenate((self.last3, flips))
+            short = flips - pairs[:len(flips)] < self.burst_window  # change j − 3 within the window
+            undamped = np.ones(len(flips), bool) if self.ring_decay is None else \
+                short & (full[2:] >= self.ring_decay * full[:-2])
+            self.last3 = tuple(float(x) for x in pairs[-3:])
             known = np.concatenate((np.array(self.recent, dtype=np.int64), flips))
-            within = np.arange(len(self.recent) + 1, len(known) + 1) - np.searchsorted(
-                known, flips - self.burst_window, side="right")  # changes in the window ending at each
+            known_undamped = np.concatenate((np.array(self.recent_undamped, dtype=bool), undamped))
+            starts = np.searchsorted(known, flips - self.burst_window, side="right")
+            ends = np.arange(len(self.recent), len(known))
+            within = ends + 1 - starts  # changes in the window ending at each
             self.burst = max(self.burst, int(within.max()))
-            self.recent = deque(known[known > self.pairs - self.burst_window].tolist())
+            count = np.concatenate(([0], np.cumsum(known_undamped)))
+            has = count[ends + 1] - count[starts] > 0
+            if has.any():
+                self.undamped = max(self.undamped, int(within[has].max()))
+            keep = known > self.pairs - self.burst_window
+            self.recent, self.recent_undamped = deque(known[keep].tolist()), deque(known_undamped[keep].tolist())
+            self.peaks = tuple(float(x) for x in full[-2:])
+            self.peak = float(segments[-1])
+        else:
+            self.peak = max(self.peak, float(segments[-1]))
         self.prev = (float(u[-1]), float(S[-1]))
 
     def result(self) -> dict:
@@ -163,7 +225,8 @@ class OnlineMetrics:
             "max_abs_S_over_delta": self.max_s_over_delta,
             "max_abs_S": self.max_abs_S,
             "s_burst_sign_changes": self.burst,
-            "chattering": chattering(self.burst),
+            "s_burst_undamped": self.undamped,
+            "chattering": chattering(self.undamped),
         }
 
 
@@ -180,7 +243,7 @@ class MetricsObserver(Observer):
 
     def post_init(self, ex, t):
         m = ex.plan.scenario.metrics
-        self.online = OnlineMetrics(ex.grid.start + m.transient, burst_steps(feedback_delay(ex.plan)))
+        self.online = OnlineMetrics(ex.grid.start + m.transient, burst_steps(feedback_delay(ex.plan)), RING_DECAY)
         self.refs = (m.error, m.command, m.surface, m.boundary)
         self.slots = [ex.buffer(r) for r in self.refs]
 
