@@ -78,6 +78,8 @@ def _parser() -> argparse.ArgumentParser:
     des.add_argument("--verify", action="store_true", help="co-simulate each recommendation and report the measured error")
     des.add_argument("--json", action="store_true", help="print a JSON array, one object per row")
     _common(des)
+    from .analysis import lawstudy  # the laws study's options live beside it
+    lawstudy.add_arguments(sub.add_parser("laws", help="compare the control laws over h, couplings and dead times"), _common)
     ref = sub.add_parser("reference", help="solve the loop in continuous time (no sampling) with scipy")
     ref.add_argument("scenario", type=Path)
     ref.add_argument("--out", type=Path, help="folder (default results/<name>-reference/)")
@@ -107,12 +109,8 @@ def _common(p):
     p.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
 
 
-def _one_line_warning(message, category, filename, lineno, line=None):
-    return f"pneucosim: warning: {message}\n"
-
-
 def main(argv=None) -> int:
-    warnings.formatwarning = _one_line_warning  # e.g. an FMU built for Python hosts only
+    warnings.formatwarning = lambda message, *rest, **kw: f"pneucosim: warning: {message}\n"  # one line each
     try:
         args = _parser().parse_args(argv)
     except SystemExit as exc:  # --help (0) or a usage error, already printed on one line (2)
@@ -232,8 +230,6 @@ def cmd_boundary(args) -> int:
 
 
 def cmd_design(args) -> int:
-    import json
-
     from .analysis import design
     s = _scenario(args)
     algorithms = api.ALGORITHMS if args.algorithm == "both" else (args.algorithm,)
@@ -246,13 +242,17 @@ def cmd_design(args) -> int:
     return 0
 
 
+def cmd_laws(args) -> int:  # the study, its folder and its output: analysis/lawstudy.py
+    from .analysis import lawstudy
+    return lawstudy.command(args, _scenario(args), _steps(args.steps), api.ALGORITHMS if args.algorithm == "both" else (args.algorithm,))
+
+
 def cmd_reference(args) -> int:
     s = _scenario(args)
     out = args.out or Path("results") / f"{s.name}-reference"
     result = api.reference(s, out=out, overwrite=args.overwrite, interval=args.interval, plot=not args.no_plot, fmu_dir=args.fmu_dir)
-    if not args.quiet:
-        print(f"{s.name}: reference solved on {len(result.t)} points -> {out}/ "
-              f"(max |e| {abs(result.e).max():.6g})")
+    print(f"{s.name}: reference solved on {len(result.t)} points -> {out}/ (max |e| {abs(result.e).max():.6g})") \
+        if not args.quiet else None
     return 0
 
 
@@ -260,16 +260,15 @@ def cmd_convergence(args) -> int:
     s = _scenario(args)
     out = args.out or Path("results") / f"{s.name}-convergence"
     conv = api.convergence(s, _steps(args.steps), out=out, overwrite=args.overwrite, fmu_dir=args.fmu_dir)
-    if not args.quiet:
-        print(f"{s.name}: fitted order {conv.order:.3f} over h = {conv.steps[0]:g} .. {conv.steps[-1]:g} -> {out}/")
+    print(f"{s.name}: fitted order {conv.order:.3f} over h = {conv.steps[0]:g} .. {conv.steps[-1]:g} -> {out}/") \
+        if not args.quiet else None
     return 0
 
 
 def cmd_export_ssp(args) -> int:
     s = _scenario(args)
     out = api.export_ssp(s, args.out or Path(f"{s.name}.ssp"), fmu_dir=args.fmu_dir)
-    if not args.quiet:
-        print(f"{out} (SSP 1.0, valid against the schemas)")
+    print(f"{out} (SSP 1.0, valid against the schemas)") if not args.quiet else None
     return 0
 
 
@@ -280,7 +279,7 @@ def cmd_schema(args) -> int:
 
 COMMANDS = {"schema": cmd_schema, "run": cmd_run, "validate": cmd_validate, "build": cmd_build, "sweep": cmd_sweep,
             "export-ssp": cmd_export_ssp, "boundary": cmd_boundary, "design": cmd_design, "reference": cmd_reference,
-            "convergence": cmd_convergence}
+            "convergence": cmd_convergence, "laws": cmd_laws}
 
 
 def entry():
@@ -289,8 +288,7 @@ def entry():
     collection crashes (seen as exit -11), so the process leaves without it, after the exit handlers."""
     code = main()
     if code == 130:
-        sys.stdout.flush()
-        sys.stderr.flush()
+        sys.stdout.flush(), sys.stderr.flush()
         atexit._run_exitfuncs()
         os._exit(130)
     sys.exit(code)
