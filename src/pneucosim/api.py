@@ -57,9 +57,28 @@ def schema(kind: str = "scenario") -> dict:
 
 
 def validate(scenario, *, set=None, fmu_dir=None):  # noqa: A002
-    """Check a scenario against its FMUs without running it; returns the fmi.system.Plan."""
+    """Check a scenario against its FMUs without running it; returns the fmi.system.Plan. Warns when a
+    sampling-aware law's range of b/b_hat leaves its stable band (analysis.laws.recommend)."""
+    import warnings
+
+    from .analysis import laws
     from .fmi import system
-    return system.plan(load(scenario, set), fmu_dir)
+    plan = system.plan(s := load(scenario, set), fmu_dir)
+    advice = laws.recommend(s) if _is_standard_loop(s) else None
+    if advice and "warning" in advice:
+        warnings.warn(advice["warning"], stacklevel=2)
+    return plan
+
+
+def _is_standard_loop(s) -> bool:
+    """Whether the analysis maps the scenario onto the one plant and controller it knows."""
+    from .analysis import loop
+    from .errors import ScenarioError as Unmapped
+    try:
+        loop.loop(s)
+    except Unmapped:
+        return False
+    return True
 
 
 def run(scenario, *, set=None, out=None, overwrite=False, plot=True, trace=True, progress=False,  # noqa: A002

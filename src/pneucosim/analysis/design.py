@@ -18,7 +18,7 @@ from ..config import scenario as scenario_mod
 from ..cosim import runner
 from ..errors import DivergenceError, ScenarioError
 from ..fmu_src import smc
-from . import band, theory
+from . import band, laws, theory
 from .loop import loop
 
 KEYS = ("h", "algorithm", "dead_time", "delta_min", "delta_recommended", "predicted_max_abs_error")
@@ -55,6 +55,9 @@ def design_point(s, h: float, algorithm: str, dead_time: float | None, margin: f
         sign = band.model_band(samples, h, algorithm, window, tau)
         row.update(predicted_max_abs_S=sign["max_abs_S"], predicted_max_abs_error_sign=sign["max_abs_error"],
                    simple_band_S=band.simple_band(samples, h, algorithm, window, tau))
+    advice = laws.recommend(variant(s, h, algorithm, {f"{lp.plant_name}.dead_time": tau}))
+    if advice:  # a sampling-aware law: what to predict over, the ρ range and the stable band
+        row.update({k: v for k, v in advice.items() if k != "law"})
     row["design_time_s"] = time.perf_counter() - started
     return row
 

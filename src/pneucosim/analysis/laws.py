@@ -148,3 +148,38 @@ def predict_error(s, h, D, window_start, D_model=None) -> dict:
     max_e = float(np.max(np.abs(e[w])))
     return {"predicted_max_abs_error": max_e, "predicted_S_drift": float(np.max(np.abs(S[w]))),
             "error_constant_C": max_e / h ** 2, "rho_range": (float(rho.min()), float(rho.max()))}
+
+
+LAMBDAS = (1.0, 0.5, 0.3, 0.2, 0.1, 0.05, 0.02)
+
+
+def recommend(s) -> dict | None:
+    """For a scenario whose controller uses the implicit or equivalent law: the loop delay it should
+    predict over, the ρ = b/b̂ range along the reference trajectory, the stable band of the law at the
+    scenario's estimator gain, the largest estimator gain whose band holds the range (equivalent), and a
+    warning when the range leaves the band. None for the other laws."""
+    lp = loop(s)
+    c = lp.pieces[0].controller
+    names = {smc.LAW_IMPLICIT: "implicit", smc.LAW_EQUIVALENT: "equivalent"}
+    law = next((names[p.controller.law] for p in lp.pieces if p.controller.law in names), None)
+    if law is None:
+        return None
+    h = s.master.step
+    D = (1.0 if s.master.algorithm == "jacobi" else 0.0) + lp.dead_time / h
+    given = dict(next(i for i in s.instances if i.name == lp.controller_name).parameters).get("loop_delay")
+    D_model = D if given is None else float(given)
+    _, _, rho, _ = disturbance_samples(s, h)
+    lo, hi = float(rho.min()), float(rho.max())
+    band = stable_band(law, D, D_model, c.estimator_gain)
+    out = {"law": law, "loop_delay_recommended": D, "loop_delay": D_model, "rho_range": (lo, hi),
+           "stable_band": band, "estimator_gain": c.estimator_gain}
+    if law == "equivalent":
+        fits = [lam for lam in LAMBDAS if (b := stable_band(law, D, D, lam)) and b[0] < lo and hi < b[1]]
+        out["estimator_gain_recommended"] = fits[0] if fits else None
+    if band is None or not (band[0] < lo and hi < band[1]):
+        where = "no ρ" if band is None else f"only {band[0] if band[0] > 0.006 else 0:.3g} < ρ < {band[1]:.3g}"
+        out["warning"] = (f"law {law}: b/b_hat ranges over [{lo:.3g}, {hi:.3g}] along the reference trajectory "
+                          f"(M_nominal = {c.M_nominal:g}), but with loop_delay = {D_model:g} for a loop delay of "
+                          f"{D:g} steps (estimator_gain = {c.estimator_gain:g}) the law is stable for {where}: "
+                          "it will chatter (docs/theory.md §13)")
+    return out
