@@ -87,6 +87,9 @@ class Fuzzer:
         """(vrs, values or None, n_values) at random: known, unknown and wrong-type value references."""
         n = self.rng.choice([0, 1, 1, 2, 3])
         known = [vr for vr, (t, _, _) in self.vars.items() if t == kind] or list(self.vars)
+        if self.rng.random() < 0.3:  # retune a parameter mid-run: where the models' own failures come from
+            known = [vr for vr, (t, c, v) in self.vars.items() if t == kind and c == "parameter" and v == "tunable"] \
+                or known
         vrs = [self.rng.choice(known) if self.rng.random() < 0.8 else self.rng.choice([*self.vars, 999, 2**31])
                for _ in range(n)]
         values = [self.rng.choice(pool) for _ in range(n)] if self.rng.random() < 0.95 else None

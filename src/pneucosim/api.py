@@ -290,16 +290,7 @@ def export_ssp(scenario, out, *, set=None, fmu_dir=None) -> Path:  # noqa: A002
 
 
 def build(out=None, *, force=False, standalone=True, native=False, fmi=2) -> list[Path]:
-    """Build the built-in FMUs into out (default: fmi.build.default_fmu_dir()); returns their paths.
-    native: FMUs in C (fmi/native.py), else pythonfmu FMUs (standalone: with the loaders, fmi/build.py).
-    fmi: the FMI version of native FMUs, 2 or 3 (pythonfmu FMUs are FMI 2.0 only)."""
-    from .errors import BuildError
-    from .fmi import build as fmus, native as native_fmus
-    if fmi not in (2, 3):
-        raise BuildError(f"fmi: the FMI version is 2 or 3, got {fmi!r}")
-    if fmi == 3 and not native:
-        raise BuildError("fmi 3: only the native FMUs are built as FMI 3.0 (pneucosim build --native --fmi 3)")
-    folder = None if out is None else Path(out)
-    if native:
-        return native_fmus.build_all(folder or fmus.default_fmu_dir(), force=force, fmi=fmi)
-    return fmus.build_all(folder, force=force, standalone=standalone)
+    """Build the built-in FMUs into out (default: fmi.build.default_fmu_dir()); returns their paths:
+    native FMUs in C of FMI version 2 or 3, else pythonfmu FMUs (FMI 2.0; standalone: with the loaders)."""
+    from .fmi import kinds
+    return kinds.build_all(out, kind="native" if native else "python", force=force, standalone=standalone, fmi=fmi)

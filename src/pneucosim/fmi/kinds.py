@@ -102,3 +102,16 @@ def prepare(scenario, fmu_dir: Path | None = None) -> None:
     """Build every built-in FMU the scenario uses (in the parent, before parallel workers need them)."""
     for instance in scenario.instances:
         resolve(instance.fmu, scenario.base_dir, fmu_dir, instance.kind, instance.fmi_version)
+
+
+def build_all(out=None, *, kind="python", force=False, standalone=True, fmi=2) -> list[Path]:
+    """pneucosim build: every built-in model as native FMUs (fmi/native.py, FMI 2 or 3) or as pythonfmu
+    FMUs (fmi/build.py, FMI 2.0 only; standalone: with the loaders) into out (default build.default_fmu_dir())."""
+    if fmi not in (2, 3):
+        raise BuildError(f"fmi: the FMI version is 2 or 3, got {fmi!r}")
+    if fmi == 3 and kind != "native":
+        raise BuildError("fmi 3: only the native FMUs are built as FMI 3.0 (pneucosim build --native --fmi 3)")
+    folder = Path(out) if out is not None else build.default_fmu_dir()
+    if kind == "native":
+        return native.build_all(folder, force=force, fmi=fmi)
+    return build.build_all(folder, force=force, standalone=standalone)
