@@ -213,13 +213,11 @@ def _rewrite(src: Path, dst: Path, digest: str, standalone_id: str | None = None
     """
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
         files = {item.filename: zin.read(item.filename) for item in zin.infolist()}
+        files["modelDescription.xml"] = complete_model_description(files["modelDescription.xml"], digest)
         extra = {} if standalone_id is None else \
             standalone_binary.standalone_binaries(files, standalone_id, work, warn_win64)
         for item in zin.infolist():
-            data = extra.pop(item.filename, files[item.filename])
-            if item.filename == "modelDescription.xml":
-                data = complete_model_description(data, digest)
-            zout.writestr(item, data)
+            zout.writestr(item, extra.pop(item.filename, files[item.filename]))
         for arcname, data in extra.items():  # new files: pythonfmu's binaries, python.txt, the record
             item = zipfile.ZipInfo(arcname, zin.getinfo("modelDescription.xml").date_time)
             item.external_attr = (0o755 if arcname.startswith("binaries/") else 0o644) << 16

@@ -1,10 +1,11 @@
-/* The fmi2 functions that pneucosim's FMU loaders (linux64.c, win64.c) pass on to pythonfmu's own
- * binary unchanged.
+/* The fmi2 functions of pythonfmu's own binary that pneucosim's FMU loaders (linux64.c, win64.c) call
+ * after the guard has accepted a call (fmi2_guarded.h).
  *
- * Together with the four functions each loader defines itself (fmi2GetTypesPlatform, fmi2GetVersion,
- * fmi2Instantiate, fmi2FreeInstance) these are all the FMI 2.0 functions of the common API and of
- * co-simulation: the 34 functions pythonfmu 0.7.0's binary exports (tests/test_portable.py checks
- * that the two export lists are equal).
+ * With fmi2Instantiate and fmi2FreeInstance, which each loader resolves itself, these are all the FMI
+ * 2.0 functions of the common API and of co-simulation that pythonfmu 0.7.0's binary exports; the
+ * loaders export the same 34 (tests/test_portable.py checks that the two export lists are equal).
+ * fmi2_guarded.h calls the lifecycle, get/set and fmi2DoStep pointers; the FMU-state, derivative,
+ * cancel and status functions are answered by the guard and never reach pythonfmu.
  *
  * PNEUCOSIM_FORWARDED(X) expands to X(name, parameters, arguments) for each function; the types come
  * from the FMI 2.0 headers (fmi2Functions.h, shipped with fmpy).
@@ -66,13 +67,8 @@
     X(fmi2GetBooleanStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value), (c, s, value)) \
     X(fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind s, fmi2String *value), (c, s, value))
 
-/* One pointer per forwarded function, set when pythonfmu's binary is loaded; a function called
- * before that (no instance can exist then) returns fmi2Error. */
+/* One pointer per function, set when pythonfmu's binary is loaded (only an instance of pythonfmu's
+ * reaches them: none exists before that). */
 #define PNEUCOSIM_POINTER(name, parameters, arguments) static name##TYPE *real_##name;
-#define PNEUCOSIM_DEFINE(name, parameters, arguments) \
-    FMI2_Export fmi2Status name parameters \
-    { \
-        return real_##name ? real_##name arguments : fmi2Error; \
-    }
 
 #endif

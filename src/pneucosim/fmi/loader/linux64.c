@@ -37,11 +37,14 @@
  * with loggingOn, as FMI 2.0 asks of messages that are not errors). A successful resolution is kept
  * for the process; a failed one is tried again at the next fmi2Instantiate.
  *
- * fmi2GetTypesPlatform and fmi2GetVersion are answered here; every other function is passed on
- * unchanged (fmi2_forward.h): the fmi2Component is pythonfmu's own.
+ * Before all that, fmuResourceLocation must be a file:// URI of a folder holding slavemodule.txt and
+ * the module it names (pythonfmu crashes the host on anything else); pythonfmu is given that folder
+ * as a plain file:// URI. Every FMI call goes through the shared guard first (fmi2_guarded.h, which
+ * defines the FMI functions): the fmi2Component is the loader's, holding pythonfmu's.
  *
- * Compiled by pneucosim (standalone.py) with the system C compiler:
- *   cc -shared -fPIC -O2 -s -fvisibility=hidden -I<FMI 2.0 headers> linux64.c -o <id>.so -ldl -lpthread
+ * Compiled by pneucosim (standalone.py) per model with the system C compiler:
+ *   cc -shared -fPIC -O2 -s -fvisibility=hidden -I<FMI 2.0 headers> -I<fmu_src/c> -I<pc_variables.h>
+ *      linux64.c fmi2_guard.c -o <id>.so -ldl -lpthread -lm
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -639,7 +642,8 @@ static int from_loaded(Python *py, void *initialized, Report *tried)
 
 enum { FOUND, NOT_FOUND, EXPLICIT_FAILED, NOT_USABLE };
 
-/* Steps b-d; step a (and a loaded, uninitialised libpython) is handled by the caller. */
+/* Steps b-d; step a (and a loaded, uninitialised libpython) is handled by the caller; resources: the
+ * FMU's resources folder (checked already). */
 static int find_python(Python *py, const char *resources, Report *tried)
 {
     const char *env = getenv("PNEUCOSIM_PYTHON");
@@ -648,11 +652,9 @@ static int find_python(Python *py, const char *resources, Report *tried)
     if (env && *env)
         return from_setting(py, env, "PNEUCOSIM_PYTHON", resources, tried) ? FOUND : EXPLICIT_FAILED;
     note(tried, "PNEUCOSIM_PYTHON: not set");
-    if (!resources)
-        note(tried, "resources folder: unknown (fmuResourceLocation is not a file:// URI)");
-    if (resources && read_setting(resources, setting, sizeof setting, tried))
+    if (read_setting(resources, setting, sizeof setting, tried))
         return from_setting(py, setting, "resources/" SETTING_FILE, resources, tried) ? FOUND : EXPLICIT_FAILED;
-    if (resources && from_build_record(py, resources, tried))
+    if (from_build_record(py, resources, tried))
         return FOUND;
     return from_search(py, tried) ? FOUND : NOT_FOUND;
 }
@@ -692,42 +694,78 @@ static int load_real(Report *tried)
     return 1;
 }
 
+/* ---------------------------------------------------------------- the resources pythonfmu reads */
+
+/* Is fmuResourceLocation a folder pythonfmu can start from: slavemodule.txt, and the module it names on
+ * its first line (<module>.py)? pythonfmu calls a NULL class and crashes the host otherwise. Writes the
+ * folder into path and the plain file:// URI given to pythonfmu (which only decodes %20) into uri. */
+static int resources_usable(const char *location, char *path, size_t size, char *uri, size_t uri_size,
+                            char *why, size_t why_size)
+{
+    char file[PATH_MAX + 64], module[256] = "";
+    FILE *f;
+    if (!uri_to_path(location, path, size)) {
+        snprintf(why, why_size, "it is not a file:// URI");
+        return 0;
+    }
+    if (strstr(path, "%20")) {
+        snprintf(why, why_size, "pythonfmu would turn the percent-20 escape in the folder name %s into a space", path);
+        return 0;
+    }
+    snprintf(file, sizeof file, "%s/slavemodule.txt", path);
+    if (!(f = fopen(file, "r"))) {
+        snprintf(why, why_size, "%s: %s", file, strerror(errno));
+        return 0;
+    }
+    if (!fgets(module, sizeof module, f))
+        module[0] = '\0';
+    fclose(f);
+    module[strcspn(module, "\n")] = '\0';  /* pythonfmu reads the first line as it is (std::getline) */
+    snprintf(file, sizeof file, "%s/%s.py", path, module);
+    if (!module[0] || !is_file(file)) {
+        snprintf(why, why_size, "no %s (named by slavemodule.txt)", file);
+        return 0;
+    }
+    snprintf(uri, uri_size, "file://%s", path);
+    return 1;
+}
+
+/* ---------------------------------------------------------------- starting pythonfmu's instance */
+
+/* The message as the logger's format, without directives (as pc_log does): a host that reads only the
+ * format (fmpy, pneucosim) sees the text. */
 static void log_to_host(const fmi2CallbackFunctions *callbacks, fmi2String instance, fmi2Status status,
-                        fmi2String category, const char *message)
+                        fmi2String category, char *message)
 {
-    if (callbacks && callbacks->logger)
-        callbacks->logger(callbacks->componentEnvironment, instance, status, category, "%s", message);
+    for (char *p = message; *p; p++)
+        if (*p == '%')
+            *p = '_';
+    callbacks->logger(callbacks->componentEnvironment, instance, status, category, message);
 }
 
-/* ---------------------------------------------------------------- the FMI functions */
-
-FMI2_Export const char *fmi2GetTypesPlatform(void)
-{
-    return fmi2TypesPlatform;
-}
-
-FMI2_Export const char *fmi2GetVersion(void)
-{
-    return fmi2Version;
-}
-
-FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
-                                          fmi2String fmuResourceLocation,
-                                          const fmi2CallbackFunctions *functions, fmi2Boolean visible,
-                                          fmi2Boolean loggingOn)
+/* For fmi2Instantiate (fmi2_guarded.h): the resources checked, a Python found, pythonfmu's binary
+ * loaded and its fmi2Instantiate called; NULL after one message when any of it fails. */
+static fmi2Component pc_start_real(fmi2String instanceName, fmi2String fmuGUID, fmi2String fmuResourceLocation,
+                                   const fmi2CallbackFunctions *functions, fmi2Boolean visible,
+                                   fmi2Boolean loggingOn)
 {
     static Report tried;  /* large: not on the host thread's stack */
     static char message[sizeof tried.text + 2 * PATH_MAX + 512];
-    char resources_buffer[PATH_MAX], *resources = NULL;
+    char resources[PATH_MAX], uri[PATH_MAX + 8], why[2 * PATH_MAX + 64];
     int (*initialized)(void), set_home = 0, result = NOT_FOUND;
     fmi2Component c = NULL;
     Python py;
 
     pthread_mutex_lock(&lock);
+    if (!resources_usable(fmuResourceLocation, resources, sizeof resources, uri, sizeof uri, why, sizeof why)) {
+        snprintf(message, sizeof message, "fmi2Instantiate: fmuResourceLocation = %s is not this FMU's resources "
+                 "folder: %s", fmuResourceLocation ? fmuResourceLocation : "NULL", why);
+        log_to_host(functions, instanceName, fmi2Error, "logStatusError", message);
+        pthread_mutex_unlock(&lock);
+        return NULL;
+    }
     tried.len = 0;
     tried.text[0] = '\0';
-    if (uri_to_path(fmuResourceLocation, resources_buffer, sizeof resources_buffer))
-        resources = resources_buffer;
     initialized = (int (*)(void)) dlsym(RTLD_DEFAULT, "Py_IsInitialized");
     if (initialized && initialized()) {  /* a. a Python runs in this process: use it as it is */
         Dl_info info;
@@ -764,13 +802,12 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
                  "shared libpython. Tried: %s. To choose an interpreter, set the environment variable "
                  "PNEUCOSIM_PYTHON to a python executable or a libpython3.X.so file, or write that path "
                  "into %s/" SETTING_FILE ".",
-                 reasons[result], MIN_MINOR, tried.text, resources ? resources : "the FMU's resources folder");
+                 reasons[result], MIN_MINOR, tried.text, resources);
         log_to_host(functions, instanceName, fmi2Error, "logStatusError", message);
         pthread_mutex_unlock(&lock);
         return NULL;
     }
-    c = real_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible,
-                             loggingOn);
+    c = real_fmi2Instantiate(instanceName, fmi2CoSimulation, fmuGUID, uri, functions, visible, loggingOn);
     if (set_home)
         unsetenv("PYTHONHOME");  /* read by Py_Initialize only: leave the host's environment as it was */
     if (py.libpython[0])
@@ -789,10 +826,4 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     return c;
 }
 
-FMI2_Export void fmi2FreeInstance(fmi2Component c)
-{
-    if (real_fmi2FreeInstance && c)
-        real_fmi2FreeInstance(c);
-}
-
-PNEUCOSIM_FORWARDED(PNEUCOSIM_DEFINE)
+#include "fmi2_guarded.h"

@@ -30,8 +30,14 @@
  * Failing and logging as on Linux: one message (fmi2Error, logStatusError), NULL returned; on success
  * one line (fmi2OK, logAll, with loggingOn).
  *
- * Cross-compiled by pneucosim (standalone.py) when Debian's mingw-w64 compiler is installed:
- *   x86_64-w64-mingw32-gcc -shared -O2 -s -static-libgcc -I<FMI 2.0 headers> win64.c -o <id>.dll -ladvapi32
+ * The resources are checked first as on Linux (slavemodule.txt and its module), and pythonfmu gets them
+ * as file:///C:/... (it drops the first 8 characters); every FMI call goes through the shared guard
+ * (fmi2_guarded.h).
+ *
+ * Cross-compiled by pneucosim (standalone.py) per model when Debian's mingw-w64 compiler is installed:
+ *   x86_64-w64-mingw32-gcc -shared -O2 -s -static-libgcc -I<FMI 2.0 headers> -I<fmu_src/c>
+ *      -I<pc_variables.h> win64.c fmi2_guard.o -o <id>.dll -ladvapi32
+ * (fmi2_guard.o compiled with -D__USE_MINGW_ANSI_STDIO=1: its messages use %zu, unknown to msvcrt.dll).
  */
 #define WIN32_LEAN_AND_MEAN
 #define UNICODE
@@ -480,9 +486,7 @@ static int find_python(Python *py, const wchar_t *resources, Report *tried)
     if (env(L"PNEUCOSIM_PYTHON", value, WPATH) && value[0])
         return from_setting(py, value, L"PNEUCOSIM_PYTHON", resources, tried) ? FOUND : EXPLICIT_FAILED;
     note(tried, L"PNEUCOSIM_PYTHON: not set");
-    if (!resources)
-        note(tried, L"resources folder: unknown (fmuResourceLocation is not a file:// URI)");
-    if (resources && read_setting(resources, value, WPATH, tried))
+    if (read_setting(resources, value, WPATH, tried))
         return from_setting(py, value, L"resources\\" SETTING_FILE, resources, tried) ? FOUND : EXPLICIT_FAILED;
     if (from_registry(py, tried) || from_path(py, tried))
         return FOUND;
@@ -550,28 +554,61 @@ static void log_to_host(const fmi2CallbackFunctions *callbacks, fmi2String insta
                         fmi2String category, const wchar_t *message)
 {
     static char utf8[4 * sizeof(Report)];
-    if (!callbacks || !callbacks->logger)
-        return;
     to_utf8(message, utf8, (int) sizeof utf8);
-    callbacks->logger(callbacks->componentEnvironment, instance, status, category, "%s", utf8);
+    for (char *p = utf8; *p; p++)  /* the message as the logger's format, without directives (linux64.c) */
+        if (*p == '%')
+            *p = '_';
+    callbacks->logger(callbacks->componentEnvironment, instance, status, category, utf8);
 }
 
-/* ---------------------------------------------------------------- the FMI functions */
+/* ---------------------------------------------------------------- the resources pythonfmu reads */
 
-FMI2_Export const char *fmi2GetTypesPlatform(void)
+/* As on Linux (linux64.c): slavemodule.txt and the module it names; uri: file:///C:/... for pythonfmu. */
+static int resources_usable(const char *location, wchar_t *path, char *uri, int uri_size, wchar_t *why, int why_size)
 {
-    return fmi2TypesPlatform;
+    wchar_t file[WPATH + 300], module[256];
+    char line[256] = "";
+    FILE *f;
+    if (!uri_to_path(location, path, WPATH)) {
+        _snwprintf(why, why_size, L"it is not a file:// URI");
+        return 0;
+    }
+    if (wcsstr(path, L"%20")) {
+        _snwprintf(why, why_size, L"pythonfmu would turn the percent-20 escape in the folder name %ls into a space", path);
+        return 0;
+    }
+    _snwprintf(file, WPATH + 300, L"%ls\\slavemodule.txt", path);
+    file[WPATH + 299] = L'\0';
+    if (!(f = _wfopen(file, L"r"))) {
+        _snwprintf(why, why_size, L"no %ls", file);
+        return 0;
+    }
+    if (!fgets(line, sizeof line, f))
+        line[0] = '\0';
+    fclose(f);
+    line[strcspn(line, "\n")] = '\0';  /* pythonfmu reads the first line as it is (std::getline) */
+    if (!MultiByteToWideChar(CP_UTF8, 0, line, -1, module, 256))
+        module[0] = L'\0';
+    _snwprintf(file, WPATH + 300, L"%ls\\%ls.py", path, module);
+    file[WPATH + 299] = L'\0';
+    if (!module[0] || !is_file(file)) {
+        _snwprintf(why, why_size, L"no %ls (named by slavemodule.txt)", file);
+        return 0;
+    }
+    strcpy(uri, "file:///");
+    to_utf8(path, uri + 8, uri_size - 8);
+    for (char *p = uri + 8; *p; p++)
+        if (*p == '\\')
+            *p = '/';
+    return 1;
 }
 
-FMI2_Export const char *fmi2GetVersion(void)
-{
-    return fmi2Version;
-}
+/* ---------------------------------------------------------------- starting pythonfmu's instance */
 
-FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
-                                          fmi2String fmuResourceLocation,
-                                          const fmi2CallbackFunctions *functions, fmi2Boolean visible,
-                                          fmi2Boolean loggingOn)
+/* For fmi2Instantiate (fmi2_guarded.h), as on Linux. */
+static fmi2Component pc_start_real(fmi2String instanceName, fmi2String fmuGUID, fmi2String fmuResourceLocation,
+                                   const fmi2CallbackFunctions *functions, fmi2Boolean visible,
+                                   fmi2Boolean loggingOn)
 {
     static Report tried;
     static wchar_t message[sizeof tried.text / sizeof(wchar_t) + 2 * WPATH + 512];
@@ -580,7 +617,8 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
         [EXPLICIT_FAILED] = L"the chosen interpreter is not usable (an explicit choice is not replaced by "
                             L"another interpreter)",
         [NOT_USABLE] = L"the Python in this process is not usable"};
-    wchar_t resources_buffer[WPATH], *resources = NULL, home[WPATH];
+    wchar_t resources_buffer[WPATH], *resources = resources_buffer, home[WPATH], why[2 * WPATH];
+    char uri[4 * WPATH + 16];
     const size_t room = sizeof message / sizeof *message;
     int result, set_home = 0;
     HMODULE in_process;
@@ -591,8 +629,14 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     AcquireSRWLockExclusive(&lock);
     tried.len = 0;
     tried.text[0] = L'\0';
-    if (uri_to_path(fmuResourceLocation, resources_buffer, WPATH))
-        resources = resources_buffer;
+    if (!resources_usable(fmuResourceLocation, resources_buffer, uri, (int) sizeof uri, why, 2 * WPATH)) {
+        _snwprintf(message, room, L"fmi2Instantiate: fmuResourceLocation = %hs is not this FMU's resources folder: %ls",
+                   fmuResourceLocation ? fmuResourceLocation : "NULL", why);
+        message[room - 1] = L'\0';
+        log_to_host(functions, instanceName, fmi2Error, "logStatusError", message);
+        ReleaseSRWLockExclusive(&lock);
+        return NULL;
+    }
     memset(&py, 0, sizeof py);
     if ((in_process = loaded_python()))
         initialized = (int (*)(void)) (void (*)(void)) GetProcAddress(in_process, "Py_IsInitialized");
@@ -632,14 +676,13 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
                    L"(python3X.dll). Tried: %ls. To choose an interpreter, set the environment variable "
                    L"PNEUCOSIM_PYTHON to a python.exe or a python3X.dll, or write that path into %ls\\"
                    SETTING_FILE L".",
-                   reasons[result], MIN_MINOR, tried.text, resources ? resources : L"the FMU's resources folder");
+                   reasons[result], MIN_MINOR, tried.text, resources);
         message[room - 1] = L'\0';
         log_to_host(functions, instanceName, fmi2Error, "logStatusError", message);
         ReleaseSRWLockExclusive(&lock);
         return NULL;
     }
-    c = real_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible,
-                             loggingOn);
+    c = real_fmi2Instantiate(instanceName, fmi2CoSimulation, fmuGUID, uri, functions, visible, loggingOn);
     if (set_home)
         set_pythonhome(NULL);
     if (py.dll[0])
@@ -659,10 +702,4 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     return c;
 }
 
-FMI2_Export void fmi2FreeInstance(fmi2Component c)
-{
-    if (real_fmi2FreeInstance && c)
-        real_fmi2FreeInstance(c);
-}
-
-PNEUCOSIM_FORWARDED(PNEUCOSIM_DEFINE)
+#include "fmi2_guarded.h"
