@@ -1,0 +1,123 @@
+"""Random misuse of every FMU binary: the host never crashes or hangs, and every call is answered as
+FMI 2.0 says.
+
+Random FMI 2.0 call sequences (tests/misuse.py: all 34 functions, unknown and mistyped value
+references, NULL arrays and components, NaN and inf, absurd steps, calls out of order, bad
+fmi2Instantiate arguments) go through ctypes into each FMU's linux64 binary, many sequences per
+child process (tests/misuse_run.py: a crash or a hang is blamed on the sequence the child started
+last). An independent model of the FMI 2.0 state machine (tests/misuse_oracle.py, from the
+specification and the modelDescription.xml as fmpy reads it) says for each call whether it is
+legal: an illegal call must return fmi2Error with a message naming the function, a legal one OK or
+Warning, a legal fmi2DoStep may also fail as the model's own Discard (with its message).
+
+Default run: 200 sequences per FMU; `pytest -m slow tests/test_misuse.py`: 2,000 more per FMU.
+KINDS lists the FMU kinds, one line each.
+"""
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+import misuse_run
+from pneucosim.fmi import build as fmus
+
+pytestmark = pytest.mark.integration
+KINDS = {  # FMU kind -> the folder of its three built FMUs, from a pytest request
+    "python": lambda request: request.getfixturevalue("fmu_dir"),  # pythonfmu's, through the loaders
+}
+DEFAULT, SLOW = 200, 2000
+FUNCTIONS = 34  # every FMI 2.0 co-simulation function must have been called
+
+
+@pytest.fixture(scope="module", params=sorted(KINDS))
+def kind(request):
+    return request.param, Path(KINDS[request.param](request))
+
+
+@pytest.fixture(scope="module")
+def unzipped(kind, tmp_path_factory):
+    """name -> (binary, unzipped folder) of each FMU of the kind."""
+    out = {}
+    for name in fmus.BUILTIN:
+        folder = tmp_path_factory.mktemp(f"{kind[0]}-{name}")
+        with zipfile.ZipFile(kind[1] / f"{name}.fmu") as z:
+            z.extractall(folder)
+        out[name] = (folder / "binaries" / "linux64" / f"{name}.so", folder)
+    return out
+
+
+def check(report, count):
+    """No crash, hang or oracle mismatch, and the sequences went everywhere."""
+    shown = lambda items: "\n".join(f"seed {i['seed']}: {i.get('problems') or i.get('how', 'hang')}; last calls "
+                                    f"{i['calls'][-4:]}{'; reproduced' if i.get('reproduced') else ''}\n"
+                                    f"{i.get('stderr', '')[-600:]}" for i in items[:5])
+    assert not report.crashes, f"{len(report.crashes)} crashes:\n{shown(report.crashes)}"
+    assert not report.hangs, f"{len(report.hangs)} hangs:\n{shown(report.hangs)}"
+    assert not report.problems, f"{len(report.problems)} sequences answered against FMI 2.0:\n{shown(report.problems)}"
+    assert report.sequences == count
+    stats = report.stats
+    assert len([k for k in stats if k.startswith("call ")]) == FUNCTIONS, sorted(stats)
+    for state in ("instantiated", "initializationMode", "stepComplete", "stepFailed", "terminated", "error"):
+        assert stats[f"state {state}"] > 0, f"no call made in state {state}"
+    assert stats["legal fmi2DoStep"] >= count and stats["step status 2"] > 0  # steps done, and failed
+    refused = sum(n for k, n in stats.items() if k.startswith("call ")) - sum(
+        n for k, n in stats.items() if k.startswith("legal "))
+    assert refused > 10 * count  # most sequences misuse the FMU many times
+
+
+@pytest.mark.parametrize("name", sorted(fmus.BUILTIN))
+def test_random_misuse_never_crashes_and_is_answered_as_fmi_2_says(unzipped, name):
+    report = misuse_run.fuzz(*unzipped[name], range(DEFAULT))
+    check(report, DEFAULT)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(fmus.BUILTIN))
+def test_random_misuse_slow(unzipped, name):
+    report = misuse_run.fuzz(*unzipped[name], range(DEFAULT, DEFAULT + SLOW))
+    check(report, SLOW)
+
+
+FATAL = """
+import sys
+sys.path.insert(0, sys.argv[3])
+from ctypes import byref, c_double, c_uint
+from misuse import Host
+host = Host(sys.argv[1], sys.argv[2], sys.argv[2])
+f, vr = host.f, {v.name: v.vr for v in host.table.values()}
+cb = host.callbacks(True)
+def new():
+    return f["fmi2Instantiate"](b"p", 1, host.md.guid.encode(), host.resources, byref(cb), 0, 1)
+reals = lambda *names: (c_uint * len(names))(*(vr[n] for n in names))
+c = new()
+print(f["fmi2SetReal"](c, reals("stribeck_velocity"), 1, (c_double * 1)(0.0)),
+      f["fmi2EnterInitializationMode"](c), f["fmi2GetReal"](c, reals("F"), 1, (c_double * 1)()),
+      f["fmi2GetReal"](c, reals("y"), 1, (c_double * 1)()), f["fmi2Reset"](c))
+f["fmi2FreeInstance"](c)
+print(*[m.replace("\\n", " ") for _, m in host.messages], sep="\\n")
+c = new()
+print(f["fmi2EnterInitializationMode"](c), f["fmi2ExitInitializationMode"](c), f["fmi2DoStep"](c, 0.0, 1e-3, 1))
+f["fmi2FreeInstance"](c)
+"""
+
+
+def test_after_pythonfmus_fatal_the_instance_refuses_everything_and_frees_without_a_crash(fmu_dir, tmp_path):
+    """The Python plant computes F when it is read: with stribeck_velocity = 0 that divides by zero,
+    pythonfmu reports fmi2Fatal and has released the instance's Python objects. Any later call used to
+    crash the host, fmi2FreeInstance too (it releases them again); now the guard refuses them and the
+    loader leaves pythonfmu's instance allocated. The next instance works."""
+    with zipfile.ZipFile(fmu_dir / "PneumaticCylinder.fmu") as z:
+        z.extractall(tmp_path)
+    proc = subprocess.run([sys.executable, "-c", FATAL, str(tmp_path / "binaries/linux64/PneumaticCylinder.so"),
+                           str(tmp_path), str(Path(__file__).parent)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    first, *messages, second = proc.stdout.splitlines()
+    assert first == "0 0 4 3 3"  # set, enter: OK; F: fatal; then y and reset refused
+    assert messages[0].startswith("pneucosim: Python: the Python already running in this process")
+    assert "[getReal]" in messages[1] and "float division by zero" in messages[1]
+    assert messages[2].startswith("fmi2GetReal: not allowed in state fatal")
+    assert messages[3].startswith("fmi2Reset: not allowed in state fatal")
+    assert messages[4].startswith("fmi2FreeInstance: pythonfmu's instance is left allocated")
+    assert second == "0 0 0"
