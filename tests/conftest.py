@@ -39,6 +39,14 @@ def _fmu_dir_env(request, monkeypatch):
         monkeypatch.setenv("PNEUCOSIM_FMU_DIR", str(request.getfixturevalue("fmu_dir")))
 
 
+@pytest.fixture(scope="session")
+def wine_env(tmp_path_factory):
+    """The environment of the wine runs: one WINEPREFIX for the session (a fresh one takes 7-10 s)."""
+    folder = tmp_path_factory.mktemp("wine")
+    return {"WINEPREFIX": str(folder / "prefix"), "WINEDEBUG": "-all", "WINEDLLOVERRIDES": "mscoree,mshtml=",
+            "HOME": str(folder), "PATH": "/usr/bin:/bin"}
+
+
 @pytest.fixture
 def paper_raw():
     """A fresh copy of a small paper scenario as plain data."""

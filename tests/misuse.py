@@ -65,18 +65,23 @@ MUST_FAIL = {"type", "guid-null", "guid-wrong"}
 class Host:
     """The binary loaded with ctypes, a logger that records, and the resources the FMU needs."""
 
-    def __init__(self, binary: str, folder: str, empty: str):
-        self.dll = ctypes.CDLL(binary)
-        self.f = {}
-        for name, (restype, argtypes) in SIGNATURES.items():
-            fn = getattr(self.dll, name)
-            fn.restype, fn.argtypes = restype, argtypes
-            self.f[name] = fn
+    def __init__(self, binary: str, folder: str, empty: str, wine: dict | None = None):
+        self.messages = []
         self.md = read_model_description(folder)
         self.table = fmi.variables(self.md)
-        self.resources = (Path(folder) / "resources").absolute().as_uri().encode()
-        self.empty = Path(empty).absolute().as_uri().encode()  # a folder without resources
-        self.messages = []
+        if wine:  # the win64 loader under wine (misuse_wine.py): the same functions, another process
+            from misuse_wine import Remote, windows_uri
+            self.f = Remote(wine, self.messages).functions(SIGNATURES)
+            self.resources, self.empty = windows_uri(Path(folder) / "resources"), windows_uri(empty)
+        else:
+            self.f = {}
+            dll = ctypes.CDLL(binary)
+            for name, (restype, argtypes) in SIGNATURES.items():
+                fn = getattr(dll, name)
+                fn.restype, fn.argtypes = restype, argtypes
+                self.f[name] = fn
+            self.resources = (Path(folder) / "resources").absolute().as_uri().encode()
+            self.empty = Path(empty).absolute().as_uri().encode()  # a folder without resources
         self.logger = Logger(lambda env, name, status, category, message:
                              self.messages.append((status, (message or b"").decode("utf-8", "replace"))))
         libc = ctypes.CDLL(None)
@@ -117,6 +122,8 @@ class Sequence(DrawnCalls):
     def call(self, function, *args, why=None):
         """Call function after the trace line (with why it is illegal, from the oracle); the binary's answer."""
         after = " (after an fmi2Fatal)" if args and args[0] in self.fatal else ""
+        if args and any(i.component == args[0] and not i.logger for i in self.live):
+            after += " (no logger)"
         print("call", function, *map(describe, args), "|", (why or "legal") + after, flush=True)
         self.h.messages.clear()
         self.stats["call " + function] += 1
@@ -249,7 +256,8 @@ class Sequence(DrawnCalls):
                  "null-entry": [b"logAll", None]}[shape]
         n = 2 if names is None else len(names)
         problem = fmi.lifecycle_problem(inst, "fmi2SetDebugLogging") or ("NULL array" if names is None else None)
-        status = self.call("fmi2SetDebugLogging", inst.component, on, n, array(c_char_p, names), why=problem)
+        status = self.call("fmi2SetDebugLogging", inst.component, on, n, array(c_char_p, names),
+                           why=problem or ("a NULL category (may be refused)" if shape == "null-entry" else None))
         if problem or (shape == "null-entry" and status == fmi.ERROR):
             return self.problem(fmi.refused(inst, "fmi2SetDebugLogging", status, self.h.messages))
         if status != fmi.OK:
@@ -259,7 +267,7 @@ class Sequence(DrawnCalls):
 
 
 def main(config: dict):
-    host = Host(config["binary"], config["folder"], config["empty"])
+    host = Host(config["binary"], config["folder"], config["empty"], config.get("wine"))
     for seed in config["seeds"]:
         print("start", seed, flush=True)
         result = Sequence(host, seed, config.get("strict", True)).run()

@@ -104,14 +104,16 @@ def run_batch(config: dict, seeds: list[int], timeout: float, report: Report, lo
     return [s for s in seeds if s not in done and s not in blamed]
 
 
-def fuzz(binary, folder, seeds, workers: int = 2, timeout: float = 30.0, strict: bool = True) -> Report:
-    """Run every seed's sequence against binary (folder: the unzipped FMU); see the module docstring."""
+def fuzz(binary, folder, seeds, workers: int = 2, timeout: float = 30.0, strict: bool = True,
+         wine: dict | None = None, batch: int = BATCH) -> Report:
+    """Run every seed's sequence against binary (folder: the unzipped FMU; wine: misuse_wine.prepare's
+    configuration, to call the win64 loader under wine instead); see the module docstring."""
     empty = tempfile.TemporaryDirectory(prefix="pneucosim-misuse-")  # a resources folder without resources
-    config = {"binary": str(binary), "folder": str(folder), "strict": strict, "empty": empty.name}
+    config = {"binary": str(binary), "folder": str(folder), "strict": strict, "empty": empty.name, "wine": wine}
     report, lock, work = Report(), threading.Lock(), queue.Queue()
     seeds = list(seeds)
-    for i in range(0, len(seeds), BATCH):
-        work.put(seeds[i:i + BATCH])
+    for i in range(0, len(seeds), batch):
+        work.put(seeds[i:i + batch])
     started = time.perf_counter()
 
     def worker():

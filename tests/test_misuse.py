@@ -10,8 +10,12 @@ specification and the modelDescription.xml as fmpy reads it) says for each call 
 legal: an illegal call must return fmi2Error with a message naming the function, a legal one OK or
 Warning, a legal fmi2DoStep may also fail as the model's own Discard (with its message).
 
-Default run: 200 sequences per FMU; `pytest -m slow tests/test_misuse.py`: 2,000 more per FMU.
-KINDS lists the FMU kinds, one line each.
+The same sequences go into each win64 binary under wine (tests/misuse_wine.py: a Windows host
+cross-compiled with mingw-w64 makes the calls; the loader stands in front of a fake pythonfmu DLL
+that aborts on any call the guard should have refused, since no Windows CPython runs here).
+
+Default run: 200 sequences per FMU (50 under wine); `pytest -m slow tests/test_misuse.py`: 2,000 more
+per FMU, under wine too. KINDS lists the FMU kinds, one line each.
 """
 import subprocess
 import sys
@@ -21,19 +25,24 @@ from pathlib import Path
 import pytest
 
 import misuse_run
+import misuse_wine
 from pneucosim.fmi import build as fmus
+from pneucosim.fmi import standalone
 
 pytestmark = pytest.mark.integration
-KINDS = {  # FMU kind -> the folder of its three built FMUs, from a pytest request
-    "python": lambda request: request.getfixturevalue("fmu_dir"),  # pythonfmu's, through the loaders
+KINDS = {  # FMU kind -> (the folder of its three built FMUs, from a pytest request; its win64 binary is the loader)
+    "python": (lambda request: request.getfixturevalue("fmu_dir"), True),  # pythonfmu's, through the loaders
 }
 DEFAULT, SLOW = 200, 2000
-FUNCTIONS = 34  # every FMI 2.0 co-simulation function must have been called
+WINE_DEFAULT, WINE_SLOW = 50, 2000
+FUNCTIONS = 34  # every FMI 2.0 co-simulation function must have been called (in a run of DEFAULT sequences)
+needs_wine = pytest.mark.skipif(not (standalone.mingw() and misuse_wine.WINE),
+                                reason="needs the mingw-w64 cross compiler and wine (see tests/test_portable.py)")
 
 
 @pytest.fixture(scope="module", params=sorted(KINDS))
 def kind(request):
-    return request.param, Path(KINDS[request.param](request))
+    return request.param, Path(KINDS[request.param][0](request))
 
 
 @pytest.fixture(scope="module")
@@ -48,8 +57,9 @@ def unzipped(kind, tmp_path_factory):
     return out
 
 
-def check(report, count):
-    """No crash, hang or oracle mismatch, and the sequences went everywhere."""
+def check(report, count, model=True):
+    """No crash, hang or oracle mismatch, and the sequences went everywhere (model: a real model whose
+    steps can fail, not fake_pythonfmu.c)."""
     shown = lambda items: "\n".join(f"seed {i['seed']}: {i.get('problems') or i.get('how', 'hang')}; last calls "
                                     f"{i['calls'][-4:]}{'; reproduced' if i.get('reproduced') else ''}\n"
                                     f"{i.get('stderr', '')[-600:]}" for i in items[:5])
@@ -58,10 +68,10 @@ def check(report, count):
     assert not report.problems, f"{len(report.problems)} sequences answered against FMI 2.0:\n{shown(report.problems)}"
     assert report.sequences == count
     stats = report.stats
-    assert len([k for k in stats if k.startswith("call ")]) == FUNCTIONS, sorted(stats)
-    for state in ("instantiated", "initializationMode", "stepComplete", "stepFailed", "terminated", "error"):
+    assert count < DEFAULT or len([k for k in stats if k.startswith("call ")]) == FUNCTIONS, sorted(stats)
+    for state in ("instantiated", "initializationMode", "stepComplete", "terminated", "error") + ("stepFailed",) * model:
         assert stats[f"state {state}"] > 0, f"no call made in state {state}"
-    assert stats["legal fmi2DoStep"] >= count and stats["step status 2"] > 0  # steps done, and failed
+    assert stats["legal fmi2DoStep"] >= count and (stats["step status 2"] > 0 or not model)  # steps done, and failed
     refused = sum(n for k, n in stats.items() if k.startswith("call ")) - sum(
         n for k, n in stats.items() if k.startswith("legal "))
     assert refused > 10 * count  # most sequences misuse the FMU many times
@@ -78,6 +88,32 @@ def test_random_misuse_never_crashes_and_is_answered_as_fmi_2_says(unzipped, nam
 def test_random_misuse_slow(unzipped, name):
     report = misuse_run.fuzz(*unzipped[name], range(DEFAULT, DEFAULT + SLOW))
     check(report, SLOW)
+
+
+@pytest.fixture(scope="module")
+def under_wine(kind, unzipped, tmp_path_factory, wine_env):
+    """name -> misuse_wine's configuration for the kind's win64 binary of each FMU."""
+    host = misuse_wine.build_host(tmp_path_factory.mktemp("wine-host"), wine_env)
+    return {name: misuse_wine.prepare(tmp_path_factory.mktemp(f"wine-{kind[0]}-{name}"), folder, name,
+                                      KINDS[kind[0]][1], host) for name, (_, folder) in unzipped.items()}
+
+
+@needs_wine
+@pytest.mark.parametrize("name", sorted(fmus.BUILTIN))
+def test_random_misuse_of_the_win64_binary_under_wine(unzipped, under_wine, name):
+    """The same sequences into the win64 binary (the loader, compiled with mingw-w64, in front of a stand-in
+    for pythonfmu's DLL that aborts on any call the guard should have refused: misuse_wine.py)."""
+    report = misuse_run.fuzz(None, unzipped[name][1], range(WINE_DEFAULT), wine=under_wine[name], batch=25)
+    check(report, WINE_DEFAULT, model=False)
+
+
+@pytest.mark.slow
+@needs_wine
+@pytest.mark.parametrize("name", sorted(fmus.BUILTIN))
+def test_random_misuse_of_the_win64_binary_under_wine_slow(unzipped, under_wine, name):
+    report = misuse_run.fuzz(None, unzipped[name][1], range(WINE_DEFAULT, WINE_DEFAULT + WINE_SLOW),
+                             wine=under_wine[name])
+    check(report, WINE_SLOW, model=False)
 
 
 FATAL = """

@@ -315,16 +315,15 @@ def test_the_win64_loader_exports_what_pythonfmus_dll_exports_and_imports_no_pyt
 
 
 @pytest.fixture(scope="module")
-def wine_host(tmp_path_factory):
-    """(run, dll, exports): the Windows test host compiled with mingw-w64, run under wine in a fresh prefix."""
+def wine_host(tmp_path_factory, wine_env):
+    """(run, dll, exports): the Windows test host compiled with mingw-w64, run under wine (the session's prefix)."""
     folder = tmp_path_factory.mktemp("wine")
     exe = folder / "win_host.exe"
     headers = Path(__import__("fmpy").__file__).parent / "c-code"
     proc = subprocess.run([MINGW, "-O2", "-Wall", f"-I{headers}", "-o", str(exe),
                            str(Path(__file__).parent / "c_host" / "win_host.c")], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
-    base = {"WINEPREFIX": str(folder / "prefix"), "WINEDEBUG": "-all", "WINEDLLOVERRIDES": "mscoree,mshtml=",
-            "HOME": str(folder), "PATH": "/usr/bin:/bin"}
+    base = wine_env
 
     def run_wine(*args, env=None):
         return subprocess.run([WINE, str(exe), *map(str, args)], env={**base, **(env or {})},
