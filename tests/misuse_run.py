@@ -108,35 +108,39 @@ def fuzz(binary, folder, seeds, workers: int = 2, timeout: float = 30.0, strict:
          wine: dict | None = None, batch: int = BATCH) -> Report:
     """Run every seed's sequence against binary (folder: the unzipped FMU; wine: misuse_wine.prepare's
     configuration, to call the win64 loader under wine instead); see the module docstring."""
-    empty = tempfile.TemporaryDirectory(prefix="pneucosim-misuse-")  # a resources folder without resources
-    config = {"binary": str(binary), "folder": str(folder), "strict": strict, "empty": empty.name, "wine": wine}
-    report, lock, work = Report(), threading.Lock(), queue.Queue()
+    report, lock, work, errors = Report(), threading.Lock(), queue.Queue(), []
     seeds = list(seeds)
     for i in range(0, len(seeds), batch):
         work.put(seeds[i:i + batch])
     started = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="pneucosim-misuse-") as empty:  # a folder without resources
+        config = {"binary": str(binary), "folder": str(folder), "strict": strict, "empty": empty, "wine": wine}
 
-    def worker():
-        while True:
+        def worker():
             try:
-                batch = work.get_nowait()
-            except queue.Empty:
-                return
-            rest = run_batch(config, batch, timeout, report, lock)
-            if rest:
-                work.put(rest)
+                while True:
+                    try:
+                        todo = work.get_nowait()
+                    except queue.Empty:
+                        return
+                    rest = run_batch(config, todo, timeout, report, lock)
+                    if rest:
+                        work.put(rest)
+            except Exception as exc:  # noqa: BLE001 - raised again below, in the caller's thread
+                errors.append(exc)
 
-    threads = [threading.Thread(target=worker) for _ in range(workers)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    for crash in report.crashes:  # does it come back from its seed alone?
-        again = Report()
-        run_batch(config, [crash["seed"]], timeout, again, lock)
-        crash["reproduced"] = bool(again.crashes)
+        threads = [threading.Thread(target=worker) for _ in range(workers)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        if errors:
+            raise errors[0]
+        for crash in report.crashes:  # does it come back from its seed alone?
+            again = Report()
+            run_batch(config, [crash["seed"]], timeout, again, lock)
+            crash["reproduced"] = bool(again.crashes)
     report.seconds = time.perf_counter() - started
-    empty.cleanup()
     return report
 
 
