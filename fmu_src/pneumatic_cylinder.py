@@ -78,15 +78,15 @@ class PneumaticCylinder(FastAccess, Fmi2Slave):
     # M, F and d are computed when read, not on every step.
     @property
     def M(self):
-        return mass(self._y, self.params())
+        return _or_nan(mass, self._y, self.params())
 
     @property
     def F(self):
-        return friction(self.M, self._v, self.params())
+        return _or_nan(friction, self.M, self._v, self.params())
 
     @property
     def d(self):
-        return disturbance(self._time, self._y, self.params())
+        return _or_nan(disturbance, self._time, self._y, self.params())
 
     def setup_experiment(self, start_time, stop_time, tolerance):
         self._time = start_time
@@ -130,3 +130,12 @@ class PneumaticCylinder(FastAccess, Fmi2Slave):
         self._history.append((t, u))
         prune_history(self._history, t, tau)
         return advance_delayed(t, self._y, self._v, self._history, tau, h, max_step, self.params())
+
+
+def _or_nan(formula, *args):
+    """An output computed when read: nan where the formula is undefined (stribeck_velocity = 0, an
+    overflow), as a state that left the reals is; an exception here would reach pythonfmu as fmi2Fatal."""
+    try:
+        return formula(*args)
+    except (ArithmeticError, ValueError):
+        return nan

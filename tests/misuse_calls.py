@@ -16,12 +16,10 @@ BAD_STEPS = (0.0, -0.0, -1e-3, math.inf, -math.inf, math.nan)
 COST_VALUES = {"max_step": (1e-4, 1e-3, 0.0, -1.0, 1e300)}
 NON_FINITE = (math.nan, math.inf, -math.inf)
 # Failures of legal calls that are the models' own (not the binaries'), each allowed by name until its
-# model is fixed; counted in the statistics. The Python plant computes F when it is read, and an
-# exception there escapes into pythonfmu as fmi2Fatal: exp(-|v|/stribeck_velocity) divides by zero
-# for stribeck_velocity = 0 (and overflows for a small negative one); the instance is then dead.
+# model is fixed; counted in the statistics. None is left: the plant's F, which pythonfmu reported as
+# fmi2Fatal for stribeck_velocity = 0, is nan there now (pneumatic_cylinder._or_nan).
 KnownFailure = namedtuple("KnownFailure", "model function status variables texts")
-KNOWN_MODEL_FAILURES = [KnownFailure("PneumaticCylinder", "fmi2GetReal", fmi.FATAL, {"F"},
-                                     ("float division by zero", "math range error"))]
+KNOWN_MODEL_FAILURES = []
 REALS = (0.0, -0.0, 1.0, -1.0, 0.5, 25.0, 1e-300, 5e-324, 1e300, -1e300, 1.7976931348623157e308)
 INTEGERS = (0, 1, 2, 3, 4, 5, -1, 16, 17, 2**31 - 1, -2**31)
 BOOLEANS, BAD_BOOLEANS = (0, 1), (2, -1, 255)

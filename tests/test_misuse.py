@@ -32,6 +32,7 @@ from pneucosim.fmi import standalone
 pytestmark = pytest.mark.integration
 KINDS = {  # FMU kind -> (the folder of its three built FMUs, from a pytest request; its win64 binary is the loader)
     "python": (lambda request: request.getfixturevalue("fmu_dir"), True),  # pythonfmu's, through the loaders
+    "native": (lambda request: request.getfixturevalue("native_fmu_dir"), False),  # the C FMUs' own binaries
 }
 DEFAULT, SLOW = 200, 2000
 WINE_DEFAULT, WINE_SLOW = 50, 2000
@@ -140,12 +141,18 @@ f["fmi2FreeInstance"](c)
 
 
 def test_after_pythonfmus_fatal_the_instance_refuses_everything_and_frees_without_a_crash(fmu_dir, tmp_path):
-    """The Python plant computes F when it is read: with stribeck_velocity = 0 that divides by zero,
-    pythonfmu reports fmi2Fatal and has released the instance's Python objects. Any later call used to
-    crash the host, fmi2FreeInstance too (it releases them again); now the guard refuses them and the
-    loader leaves pythonfmu's instance allocated. The next instance works."""
+    """An exception in a getter reaches pythonfmu as fmi2Fatal, and pythonfmu has then released the
+    instance's Python objects. Any later call used to crash the host, fmi2FreeInstance too (it releases
+    them again); now the guard refuses them and the loader leaves pythonfmu's instance allocated. The
+    next instance works. The plant's F now reads nan where it is undefined, so the test's copy of the
+    plant computes F as it used to: with stribeck_velocity = 0 it divides by zero."""
     with zipfile.ZipFile(fmu_dir / "PneumaticCylinder.fmu") as z:
         z.extractall(tmp_path)
+    module = tmp_path / "resources" / "pneumatic_cylinder.py"
+    code = module.read_text()
+    assert "_or_nan(friction, self.M, self._v, self.params())" in code
+    module.write_text(code.replace("_or_nan(friction, self.M, self._v, self.params())",
+                                   "friction(self.M, self._v, self.params())"))
     proc = subprocess.run([sys.executable, "-c", FATAL, str(tmp_path / "binaries/linux64/PneumaticCylinder.so"),
                            str(tmp_path), str(Path(__file__).parent)], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]

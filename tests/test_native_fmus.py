@@ -165,3 +165,27 @@ def test_the_ssp_export_carries_the_native_fmus_and_runs_in_fmpy(native_fmu_dir,
     ours = pneucosim.run(copy.deepcopy(paper_raw), plot=False, fmu_dir=native_fmu_dir).trace
     assert np.max(np.abs(result["plant.y"] - ours["plant.y"][1:])) <= 1e-9
     assert np.max(np.abs(ours["plant.y"])) > 0.1
+
+
+def test_an_output_undefined_where_it_is_read_is_nan_in_both_kinds(native_fmu_dir, fmu_dir):
+    """F = (...)*exp(-|v|/stribeck_velocity): with stribeck_velocity = 0 Python raises when it is read;
+    both kinds answer nan with status OK (pythonfmu turned the exception into fmi2Fatal)."""
+    import math
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    for folder in (native_fmu_dir, fmu_dir):
+        path = str(folder / "PneumaticCylinder.fmu")
+        md = read_model_description(path)
+        vrs = {v.name: v.valueReference for v in md.modelVariables}
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier="PneumaticCylinder",
+                        instanceName="p")
+        fmu.instantiate()
+        fmu.setReal([vrs["stribeck_velocity"], vrs["v0"]], [0.0, 1.0])
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        F, M = fmu.getReal([vrs["F"], vrs["M"]])
+        assert math.isnan(F) and M == 30.0, folder
+        fmu.terminate()
+        fmu.freeInstance()

@@ -125,8 +125,7 @@ fmi2Status pc_model_get_real(pc_instance *m, fmi2ValueReference vr, double *valu
     default:
         *value = m->value[vr];
     }
-    if (err != PY_OK)
-        pc_log(&m->guard, fmi2Error, "%s: %s (computing %s)", PC_FN(&m->guard, "fmi2GetReal", "fmi3GetFloat64"),
-               py_error_text(err), pc_variables[vr].name);
-    return err == PY_OK ? fmi2OK : fmi2Error;
+    if (err != PY_OK)  /* pneumatic_cylinder._or_nan: undefined where Python raises */
+        *value = NAN;
+    return fmi2OK;
 }
