@@ -199,7 +199,7 @@ int pc_check_step(pc_guard *g, fmi2Real t, fmi2Real h)
     if (!isfinite(t) || !isfinite(t + h))
         return refuse(g, "%s: currentCommunicationPoint = %s: it must be finite", function, pc_repr(t, a, sizeof a));
     slack = PC_TIME_SLACK_STEP * h + PC_TIME_SLACK_TIME * fabs(g->next_time);
-    if (fabs(t - g->next_time) > slack)
+    if (!(fabs(t - g->next_time) <= slack))  /* also refuses when next_time is not finite */
         return refuse(g, "%s: currentCommunicationPoint = %s, but the last step ended at %s "
                       "(a step starts where the last one ended)", function, pc_repr(t, a, sizeof a),
                       pc_repr(g->next_time, b, sizeof b));

@@ -23,7 +23,6 @@ import hashlib
 import importlib.util
 import json
 import os
-import subprocess
 import sys
 import tempfile
 import uuid
@@ -116,13 +115,7 @@ def sources(name: str, xml: bytes, fmi: int = 2, token: str | None = None) -> di
 
 
 def _compile(cmd: list[str], what: str) -> None:
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-    except OSError as exc:
-        raise BuildError(f"native FMU: {what}: cannot run {cmd[0]}: {exc.strerror}") from None
-    if proc.returncode != 0:
-        detail = (proc.stderr.strip().splitlines() or [f"exit status {proc.returncode}"])[-1]
-        raise BuildError(f"native FMU: {what} failed: {detail}")
+    standalone.run_tool(cmd, what, "native FMU")
 
 
 def binaries(name: str, src: Path, work: Path, fmi: int = 2) -> dict[str, bytes]:

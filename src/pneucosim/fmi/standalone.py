@@ -162,15 +162,16 @@ def check() -> list[str]:
     return compiler()
 
 
-def _run(cmd: list[str], what: str) -> str:
+def run_tool(cmd: list[str], what: str, label: str = "standalone FMU") -> str:
+    """Run a compiler (or another build tool); BuildError "<label>: <what> failed: <its first error>"."""
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True)
     except OSError as exc:
-        raise BuildError(f"standalone FMU: {what} failed: cannot run {cmd[0]}: {exc.strerror}") from None
+        raise BuildError(f"{label}: {what} failed: cannot run {cmd[0]}: {exc.strerror}") from None
     if proc.returncode != 0:
         lines = proc.stderr.strip().splitlines() or ["exit status %d" % proc.returncode]
         detail = next((line for line in lines if "error" in line), lines[-1])  # a compiler's first error
-        raise BuildError(f"standalone FMU: {what} failed: {detail}")
+        raise BuildError(f"{label}: {what} failed: {detail}")
     return proc.stdout.strip()
 
 
@@ -195,7 +196,7 @@ def _includes(model: Path) -> list[str]:
 def compile_linux_loader(out: Path, model: Path) -> Path:
     """Compile loader/linux64.c with the guard into out (a file path) for the model whose headers are in
     model (model_headers); returns out."""
-    _run(compiler() + ["-shared", "-fPIC", "-O2", "-Wall", "-s", "-fvisibility=hidden", *_includes(model),
+    run_tool(compiler() + ["-shared", "-fPIC", "-O2", "-Wall", "-s", "-fvisibility=hidden", *_includes(model),
                        "-o", str(out), str(loader_dir() / "linux64.c"), str(guard_dir() / "fmi2_guard.c"),
                        "-ldl", "-lpthread", "-lm"], "compiling the linux64 loader")
     return out
@@ -205,9 +206,9 @@ def compile_win_loader(out: Path, cc: str, model: Path) -> Path:
     """Cross-compile loader/win64.c with the guard with mingw-w64 into out; returns out. The guard is
     compiled with mingw's own C99 printf (its messages use %zu, which msvcrt.dll's lacks), linked in."""
     guard = out.with_name(out.stem + ".guard.o")
-    _run([cc, "-c", "-O2", "-Wall", "-Wno-format", "-D__USE_MINGW_ANSI_STDIO=1", *_includes(model), "-o", str(guard),
+    run_tool([cc, "-c", "-O2", "-Wall", "-Wno-format", "-D__USE_MINGW_ANSI_STDIO=1", *_includes(model), "-o", str(guard),
           str(guard_dir() / "fmi2_guard.c")], "compiling the guard for the win64 loader")
-    _run([cc, "-shared", "-O2", "-Wall", "-s", "-static-libgcc", *_includes(model), "-o", str(out),
+    run_tool([cc, "-shared", "-O2", "-Wall", "-s", "-static-libgcc", *_includes(model), "-o", str(out),
           str(loader_dir() / "win64.c"), str(guard), "-ladvapi32"], "compiling the win64 loader")
     return out
 
