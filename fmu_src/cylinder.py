@@ -20,7 +20,7 @@ Quantization (quantize): a sensor that resolves y and v to multiples of a quantu
 that applies u rounded to a multiple of its quantum; a quantum of 0 leaves the value as it is.
 """
 from collections import namedtuple
-from math import ceil, exp, sin
+from math import ceil, exp, isfinite, sin
 
 SWITCH_TOL = 1e-9  # a switch within SWITCH_TOL·h of a substep boundary is at that boundary
 MAX_SUBSTEPS = 1e7  # a step that needs more RK4 substeps than this is refused (it would seem to hang)
@@ -133,8 +133,12 @@ def advance_delayed(t, y, v, history, tau, h, max_step, p):
 
 
 def quantize(x, quantum):
-    """x rounded to the nearest multiple of quantum (half to even), or x itself when quantum is 0."""
-    return x if quantum == 0.0 else quantum * round(x / quantum)
+    """x rounded to the nearest multiple of quantum (half to even); x itself when quantum is 0, or when
+    x/quantum is not finite (a quantum below x's own resolution, or an x that is not finite)."""
+    if quantum == 0.0:
+        return x
+    steps = x / quantum
+    return quantum * round(steps) if isfinite(steps) else x
 
 
 def prune_history(history, t, tau):

@@ -238,3 +238,11 @@ def test_one_sample_of_the_sampling_aware_laws(lib, y, v, r, ym, vm, c, h, S_pre
 @given(x=value, quantum=st.one_of(st.floats(1e-6, 10), special, anything))
 def test_quantization(lib, x, quantum):
     agree(python(cylinder.quantize, x, quantum), call(lib.pc_quantize, x, quantum))
+
+
+@pytest.mark.parametrize("x, quantum", [(1.0, 5e-324), (-1e300, 1e-300), (float("nan"), 1e-3), (float("inf"), 1e-3)])
+def test_quantize_keeps_x_where_x_over_the_quantum_is_not_finite(lib, x, quantum):
+    """A quantum below x's own resolution (or an x that is not finite) rounds nothing, in both kinds:
+    the plant's exit from initialisation failed on it (round(inf)), which the misuse fuzzer found."""
+    assert same(cylinder.quantize(x, quantum), x)
+    agree(python(cylinder.quantize, x, quantum), call(lib.pc_quantize, x, quantum))

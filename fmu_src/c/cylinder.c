@@ -155,5 +155,9 @@ void pc_advance_delayed(double t, double *y, double *v, const pc_history *hist, 
 
 double pc_quantize(double x, double quantum, py_error *err)
 {
-    return quantum == 0.0 ? x : quantum * py_round(py_div(x, quantum, err), err);
+    double steps;
+    if (quantum == 0.0)
+        return x;
+    steps = py_div(x, quantum, err);
+    return isfinite(steps) ? quantum * py_round(steps, err) : x;
 }
