@@ -64,3 +64,36 @@ def build_counter(folder: Path) -> Path:
         z.writestr("modelDescription.xml", _description())
         z.write(library, "binaries/linux64/counter.so")
     return fmu
+
+
+SOURCE3 = SOURCE.with_name("counter3.c")
+DESCRIPTION3 = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="Counter3" instantiationToken="{counter3}"
+  description="tests/c_fmu/counter3.c" variableNamingConvention="flat">
+  <CoSimulation modelIdentifier="counter3" canHandleVariableCommunicationStepSize="true"/>
+  <ModelVariables>
+    <Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>
+    <Float64 name="x" valueReference="1" causality="output" variability="continuous" initial="exact" start="0"/>
+    <Int32 name="counter" valueReference="2" causality="output" variability="discrete" initial="exact" start="0"/>
+    <Boolean name="odd" valueReference="3" causality="output" variability="discrete" initial="exact" start="false"/>
+    <Boolean name="even" valueReference="4" causality="output" variability="discrete" initial="exact" start="true"/>
+  </ModelVariables>
+  <ModelStructure>
+    <Output valueReference="1"/><Output valueReference="2"/><Output valueReference="3"/><Output valueReference="4"/>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def build_counter3(folder: Path) -> Path:
+    """folder/Counter3.fmu (FMI 3.0 CS), built from tests/c_fmu/counter3.c."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    library = folder / "counter3.so"
+    subprocess.run([CC, "-shared", "-fPIC", "-O1", "-Wall", "-Werror", "-o", str(library), str(SOURCE3)],
+                   check=True, capture_output=True, text=True)
+    fmu = folder / "Counter3.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr("modelDescription.xml", DESCRIPTION3)
+        z.write(library, "binaries/x86_64-linux/counter3.so")
+    return fmu

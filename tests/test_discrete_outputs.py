@@ -107,3 +107,24 @@ def test_the_command_records_them(counter, tmp_path, capsys):
     assert main(["run", str(path), "--out", str(tmp_path / "o"), "--quiet", "--no-plot"]) == 0
     lines = (tmp_path / "o" / "trace.csv").read_text().splitlines()
     assert lines[0] == "time,b.counter" and [row.split(",")[1] for row in lines[1:]] == [str(k) for k in range(12)]
+
+
+@pytest.mark.parametrize("loop", ["python", "c"])
+def test_fmi3_int32_and_boolean_outputs(tmp_path, monkeypatch, loop):
+    """An FMI 3.0 FMU's Int32 and Boolean outputs (tests/c_fmu/counter3.c): fmi3GetInt32 and fmi3GetBoolean,
+    whose values are one byte each (two Booleans side by side), as fmpy records them; before, the master
+    called fmi2GetInteger on the FMI 3.0 binary and the run ended in a traceback (the Reference FMU Stair)."""
+    from cfmu import build_counter3
+    fmu = build_counter3(tmp_path / "fmu")
+    monkeypatch.setattr(blocks, "BLOCK_STEPS", 3)
+    raw = {"name": "counter3", "master": {"step": 0.25, "stop_time": 2.5}, "fmus": {"a": {"fmu": str(fmu)}},
+           "metrics": None, "output": {"interval": 0.25}}
+    result = _run(raw, tmp_path / "o", monkeypatch, loop)
+    assert result.manifest["status"] == "ok" and result.manifest["fmus"]["a"]["fmi_version"] == "3.0"
+    rows = (tmp_path / "o" / "trace.csv").read_text().splitlines()
+    assert rows[0] == "time,a.x,a.counter,a.odd,a.even"
+    assert [r.split(",")[2:] for r in rows[1:]] == [[str(k), str(k % 2), str(1 - k % 2)] for k in range(11)]
+    theirs = fmpy.simulate_fmu(str(fmu), stop_time=2.5, step_size=0.25, output_interval=0.25)
+    for name in ("x", "counter", "odd", "even"):
+        assert result.trace[f"a.{name}"].dtype == theirs[name].dtype
+        assert np.array_equal(result.trace[f"a.{name}"], theirs[name])

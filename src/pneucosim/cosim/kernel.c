@@ -28,6 +28,7 @@
 typedef int (*pc_set_get)(void *component, const unsigned int *vr, size_t n, double *values);
 typedef int (*pc_do_step)(void *component, double t, double h, int no_set_prior_state);
 typedef int (*pc_get_int)(void *component, const unsigned int *vr, size_t n, int *values);
+typedef int (*pc_get_int3)(void *component, const unsigned int *vr, size_t n, void *values, size_t n_values);
 typedef int (*pc_set_get3)(void *component, const unsigned int *vr, size_t n, double *values, size_t n_values);
 typedef int (*pc_do_step3)(void *component, double t, double h, bool no_set_prior_state, bool *event_handling_needed,
                            bool *terminate_simulation, bool *early_return, double *last_successful_time);
@@ -53,7 +54,8 @@ typedef struct {
     int fmi3;             /* the calls are FMI 3.0's (see the top of the file) */
 } pc_unit;
 
-/* One fmi2GetInteger or fmi2GetBoolean (fmi2Integer and fmi2Boolean are int) after every step. */
+/* One fmi2GetInteger or fmi2GetBoolean (fmi2Integer and fmi2Boolean are int) after every step, or
+ * FMI 3.0's fmi3GetInt32 or fmi3GetBoolean (fmi3Boolean is bool: read into flags, then copied). */
 typedef struct {
     void *component;
     pc_get_int get;
@@ -62,6 +64,8 @@ typedef struct {
     int *values;
     long unit;  /* index into units, for the failure */
     int call;   /* 3 fmi2GetInteger, 4 fmi2GetBoolean */
+    int fmi3;   /* fmi3GetInt32 (int32 is int) or fmi3GetBoolean, with nValues = n */
+    bool *flags; /* fmi3GetBoolean's one-byte values, copied into values after the call (else NULL) */
 } pc_get;
 
 typedef struct {
@@ -172,8 +176,15 @@ static int get_discrete(const pc_loop *L, pc_failure *out)
     for (size_t g = 0; g < L->n_gets; g++) {
         const pc_get *d = L->gets + g;
         int s;
-        if ((s = d->get(d->component, d->vr, d->n, d->values)) > 1)
+        if (d->fmi3)
+            s = ((pc_get_int3)d->get)(d->component, d->vr, d->n, d->flags ? (void *)d->flags : (void *)d->values, d->n);
+        else
+            s = d->get(d->component, d->vr, d->n, d->values);
+        if (s > 1)
             return fail(out, (size_t)d->unit, d->call, s);
+        if (d->flags)
+            for (size_t j = 0; j < d->n; j++)
+                d->values[j] = d->flags[j];
     }
     return PC_DONE;
 }

@@ -42,7 +42,7 @@ class _Unit(ctypes.Structure):
 
 class _Get(ctypes.Structure):
     _fields_ = [("component", _p), ("get", _p), ("vr", _p), ("n", ctypes.c_size_t), ("values", _p),
-                ("unit", ctypes.c_long), ("call", ctypes.c_int)]
+                ("unit", ctypes.c_long), ("call", ctypes.c_int), ("fmi3", ctypes.c_int), ("flags", _p)]
 
 
 class _Loop(ctypes.Structure):
@@ -88,6 +88,12 @@ def _pointer(function) -> int | None:
     return ctypes.cast(function, _p).value
 
 
+def _flags(call) -> int | None:
+    """The address of an FMI 3.0 Boolean read's flags array (instance3.FMU3Instance.prepared_get), else None."""
+    flags = getattr(call, "flags", None)
+    return None if flags is None else ctypes.addressof(flags)
+
+
 class CompiledLoop:
     """One run's units, driven inputs, taps and watched taps as kernel.c's structures."""
 
@@ -120,8 +126,9 @@ class CompiledLoop:
         watch_a = (ctypes.c_size_t * max(1, len(watch)))(*watch)
         order = [u.fmu for u in units]
         get_a = (_Get * max(1, len(gets)))(*[
-            _Get(args[0].value, _pointer(call), ctypes.addressof(args[1]), args[2].value, ctypes.addressof(args[3]),
-                 order.index(fmu), CALLS.index(function)) for fmu, function, call, args in gets])
+            _Get(args[0].value, _pointer(getattr(call, "raw", call)), ctypes.addressof(args[1]), args[2].value,
+                 ctypes.addressof(args[3]), order.index(fmu), CALLS.index(function),
+                 int(getattr(fmu, "fmi_version", 2) == 3), _flags(call)) for fmu, function, call, args in gets])
         itap_p = (_p * max(1, len(itaps)))(*map(_address, itaps))
         self._keep += [array, drive_p, tap_p, watch_a, get_a, itap_p, list(gets)]
         self.loop = _Loop(ctypes.addressof(array), len(units), int(jacobi), ctypes.addressof(drive_p), len(drives),

@@ -13,6 +13,10 @@ Statuses become errors in the one place instance.py has (FMUInstance._check). te
 fmi3DoStep does not raise: the instance appends (its name, the time the step reached) to stop_list,
 which the master gives it, and the master ends the run cleanly after that step (cosim/master.py).
 
+Integer (Int32) and Boolean outputs use the FMI 2.0 instance's int buffers (discrete_port): fmi3GetInt32
+writes them directly; fmi3GetBoolean writes one-byte fmi3Booleans into a flags array, copied into the ints
+after each call (by the closure prepared_get returns in the Python loop, by kernel.c in the compiled one).
+
 prepared() gives the loops what FMUInstance.prepared gives: raw fmi3SetFloat64/fmi3GetFloat64
 pointers with their argument tuples (nValues appended), and a do_step with the FMI 2.0 loop's
 signature for the Python loop; the compiled loop calls raw_do_step (fmi3DoStep) itself.
@@ -30,6 +34,7 @@ from .model import ModelInfo
 
 C_TYPES = {"Real": ("Float64", ctypes.c_double), "Integer": ("Int32", ctypes.c_int32),
            "Boolean": ("Boolean", ctypes.c_bool)}
+DISCRETE = {"fmi2GetInteger": "fmi3GetInt32", "fmi2GetBoolean": "fmi3GetBoolean"}  # the master's names -> FMI 3.0's
 
 
 class FMU3Instance(FMUInstance):
@@ -91,6 +96,30 @@ class FMU3Instance(FMUInstance):
         if len(vrs):
             self._check("fmi3GetFloat64", self._get_real(self.component, vrs, len(vrs), values, len(vrs)))
 
+    def prepared_get(self, function: str, port):
+        """(call, arguments) of fmi3GetInt32 or fmi3GetBoolean (function: the FMI 2.0 name the master uses) over
+        a discrete_port; arguments are (instance, vrs, n, values[, n]) as the compiled loop reads them. For
+        Booleans the call is a closure over the raw function (call.raw) and its flags array (call.flags)."""
+        vrs, values = port
+        f = self._fmu.dll[DISCRETE[function]]
+        f.restype = ctypes.c_int
+        n = ctypes.c_size_t(len(vrs))
+        if function == "fmi2GetInteger":
+            return f, (ctypes.c_void_p(self.component), vrs, n, values, n)
+        flags = (ctypes.c_bool * len(vrs))()
+
+        def call(component, vrs, n, values):
+            status = f(component, vrs, n, flags, n)
+            values[:] = flags[:]
+            return status
+        call.raw, call.flags = f, flags
+        return call, (ctypes.c_void_p(self.component), vrs, n, values)
+
+    def get_discrete(self, function: str, port):
+        if len(port[0]):
+            call, args = self.prepared_get(function, port)
+            self._check(DISCRETE[function], call(*args))
+
     def _after_step(self, status, t, h):
         if status <= 2 and self._flags[1].value:
             self.stop_list.append((self.name, self._flags[3].value if status == 2 else t + h))
@@ -125,7 +154,8 @@ class FMU3Instance(FMUInstance):
     def fail(self, function: str, status: int, t: float):
         self.time = t
         self._check(function.replace("fmi2SetReal", "fmi3SetFloat64").replace("fmi2GetReal", "fmi3GetFloat64")
-                    .replace("fmi2DoStep", "fmi3DoStep"), status)
+                    .replace("fmi2DoStep", "fmi3DoStep").replace("fmi2GetInteger", DISCRETE["fmi2GetInteger"])
+                    .replace("fmi2GetBoolean", DISCRETE["fmi2GetBoolean"]), status)
 
     def terminate(self):
         self._call("fmi3Terminate")
