@@ -24,6 +24,7 @@ from pathlib import Path
 import misuse_oracle as fmi
 from fmpy import read_model_description
 from misuse_calls import COST_VALUES, KNOWN_MODEL_FAILURES, NON_FINITE, DrawnCalls, array
+from misuse_states import StateCalls
 
 P = c_void_p
 GETSET = {f"fmi2{op}{kind}": (c_int, [P, P, c_size_t, P]) for op in ("Get", "Set")
@@ -106,7 +107,7 @@ def describe(arg) -> str:
     return f"c{arg:x}"[-6:] if isinstance(arg, int) and arg > 2**32 else repr(arg)
 
 
-class Sequence(DrawnCalls):
+class Sequence(DrawnCalls, StateCalls):
     """One random sequence; run() returns its statistics and the problems found."""
 
     def __init__(self, host: Host, seed: int, strict: bool):
@@ -117,6 +118,8 @@ class Sequence(DrawnCalls):
         self.problems, self.stats = [], Counter()
         self.count = 0
         self.huge_ok = not any(v.name in COST_VALUES for v in host.table.values())
+        cs = host.md.coSimulation  # FMU state calls only where the FMU has them (the others' draws stay as they were)
+        self.state_actions = ["fmu_state"] * 2 if cs.canGetAndSetFMUstate and isinstance(host.f, dict) else []
 
     # ------------------------------------------------------------ calling
     def call(self, function, *args, why=None):
@@ -165,7 +168,8 @@ class Sequence(DrawnCalls):
         choices = {
             fmi.INSTANTIATED: [("set", 4), ("setup", 2), ("enter", 4)],
             fmi.INIT: [("set", 3), ("get", 3), ("exit", 4)],
-            fmi.STEP_COMPLETE: [("step", 12), ("set", 3), ("get", 3), ("terminate", 1), ("status", 1), ("reset", 1)],
+            fmi.STEP_COMPLETE: [("step", 12), ("set", 3), ("get", 3), ("terminate", 1), ("status", 1), ("reset", 1)]
+            + [("fmu_state", 4)] * bool(self.state_actions),
             fmi.STEP_FAILED: [("get", 2), ("status", 2), ("terminate", 2), ("reset", 1), ("free", 1)],
             fmi.TERMINATED: [("get", 2), ("status", 1), ("reset", 2), ("free", 2)],
             fmi.ERROR_STATE: [("get", 1), ("reset", 2), ("free", 2)],
@@ -175,7 +179,7 @@ class Sequence(DrawnCalls):
 
     def anything(self, inst):
         action = self.rng.choice(["set", "set", "get", "get", "step", "step", "setup", "enter", "exit", "terminate",
-                                  "reset", "logging", "status", "unsupported", "free", "platform"])
+                                  "reset", "logging", "status", "unsupported", "free", "platform"] + self.state_actions)
         self.act(inst, action, legal=False)
 
     def act(self, inst, action, legal):
@@ -242,9 +246,9 @@ class Sequence(DrawnCalls):
         """A legal call that did not succeed: a problem, unless it is a known model failure."""
         names = {self.h.table[vr].name for vr in vrs if vr in self.h.table}
         known = [k for k in KNOWN_MODEL_FAILURES if (k.model, k.function, k.status) == (self.h.md.modelName, function, status)
-                 and names & k.variables and all(any(t in m for t in k.texts) for _, m in self.h.messages)]
+                 and (k.variables is None or names & k.variables) and all(any(t in m for t in k.texts) for _, m in self.h.messages)]
         if known:
-            self.stats[f"known model failure: {known[0].model} {function} {sorted(names & known[0].variables)}"] += 1
+            self.stats[f"known model failure: {known[0].model} {function} {sorted(names & (known[0].variables or names))}"] += 1
         else:
             self.problem(f"{function}: legal call in {inst.state} returned status {status}: {self.h.messages}")
         inst.state = fmi.FATAL_STATE if status == fmi.FATAL else fmi.ERROR_STATE

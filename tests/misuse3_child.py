@@ -18,6 +18,8 @@ import sys
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
 GET_STATES = {"init", "step", "discarded", "terminated", "error"}
 SET_STATES = {"instantiated", "init", "step"}
+STATE_STATES = {"instantiated", "init", "step", "discarded", "terminated"}  # the FMU state functions
+JUNK = (C.c_char * 64)()  # a pointer that is no FMU state
 REALS = [0.0, 1.0, -1.0, 0.5, 1e-3, 2.0, 25.0, math.nan, math.inf]
 INTS = [0, 1, 2, 3, 4, 16, 17, -1]
 LOG = C.CFUNCTYPE(None, C.c_void_p, C.c_int, C.c_char_p, C.c_char_p)
@@ -36,7 +38,8 @@ class Fuzzer:
         self.messages = []
         self.logger = LOG(lambda env, status, category, message: self.messages.append((status, message.decode())))
         self.inst, self.state, self.next = None, "none", 0.0
-        self.counts = {"calls": 0, "illegal": 0, "steps": 0, "discarded": 0}
+        self.counts = {"calls": 0, "illegal": 0, "steps": 0, "discarded": 0, "restored": 0}
+        self.stored, self.blobs = {}, []  # the live instance's FMU states; serialized ones of any instance
         for name, restype in (("fmi3InstantiateCoSimulation", C.c_void_p), ("fmi3GetVersion", C.c_char_p),
                               ("fmi3FreeInstance", None)):
             getattr(self.lib, name).restype = restype
@@ -127,6 +130,49 @@ class Fuzzer:
                f"a refused instantiation logs one message: {self.messages}")
         if inst:
             self.inst, self.state, self.next = inst, "instantiated", 0.0
+            self.stored = {}  # address of a stored FMU state of this instance -> (state, next step's start)
+
+    def fmu_state(self):
+        """An FMU state call, legal or misused: a pointer that is no state of this instance (a plain
+        buffer, or a state of the instance before, now freed with it), a wrong size, truncated or
+        altered bytes. Legal in every state but error (free: there too); a set restores the state."""
+        rng, ok = self.rng, self.state in STATE_STATES
+        op = rng.choice(["get", "set", "set", "free", "serialize", "serialize", "deserialize", "deserialize"])
+        own = list(self.stored)
+        op = op if own or op == "deserialize" else "get"
+        bad = rng.random() < 0.25
+        if op == "get":
+            pointer = C.c_void_p(C.addressof(JUNK) if bad else (rng.choice(own) if own and rng.random() < 0.3 else None))
+            if self.call("fmi3GetFMUState", ok and not bad, C.byref(pointer)) == OK:
+                self.stored[pointer.value] = (self.state, self.next)
+        elif op in ("set", "free"):
+            pointer = C.addressof(JUNK) if bad or not own else rng.choice(own)
+            legal = not (bad or not own) and (ok or (op == "free" and self.state == "error"))
+            if op == "set":
+                if self.call("fmi3SetFMUState", legal, C.c_void_p(pointer)) == OK and legal:
+                    self.state, self.next = self.stored[pointer]
+            else:
+                holder = C.c_void_p(pointer)
+                if self.call("fmi3FreeFMUState", legal, C.byref(holder)) == OK and legal:
+                    expect(holder.value is None, "fmi3FreeFMUState leaves *FMUState NULL")
+                    del self.stored[pointer]
+        elif op == "serialize" and own:
+            pointer, size = C.c_void_p(rng.choice(own)), C.c_size_t()
+            if self.call("fmi3SerializedFMUStateSize", ok, pointer, C.byref(size)) != OK or not ok:
+                return
+            n = size.value - (1 if bad else 0)
+            buffer = (C.c_uint8 * n)()
+            if self.call("fmi3SerializeFMUState", not bad, pointer, buffer, C.c_size_t(n)) == OK and not bad:
+                self.blobs = [(bytes(buffer), self.stored[pointer.value])] + self.blobs[:7]
+        elif op == "deserialize" and self.blobs:
+            data, snap = rng.choice(self.blobs)
+            data = rng.choice([data[:rng.randrange(len(data))], data + b"\0", b"X" + data[1:]]) if bad else data
+            pointer = C.c_void_p()
+            buffer = (C.c_uint8 * len(data)).from_buffer_copy(data)
+            if self.call("fmi3DeserializeFMUState", ok and not bad, buffer, C.c_size_t(len(data)),
+                         C.byref(pointer)) == OK and ok and not bad:
+                self.stored[pointer.value] = snap
+                self.counts["restored"] += 1
 
     def do_step(self, valid=False):
         t = self.next if valid else self.rng.choice([self.next, self.next, self.next + 1.0, math.nan])
@@ -187,8 +233,8 @@ class Fuzzer:
                 self.state, self.next = "instantiated", 0.0
         elif r < 0.87:
             self.call(self.rng.choice(["fmi3EnterEventMode", "fmi3EnterStepMode"]), False)
-        elif r < 0.90:
-            self.call("fmi3GetFMUState", True, C.byref(C.c_void_p()), unsupported=True)
+        elif r < 0.93 or (state == "step" and r < 0.98):
+            self.fmu_state()
         else:
             n = self.rng.choice([0, 1, 2])
             null = self.rng.random() < 0.3

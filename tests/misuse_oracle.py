@@ -19,6 +19,17 @@ cannot tell gives fmi2Discard. The FMU state functions, directional and input/ou
 and fmi2CancelStep exist only with their capability flags (here all false, as the modelDescription
 says): fmi2Error.
 
+FMU states (fmi2GetFMUstate ... fmi2DeSerializeFMUstate, FMI 2.0 section 2.1.8), when the model
+description says canGetAndSetFMUstate / canSerializeFMUstate: fmi2GetFMUstate with *FMUstate NULL
+makes a new state, with a state of this instance overwrites it; fmi2SetFMUstate puts the instance
+back where it was when the state was taken (its state, start, where the next step starts, every
+value); fmi2FreeFMUstate of NULL does nothing; fmi2SerializeFMUstate needs the size
+fmi2SerializedFMUstateSize gave; fmi2DeSerializeFMUstate takes the bytes of any instance of the same
+FMU. pneucosim's stricter rules (fmu_src/c/fmu_state.h): a state pointer of another instance, or any
+pointer that is not a live state of this one, truncated or altered bytes, a wrong size and NULL
+pointers are refused (fmi2Error, the error state); the functions are not allowed in error (free is)
+nor after fmi2Fatal.
+
 pneucosim's documented stricter rules (docs/reliability.md): Real values, the start time and the
 step size must be finite, a step size > 0; a Boolean is 0 or 1; NULL arrays with n > 0 are an
 error; a step may start within rounding (1e-9 h) of where the last one ended; a missing
@@ -41,6 +52,8 @@ ALLOWED = {
     "get": {INIT, STEP_COMPLETE, STEP_FAILED, TERMINATED, ERROR_STATE},
     "set": {INSTANTIATED, INIT, STEP_COMPLETE},
     "status": {STEP_COMPLETE, STEP_FAILED, TERMINATED},
+    "fmu_state": {INSTANTIATED, INIT, STEP_COMPLETE, STEP_FAILED, TERMINATED},
+    "fmi2FreeFMUstate": {INSTANTIATED, INIT, STEP_COMPLETE, STEP_FAILED, TERMINATED, ERROR_STATE},
 }
 UNSUPPORTED = {  # function -> the capability flag (modelDescription) that would allow it
     "fmi2GetFMUstate": "canGetAndSetFMUstate", "fmi2SetFMUstate": "canGetAndSetFMUstate",
@@ -99,6 +112,23 @@ class Instance:
     start: float = 0.0
     end: float = 0.0       # where the next step must start (the end of the last successful one)
     values: dict = field(default_factory=dict)  # vr -> the value set last (parameters and inputs)
+    states: dict = field(default_factory=dict)  # address of a stored FMU state -> its Snapshot
+
+    def snapshot(self) -> "Snapshot":
+        return Snapshot(self.state, self.start, self.end, dict(self.values))
+
+    def restore(self, snap: "Snapshot"):
+        self.state, self.start, self.end, self.values = snap.state, snap.start, snap.end, dict(snap.values)
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """What a stored FMU state brings back."""
+
+    state: str
+    start: float
+    end: float
+    values: dict
 
 
 def is_legal_value(var: Variable, value) -> bool:

@@ -79,9 +79,11 @@ def check(report, count, model=True):
 
 
 @pytest.mark.parametrize("name", sorted(fmus.BUILTIN))
-def test_random_misuse_never_crashes_and_is_answered_as_fmi_2_says(unzipped, name):
+def test_random_misuse_never_crashes_and_is_answered_as_fmi_2_says(kind, unzipped, name):
     report = misuse_run.fuzz(*unzipped[name], range(DEFAULT))
     check(report, DEFAULT)
+    if kind[0] == "native":  # canGetAndSetFMUstate: the state functions were used, legally as well
+        assert all(report.stats[f"legal fmi2{f}FMUstate"] > 0 for f in ("Get", "Set", "Free", "Serialize", "DeSerialize"))
 
 
 @pytest.mark.slow

@@ -43,4 +43,5 @@ def test_random_fmi3_call_sequences_never_crash_and_follow_the_rules(native3_fmu
         assert counts["illegal"] > counts["calls"] * 0.1  # the sequences really misuse the FMU
         assert counts["steps"] > SEQUENCES  # ... and really step it
         discarded += counts["discarded"]
+        assert counts["restored"] > 0  # FMU states were stored, serialized and deserialized
     assert discarded > 0  # ... up to the model's own failures (a retuned parameter it refuses)

@@ -81,9 +81,9 @@ def test_model_structure_lists_every_output_without_feedthrough(native3_fmu_dir,
 def test_capabilities_say_what_the_wrapper_does(native3_fmu_dir, name):
     cosim = ET.fromstring(zipfile.ZipFile(native3_fmu_dir / f"{name}.fmu").read("modelDescription.xml"))[0]
     assert cosim.tag == "CoSimulation" and cosim.get("modelIdentifier") == name
-    assert {k: cosim.get(k) for k in ("needsExecutionTool", "hasEventMode", "canGetAndSetFMUState",
-                                      "providesIntermediateUpdate")} == dict.fromkeys(
-        ("needsExecutionTool", "hasEventMode", "canGetAndSetFMUState", "providesIntermediateUpdate"), "false")
+    assert {k: cosim.get(k) for k in ("needsExecutionTool", "hasEventMode", "providesIntermediateUpdate")} == \
+        dict.fromkeys(("needsExecutionTool", "hasEventMode", "providesIntermediateUpdate"), "false")
+    assert cosim.get("canGetAndSetFMUState") == cosim.get("canSerializeFMUState") == "true"  # fmu_state.c
 
 
 @pytest.mark.parametrize("name", NAMES)

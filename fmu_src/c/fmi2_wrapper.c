@@ -17,8 +17,6 @@
 #define ENTER(c, g, m, function) GUARD(c, g); pc_instance *m = (pc_instance *) g; (void) m; \
     if (!pc_allowed(g, #function, PC_MASK_##function)) return fmi2Error
 
-static const char *const UNSUPPORTED_STATE = "canGetAndSetFMUstate is false: no FMU state can be stored";
-
 fmi2Status pc_fail_step(pc_instance *m, const char *format, ...)
 {
     char message[768];
@@ -76,6 +74,7 @@ void fmi2FreeInstance(fmi2Component c)
     pc_guard *g = pc_guard_of(c);
     if (!g)
         return;
+    pc_state_free_all(g);
     pc_model_free(((pc_instance *) g)->model);
     pc_guard_release(g);
     free(g);
@@ -263,41 +262,43 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
     return pc_status_query(g, "fmi2GetStringStatus", s, PC_STRING, value);
 }
 
+/* FMU states (fmu_state.h): canGetAndSetFMUstate and canSerializeFMUstate are true. */
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
-    (void) FMUstate;
-    return pc_unsupported(c, "fmi2GetFMUstate", UNSUPPORTED_STATE);
+    GUARD(c, g);
+    return pc_state_get(g, "fmi2GetFMUstate", FMUstate);
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
-    (void) FMUstate;
-    return pc_unsupported(c, "fmi2SetFMUstate", UNSUPPORTED_STATE);
+    GUARD(c, g);
+    return pc_state_set(g, "fmi2SetFMUstate", FMUstate);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
-    (void) FMUstate;
-    return pc_unsupported(c, "fmi2FreeFMUstate", UNSUPPORTED_STATE);
+    GUARD(c, g);
+    return pc_state_free(g, "fmi2FreeFMUstate", FMUstate);
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
 {
-    (void) FMUstate, (void) size;
-    return pc_unsupported(c, "fmi2SerializedFMUstateSize", UNSUPPORTED_STATE);
+    GUARD(c, g);
+    return pc_state_size(g, "fmi2SerializedFMUstateSize", FMUstate, size);
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size)
 {
-    (void) FMUstate, (void) serializedState, (void) size;
-    return pc_unsupported(c, "fmi2SerializeFMUstate", UNSUPPORTED_STATE);
+    GUARD(c, g);
+    return pc_state_serialize(g, "fmi2SerializeFMUstate", FMUstate, (unsigned char *) serializedState, size);
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate)
 {
-    (void) serializedState, (void) size, (void) FMUstate;
-    return pc_unsupported(c, "fmi2DeSerializeFMUstate", UNSUPPORTED_STATE);
+    GUARD(c, g);
+    return pc_state_deserialize(g, "fmi2DeSerializeFMUstate", (const unsigned char *) serializedState, size,
+                                FMUstate);
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,

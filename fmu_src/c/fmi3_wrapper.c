@@ -18,7 +18,7 @@
  *
  * Every variable is a scalar: nValues must equal nValueReferences. The independent variable `time`
  * (value reference PC_VR_TIME, after the model's variables) can be read, never set. What these FMUs do
- * not have (Event Mode, clocks, FMU state, derivatives, model exchange, scheduled execution) is
+ * not have (Event Mode, clocks, derivatives, model exchange, scheduled execution) is
  * refused with fmi3Error and one message naming the function.
  */
 #include <math.h>
@@ -46,7 +46,6 @@
     if (!pc_allowed(g, #function, PC_MASK_##function)) return fmi3Error
 #define STATUS(status) ((fmi3Status) (status))
 
-static const char *const NO_STATE = "canGetAndSetFMUState is false: no FMU state can be stored";
 static const char *const NO_CLOCKS = "this FMU has no clocks";
 static const char *const NO_ME = "this is a co-simulation FMU: Model Exchange functions are not provided";
 
@@ -164,6 +163,7 @@ void fmi3FreeInstance(fmi3Instance instance)
     pc_guard *g = pc_guard_of(instance);
     if (!g)
         return;
+    pc_state_free_all(g);
     pc_model_free(((pc_instance *) g)->model);
     pc_guard_release(g);
     free(g);
@@ -425,6 +425,45 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     return STATUS(status);
 }
 
+/* FMU states (fmu_state.h): canGetAndSetFMUState and canSerializeFMUState are true. */
+fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
+{
+    GUARD(instance, g);
+    return STATUS(pc_state_get(g, "fmi3GetFMUState", FMUState));
+}
+
+fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
+{
+    GUARD(instance, g);
+    return STATUS(pc_state_set(g, "fmi3SetFMUState", FMUState));
+}
+
+fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
+{
+    GUARD(instance, g);
+    return STATUS(pc_state_free(g, "fmi3FreeFMUState", FMUState));
+}
+
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
+{
+    GUARD(instance, g);
+    return STATUS(pc_state_size(g, "fmi3SerializedFMUStateSize", FMUState, size));
+}
+
+fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
+                                 size_t size)
+{
+    GUARD(instance, g);
+    return STATUS(pc_state_serialize(g, "fmi3SerializeFMUState", FMUState, serializedState, size));
+}
+
+fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
+                                   fmi3FMUState *FMUState)
+{
+    GUARD(instance, g);
+    return STATUS(pc_state_deserialize(g, "fmi3DeserializeFMUState", serializedState, size, FMUState));
+}
+
 /* A capability these FMUs do not have: one message, fmi3Error, the state stays (a host may probe). */
 #define UNSUPPORTED(function, why, params)                                                                       \
     fmi3Status function params { return STATUS(pc_unsupported(instance, #function, why)); }
@@ -439,14 +478,6 @@ UNSUPPORTED(fmi3GetVariableDependencies, "providesPerElementDependencies is fals
             (fmi3Instance instance, fmi3ValueReference dependent, size_t elementIndicesOfDependent[],
              fmi3ValueReference independents[], size_t elementIndicesOfIndependents[],
              fmi3DependencyKind dependencyKinds[], size_t nDependencies))
-UNSUPPORTED(fmi3GetFMUState, NO_STATE, (fmi3Instance instance, fmi3FMUState *FMUState))
-UNSUPPORTED(fmi3SetFMUState, NO_STATE, (fmi3Instance instance, fmi3FMUState FMUState))
-UNSUPPORTED(fmi3FreeFMUState, NO_STATE, (fmi3Instance instance, fmi3FMUState *FMUState))
-UNSUPPORTED(fmi3SerializedFMUStateSize, NO_STATE, (fmi3Instance instance, fmi3FMUState FMUState, size_t *size))
-UNSUPPORTED(fmi3SerializeFMUState, NO_STATE,
-            (fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[], size_t size))
-UNSUPPORTED(fmi3DeserializeFMUState, NO_STATE,
-            (fmi3Instance instance, const fmi3Byte serializedState[], size_t size, fmi3FMUState *FMUState))
 UNSUPPORTED(fmi3GetDirectionalDerivative, "providesDirectionalDerivatives is false",
             (fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,
              const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed,

@@ -6,6 +6,8 @@
  * Call order (the wrapper checks it, fmi2_guard.h):
  *   pc_model_new -> pc_model_reset -> [pc_model_setup] -> pc_model_exit_initialization ->
  *   pc_model_do_step ... -> (fmi2Reset: pc_model_reset again) -> pc_model_free
+ * and, in any state the FMU state functions allow, pc_model_save (fmi*GetFMUState) and, into a new
+ * model, pc_model_restore (fmi*SetFMUState, fmi*DeserializeFMUState).
  * Values live in m->value[vr] (Real, Integer and Boolean alike: an Integer is exact in a double);
  * the wrapper writes them on fmi2Set* and reads them on fmi2Get*, except the outputs a model
  * computes when read (pc_model_get_real).
@@ -14,12 +16,14 @@
 #define PC_MODEL_H
 
 #include "fmi2_guard.h"
+#include "fmu_state.h"
 #include "pc_variables.h"
 
-typedef struct {
+typedef struct pc_instance {
     pc_guard guard; /* first: the fmi2Component points here */
     double value[PC_N_VARIABLES];
     void *model;    /* the model's own state */
+    void *states;   /* the FMU states stored from this instance (fmu_state.c's list) */
 } pc_instance;
 
 void *pc_model_new(void);   /* the model's state, zeroed, or NULL when out of memory */
@@ -30,6 +34,12 @@ fmi2Status pc_model_exit_initialization(pc_instance *m);
 fmi2Status pc_model_do_step(pc_instance *m, double t, double h);
 /* The value of a Real output on fmi2GetReal: most return m->value[vr], computed ones compute it. */
 fmi2Status pc_model_get_real(pc_instance *m, fmi2ValueReference vr, double *value);
+
+/* FMU states (fmu_state.h): the model's dynamic state beyond m->value, written in full (save: the
+ * writer counts when it has no bytes) and read back into a model fresh from pc_model_new (restore: 0,
+ * or -1 when the bytes are inconsistent or memory runs out; the reader marks bytes that run out). */
+void pc_model_save(const void *model, pc_writer *w);
+int pc_model_restore(void *model, pc_reader *r);
 
 /* A failed step as pythonfmu reports an exception in do_step: an error message, status fmi2Discard. */
 fmi2Status pc_fail_step(pc_instance *m, const char *format, ...)

@@ -129,3 +129,33 @@ fmi2Status pc_model_get_real(pc_instance *m, fmi2ValueReference vr, double *valu
         *value = NAN;
     return fmi2OK;
 }
+
+/* The FMU state: time, y, v and the whole dead-time history, oldest first. */
+void pc_model_save(const void *model, pc_writer *w)
+{
+    const plant *s = model;
+    pc_put_double(w, s->time);
+    pc_put_double(w, s->y);
+    pc_put_double(w, s->v);
+    pc_put_count(w, s->history.count);
+    for (size_t i = 0; i < s->history.count; i++) {
+        pc_put_double(w, pc_history_t(&s->history, i));
+        pc_put_double(w, pc_history_u(&s->history, i));
+    }
+}
+
+int pc_model_restore(void *model, pc_reader *r)
+{
+    plant *s = model;
+    size_t n;
+    s->time = pc_get_double(r);
+    s->y = pc_get_double(r);
+    s->v = pc_get_double(r);
+    n = pc_get_count(r, 2 * sizeof(double));
+    for (size_t i = 0; i < n && !r->bad; i++) {
+        double t = pc_get_double(r);
+        if (pc_history_append(&s->history, t, pc_get_double(r)) != 0)
+            return -1;
+    }
+    return r->bad ? -1 : 0;
+}

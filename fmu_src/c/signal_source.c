@@ -108,3 +108,12 @@ fmi2Status pc_model_get_real(pc_instance *m, fmi2ValueReference vr, double *valu
     *value = m->value[vr];
     return fmi2OK;
 }
+
+/* The FMU state: the start time of the grid (the signal is a function of time and the parameters). */
+void pc_model_save(const void *model, pc_writer *w) { pc_put_double(w, ((const source *) model)->start); }
+
+int pc_model_restore(void *model, pc_reader *r)
+{
+    ((source *) model)->start = pc_get_double(r);
+    return r->bad ? -1 : 0;
+}

@@ -165,3 +165,35 @@ fmi2Status pc_model_get_real(pc_instance *m, fmi2ValueReference vr, double *valu
     *value = m->value[vr];
     return fmi2OK;
 }
+
+/* The FMU state: the reference model's state and the law's memory (the commands sent, S_prev, psi). */
+void pc_model_save(const void *model, pc_writer *w)
+{
+    const controller *s = model;
+    pc_put_double(w, s->ym);
+    pc_put_double(w, s->vm);
+    pc_put_count(w, s->n);
+    for (size_t i = 0; i < s->n; i++)
+        pc_put_double(w, s->sent[i]);
+    pc_put_count(w, (size_t) s->have_prev);
+    pc_put_double(w, s->S_prev);
+    pc_put_double(w, s->psi);
+}
+
+int pc_model_restore(void *model, pc_reader *r)
+{
+    controller *s = model;
+    size_t n;
+    s->ym = pc_get_double(r);
+    s->vm = pc_get_double(r);
+    n = pc_get_count(r, sizeof(double));
+    if (n && !(s->sent = malloc(n * sizeof *s->sent)))
+        return -1;
+    s->n = n;
+    for (size_t i = 0; i < n; i++)
+        s->sent[i] = pc_get_double(r);
+    s->have_prev = pc_get_count(r, 0) != 0;
+    s->S_prev = pc_get_double(r);
+    s->psi = pc_get_double(r);
+    return r->bad ? -1 : 0;
+}

@@ -23,7 +23,7 @@ import xml.etree.ElementTree as ET
 TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
 COSIMULATION = {  # FMI 3.0 capability flags of the native FMUs (fmi3_wrapper.c)
     "needsExecutionTool": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
-    "canGetAndSetFMUState": "false", "canSerializeFMUState": "false",
+    "canGetAndSetFMUState": "true", "canSerializeFMUState": "true",  # fmu_state.c
     "providesDirectionalDerivatives": "false", "providesAdjointDerivatives": "false",
     "providesPerElementDependencies": "false", "canHandleVariableCommunicationStepSize": "true",
     "maxOutputDerivativeOrder": "0", "providesIntermediateUpdate": "false",

@@ -41,8 +41,9 @@ from .build import BUILTIN, FMU_SRC, complete_model_description
 C_DIR = FMU_SRC / "c"
 RECIPE = "native-1"  # bump when the packing below changes
 GENERATION_TOOL = "pneucosim native C"
-COMMON = {2: ("fmi2_wrapper.c", "fmi2_guard.c", "pymath.c"), 3: ("fmi3_wrapper.c", "fmi2_guard.c", "pymath.c")}
-HEADERS = ("fmi2_guard.h", "model.h", "pymath.h")
+COMMON = {2: ("fmi2_wrapper.c", "fmi2_guard.c", "fmu_state.c", "pymath.c"),
+          3: ("fmi3_wrapper.c", "fmi2_guard.c", "fmu_state.c", "pymath.c")}
+HEADERS = ("fmi2_guard.h", "fmu_state.h", "model.h", "pymath.h")
 MODEL_FILES = {  # model -> its own C file, its physics, the physics' header
     "PneumaticCylinder": ("pneumatic_cylinder.c", "cylinder.c", "cylinder.h"),
     "SlidingModeController": ("sliding_mode_controller.c", "smc.c", "smc.h"),
@@ -93,6 +94,8 @@ def model_description(name: str, digest: str) -> bytes:
     cosim = root.find("CoSimulation")
     cosim.set("needsExecutionTool", "false")
     cosim.set("canNotUseMemoryManagementFunctions", "true")
+    cosim.set("canGetAndSetFMUstate", "true")  # fmu_state.c
+    cosim.set("canSerializeFMUstate", "true")
     sources = ET.SubElement(cosim, "SourceFiles")
     for file in c_files(name):
         ET.SubElement(sources, "File", name=file)
