@@ -143,7 +143,7 @@ fmi2Status pc_result(pc_guard *g, fmi2Status status);
 /* fmi2Get*Status of the guard (stepFailed after a Discard: fmi2Terminated, fmi2LastSuccessfulTime). */
 fmi2Status pc_status_query(pc_guard *g, const char *function, fmi2StatusKind kind, pc_type type, void *value);
 
-/* A capability these FMUs do not have (FMU state, derivatives, cancel): one message, fmi2Error. The
+/* A capability these FMUs do not have (derivatives, cancel; FMU state in the pythonfmu FMUs' loaders): one message, fmi2Error. The
  * state stays as it was: a host may probe for an optional function and go on. */
 fmi2Status pc_unsupported(fmi2Component c, const char *function, const char *why);
 
