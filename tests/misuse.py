@@ -68,6 +68,7 @@ class Host:
 
     def __init__(self, binary: str, folder: str, empty: str, wine: dict | None = None):
         self.messages = []
+        self.remote = bool(wine)  # no FMU state calls there: the wine bridge passes no pointer to a pointer
         self.md = read_model_description(folder)
         self.table = fmi.variables(self.md)
         if wine:  # the win64 loader under wine (misuse_wine.py): the same functions, another process
@@ -119,7 +120,7 @@ class Sequence(DrawnCalls, StateCalls):
         self.count = 0
         self.huge_ok = not any(v.name in COST_VALUES for v in host.table.values())
         cs = host.md.coSimulation  # FMU state calls only where the FMU has them (the others' draws stay as they were)
-        self.state_actions = ["fmu_state"] * 2 if cs.canGetAndSetFMUstate and isinstance(host.f, dict) else []
+        self.state_actions = ["fmu_state"] * 2 if cs.canGetAndSetFMUstate and not host.remote else []
 
     # ------------------------------------------------------------ calling
     def call(self, function, *args, why=None):

@@ -16,14 +16,12 @@ BAD_STEPS = (0.0, -0.0, -1e-3, math.inf, -math.inf, math.nan)
 COST_VALUES = {"max_step": (1e-4, 1e-3, 0.0, -1.0, 1e300)}
 NON_FINITE = (math.nan, math.inf, -math.inf)
 # Failures of legal calls that are the models' own (not the binaries'), each allowed by name until its
-# model is fixed; counted in the statistics (variables None: any call). The plant's F, which pythonfmu
-# reported as fmi2Fatal for stribeck_velocity = 0, is nan there now (pneumatic_cylinder._or_nan). Left:
-# the plant's fmi2ExitInitializationMode fails (fmi2Error, as the Python class: round() of an infinite
-# y0/y_quantum) when y0 or v0 is huge and its quantum tiny; the native fuzzer's streams reach it since
-# they also draw FMU state calls.
+# model is fixed; counted in the statistics (variables None: any call). None is left: the plant's F,
+# which pythonfmu reported as fmi2Fatal for stribeck_velocity = 0, is nan there now
+# (pneumatic_cylinder._or_nan), and its exit from initialisation no longer fails with round(inf) for a
+# huge y0 and a tiny quantum (cylinder.quantize keeps x then).
 KnownFailure = namedtuple("KnownFailure", "model function status variables texts")
-KNOWN_MODEL_FAILURES = [KnownFailure("PneumaticCylinder", "fmi2ExitInitializationMode", 3, None,
-                                     ("OverflowError: cannot convert float infinity to integer",))]
+KNOWN_MODEL_FAILURES = []
 REALS = (0.0, -0.0, 1.0, -1.0, 0.5, 25.0, 1e-300, 5e-324, 1e300, -1e300, 1.7976931348623157e308)
 INTEGERS = (0, 1, 2, 3, 4, 5, -1, 16, 17, 2**31 - 1, -2**31)
 BOOLEANS, BAD_BOOLEANS = (0, 1), (2, -1, 255)

@@ -18,7 +18,7 @@ class StateCalls:
 
     def fmu_state(self, inst, legal):
         cs = self.h.md.coSimulation
-        if not (isinstance(self.h.f, dict) and cs.canGetAndSetFMUstate and cs.canSerializeFMUstate):
+        if self.h.remote or not (cs.canGetAndSetFMUstate and cs.canSerializeFMUstate):
             return
         if not hasattr(self, "serialized"):
             self.serialized, self.junk = [], (c_char * 64)()  # bytes -> Snapshot; a buffer that is no state
