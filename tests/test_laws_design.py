@@ -122,3 +122,20 @@ def test_validate_warns_in_one_line_when_rho_leaves_the_band_and_not_inside_it()
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         pneucosim.validate(EQUIVALENT)
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("scenario_name,algorithm", [("laws_equivalent.yaml", "gauss-seidel"),
+                                                     ("laws_equivalent.yaml", "jacobi"),
+                                                     ("laws_unknown_load.yaml", "jacobi")])
+def test_the_error_constant_predicts_the_equivalent_laws_error(scenario_name, algorithm):
+    """max |e| ≈ C·h² from laws.predict_error within 3 % of co-simulation, for M(y) varying along the
+    trajectory (ρ drifts: the term κ·ρ·h²·d(φ/ρ)/dt) and for the unknown load (ρ constant after 3 s)."""
+    from pneucosim.config import scenario
+    h = 1e-3
+    values = {"master.step": h, "master.algorithm": algorithm, "controller.law": "equivalent"}
+    s = scenario.with_values(scenario.read(SCENARIOS / scenario_name), values)
+    D = 1.0 if algorithm == "jacobi" else 0.0
+    predicted = laws.predict_error(s, h, D, s.metrics.transient)["predicted_max_abs_error"]
+    measured = pneucosim.run(s, trace=False, plot=False).metrics["max_abs_error_after_transient"]
+    assert measured == pytest.approx(predicted, rel=0.03)

@@ -14,8 +14,11 @@ and the controller, assuming a delay D̂ = q̂ + f̂ (its loop_delay), computes
 step_matrix writes that map out on the state (S_k, S_(k−1), ψ_(k−1), v_(k−1), ..., v_(k−m)); the loop is
 stable iff its spectral radius is < 1 (stable_band scans ρ). With Ψ a ramp of slope Δ per step the
 equivalent law leaves S_k → κ·Δ, κ = −C·(I − A)^(−2)·B (error_constant): the one-step-delayed estimate lags
-the drift of the disturbance (x_k = a + b·k gives a = −(I − A)^(−1)·b). Along perfect tracking Ψ_k = h·φ(t_k), φ = −ÿm + (gain·d − F)/M, so
-S ≈ κ·h²·φ̇ and e, S low-passed by 1/c1, is O(h²): predict_error gives max |e| ≈ C·h². numpy only.
+the drift of the disturbance (x_k = a + b·k gives a = −(I − A)^(−1)·b). Along perfect tracking Ψ_k = h·φ(t_k),
+φ = −ÿm + (gain·d − F)/M. With ρ_k varying (M(y)) the loop is at rest, S constant, when v_k = −Ψ_k/ρ_k, the
+equivalent command: what the loop lags is the drift of ψ*_k = Ψ_k/ρ_k, and a frozen-ρ ramp of ψ* leaves
+S = κ·ρ·Δψ*. So S ≈ κ·ρ·h²·d(φ/ρ)/dt (κ·h²·φ̇ at constant ρ) and e, S low-passed by 1/c1, is O(h²):
+predict_error gives max |e| ≈ C·h². numpy only.
 """
 from __future__ import annotations
 
@@ -128,17 +131,17 @@ def disturbance_samples(s, h):
 
 
 def predict_error(s, h, D, window_start, D_model=None) -> dict:
-    """The equivalent law's predicted max |S| and max |e| after window_start: S_k = κ(ρ_k)·(Ψ_k − Ψ_(k−1)),
-    Ψ = h·φ, e the exact low-pass ė = −c1·e + S over each step; and C = max |e| / h²."""
+    """The equivalent law's predicted max |S| and max |e| after window_start: S_k = κ(ρ_k)·ρ_k·(ψ*_k − ψ*_(k−1)),
+    ψ* = h·φ/ρ, e the exact low-pass ė = −c1·e + S over each step; and C = max |e| / h²."""
     t, phi, rho, c = disturbance_samples(s, h)
-    psi = h * phi
+    star = h * phi / rho
     kappas = {}
     S = np.zeros(len(t))
     for k in range(1, len(t)):
         key = round(float(rho[k]), 3)
         if key not in kappas:
             kappas[key] = error_constant(key, D, D_model, c.estimator_gain)
-        S[k] = kappas[key] * (psi[k] - psi[k - 1])
+        S[k] = kappas[key] * rho[k] * (star[k] - star[k - 1])
     decay = math.exp(-c.c1 * h)
     gain = (1.0 - decay) / c.c1
     e = np.zeros(len(t))
