@@ -73,3 +73,11 @@ def test_the_laws_study_command(tmp_path, capsys, fmu_dir):
     order = {o["law"]: o["order"] for o in data["orders"]}
     assert order["equivalent"] > 1.8 and 0.8 < order["sat at δ_min"] < 1.2
     assert (tmp_path / "laws" / "laws.png").stat().st_size > 1000 and (tmp_path / "laws" / "report.md").exists()
+
+
+def test_the_laws_study_refuses_an_existing_folder_before_it_runs(tmp_path, capsys):
+    (tmp_path / "laws").mkdir()
+    code = cli.main(["laws", "scenarios/laws_study.yaml", "--steps", "1e-3", "--out", str(tmp_path / "laws")])
+    assert code == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("pneucosim: error: --out:") and "exists already; pass --overwrite" in line

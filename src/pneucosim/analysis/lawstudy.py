@@ -17,7 +17,7 @@ from pathlib import Path
 from ..cosim import runner
 from ..config import scenario as scenario_mod
 from ..errors import DivergenceError
-from ..files import write_text
+from ..files import check_target, staged_folder, write_text
 from . import boundary, laws
 from .loop import loop
 from .numerics import fit_order
@@ -34,6 +34,7 @@ def add_arguments(p, common) -> None:
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi", "both"), default="both")
     p.add_argument("--dead-times", metavar="LIST", default="0,0.5h", help="plant dead times, seconds or multiples of h (default 0,0.5h)")
     p.add_argument("--out", type=Path, help="folder (default results/<name>-laws/)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out folder whole")
     p.add_argument("--json", action="store_true", help="print the rows and the fitted orders as JSON")
     common(p)
 
@@ -149,10 +150,12 @@ def command(args, s, steps, algorithms) -> int:
         from ..errors import ScenarioError
         raise ScenarioError("laws: the scenario needs a metrics section (its transient sets the window)")
     taus = deadtime_report.parse_dead_times(args.dead_times)
+    out = args.out or Path("results") / f"{s.name}-laws"
+    check_target(out, args.overwrite)  # before the study, so that a taken folder costs nothing
     rows = study(s, steps, algorithms, taus, fmu_dir=args.fmu_dir)
     fitted = orders(rows)
-    out = args.out or Path("results") / f"{s.name}-laws"
-    write(rows, fitted, out, f"{s.name}: the control laws against h", " ".join(["pneucosim", *sys.argv[1:]]))
+    with staged_folder(out, args.overwrite) as staged:
+        write(rows, fitted, staged, f"{s.name}: the control laws against h", " ".join(["pneucosim", *sys.argv[1:]]))
     if args.json:
         print(json.dumps({"rows": rows, "orders": fitted}, indent=1))
     elif not args.quiet:
