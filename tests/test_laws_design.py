@@ -139,3 +139,16 @@ def test_the_error_constant_predicts_the_equivalent_laws_error(scenario_name, al
     predicted = laws.predict_error(s, h, D, s.metrics.transient)["predicted_max_abs_error"]
     measured = pneucosim.run(s, trace=False, plot=False).metrics["max_abs_error_after_transient"]
     assert measured == pytest.approx(predicted, rel=0.03)
+
+
+@pytest.mark.integration
+def test_design_prints_the_laws_advice_and_warning_below_its_table(capsys):
+    from pneucosim.cli import main
+    assert main(["design", str(EQUIVALENT), "--steps", "1e-3", "--algorithm", "jacobi", "--dead-times", "0",
+                 "--set", "controller.M_nominal=100"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    lo, hi = band("equivalent", 1.0, 0.1)
+    rlo, rhi = rho_range(M_nominal=100.0)
+    (line,) = [x for x in lines if x.startswith("h = 0.001, jacobi, tau/h = 0: loop_delay 1 (recommended 1)")]
+    assert f"rho = b/b_hat in [{rlo:.3g}, {rhi:.3g}], stable for {lo:.3g} < rho < {hi:.3g}" in line
+    assert "; warning: law equivalent: b/b_hat ranges over" in line

@@ -134,4 +134,18 @@ def table(rows) -> list[str]:
             cells += [str(r["chattering"]), f"{r['measured_max_abs_error']:.4g}"]
             cells += [f"{r['measured_max_abs_S']:.4g}"] if sign else []
         lines.append("  ".join(f"{x:>12s}" for x in cells))
-    return lines + failed
+    return lines + [law_line(r) for r in rows if "loop_delay_recommended" in r] + failed
+
+
+def law_line(r) -> str:
+    """A sampling-aware law's advice for one row (laws.recommend), in one line; its warning when it has one."""
+    band = r["stable_band"]
+    lo = 0 if band is not None and band[0] <= 0.006 else (band or (0,))[0]  # the scan starts at 0.005
+    where = "nowhere" if band is None else f"for {lo:.3g} < rho < {band[1]:.3g}"
+    line = (f"h = {r['h']:.3g}, {r['algorithm']}, tau/h = {r['dead_time'] / r['h']:.4g}: loop_delay "
+            f"{r['loop_delay']:g} (recommended {r['loop_delay_recommended']:g}), rho = b/b_hat in "
+            f"[{r['rho_range'][0]:.3g}, {r['rho_range'][1]:.3g}], stable {where}")
+    if "estimator_gain_recommended" in r:  # the equivalent law
+        lam = r["estimator_gain_recommended"]
+        line += f" at estimator_gain {r['estimator_gain']:g} (recommended {'none holds the range' if lam is None else lam})"
+    return line + (f"; warning: {r['warning']}" if "warning" in r else "")
