@@ -1,13 +1,25 @@
 """The sampling-aware laws' theory (analysis/laws.py) against hand calculations and the laws themselves;
-the `pneucosim laws` study on a short case."""
+the `pneucosim laws` study on a short case; `pneucosim design` and `validate` for these laws against the
+theory computed here independently: the stable band from the characteristic polynomial of the linear
+recursion S_(k+1) = S_k + ρ·v̄_k with the law written as a transfer function (not laws.step_matrix's
+state matrix), the ρ = b/b̂ range from the reference model solved by scipy; the error constant against
+co-simulation."""
 import json
 import math
+import subprocess
+import sys
+import warnings
 
 import numpy as np
 import pytest
+from numpy.polynomial import polynomial as P
+from scipy.integrate import solve_ivp
 
+import pneucosim
+from conftest import SCENARIOS
 from pneucosim import cli
 from pneucosim.analysis import laws
+from pneucosim.fmu_src import cylinder
 
 
 @pytest.mark.parametrize("rho", [0.3, 0.9, 1.0, 1.3, 1.9])
@@ -81,3 +93,140 @@ def test_the_laws_study_refuses_an_existing_folder_before_it_runs(tmp_path, caps
     assert code == 2
     (line,) = capsys.readouterr().err.splitlines()
     assert line.startswith("pneucosim: error: --out:") and "exists already; pass --overwrite" in line
+
+
+EQUIVALENT = SCENARIOS / "laws_equivalent.yaml"
+
+
+def char_poly(law, rho, D, lam):
+    """The loop's characteristic polynomial in w = 1/z (coefficients, lowest power first), D = q + f.
+
+    Plant:      (1 − w)·S = ρ·w·G·V,  G = f·w^(q+1) + (1 − f)·w^q   (the command applied over a step)
+    Pending:    Pn = f·w^(q+1) + w + … + w^q                         (commands sent, not yet applied)
+    Estimator:  (1 − (1 − λ)·w)·Ψ = λ·((1 − w)·S − w·G·V)             (one-step-delayed, low-passed)
+    Law:        (1 + Pn)·V = −S − (D + 1)·Ψ   (implicit: Ψ = 0)
+    Eliminating S and Ψ leaves X(w)·V = 0; X(0) = 1, so the loop is stable iff every root |w| > 1."""
+    q = math.floor(D + 1e-9)
+    f = D - q
+    mono = lambda i: np.eye(i + 1)[i]  # noqa: E731  w^i
+    G = P.polyadd(f * mono(q + 1), (1 - f) * mono(q))
+    Pn = P.polyadd(f * mono(q + 1), sum((mono(i) for i in range(1, q + 1)), np.zeros(1)))
+    one_w = np.array([1.0, -1.0])
+    wG = P.polymul(mono(1), G)
+    if law == "implicit":  # (1 − w)(1 + Pn) + ρ·w·G
+        return P.polyadd(P.polymul(one_w, P.polyadd([1.0], Pn)), rho * wG)
+    a = np.array([1.0, -(1.0 - lam)])
+    # the law times a·(1 − w), with (1 − w)·S = ρ·wG·V and a·Ψ = λ·(ρ − 1)·wG·V:
+    # a·(1 − w)·(1 + Pn)·V = −a·ρ·wG·V − (D + 1)·λ·(1 − w)·(ρ − 1)·wG·V
+    lhs = P.polymul(P.polymul(a, one_w), P.polyadd([1.0], Pn))
+    rhs = P.polyadd(-rho * P.polymul(a, wG), -(D + 1) * lam * P.polymul(one_w, (rho - 1.0) * wG))
+    return P.polysub(lhs, rhs)
+
+
+def stable(law, rho, D, lam):
+    return bool(np.min(np.abs(P.polyroots(char_poly(law, rho, D, lam)))) > 1.0)
+
+
+def band(law, D, lam):
+    """(lo, hi) of the stable ρ from a scan and bisection on the polynomial."""
+    rhos = np.linspace(0.005, 4.0, 400)
+    ok = [r for r in rhos if stable(law, r, D, lam)]
+    if not ok:
+        return None
+
+    def edge(inside, outside):
+        for _ in range(40):
+            mid = 0.5 * (inside + outside)
+            inside, outside = (mid, outside) if stable(law, mid, D, lam) else (inside, mid)
+        return inside
+    step = rhos[1] - rhos[0]
+    lo = ok[0] if ok[0] == rhos[0] else edge(ok[0], ok[0] - step)
+    return lo, edge(ok[-1], ok[-1] + step)
+
+
+def rho_range(M_nominal=30.0, t1=8.0):
+    """ρ = (gain/M(ym))/(gain/M_nominal) along ÿm = −4·ym − 4·ẏm + 4·sin(πt/2) from rest (laws_study)."""
+    sol = solve_ivp(lambda t, x: [x[1], -4 * x[0] - 4 * x[1] + 4 * math.sin(math.pi * t / 2)], (0, t1), [0, 0],
+                    rtol=1e-10, atol=1e-12, dense_output=True)
+    ym = sol.sol(np.linspace(0, t1, 80001))[0]
+    p = cylinder.PAPER_CYLINDER
+    rho = M_nominal / (p.M0 + p.M1 * np.abs(np.sin(ym)))
+    return rho.min(), rho.max()
+
+
+def test_the_polynomial_gives_the_bands_of_the_issue():
+    """The hand-derived bands (docs/theory.md §13) from the transfer function, not the state matrix."""
+    assert band("implicit", 0.0, 0.1)[1] == pytest.approx(2.0, abs=1e-6)
+    assert band("equivalent", 1.0, 1.0) == pytest.approx((0.8, 1.25), abs=1e-6)
+    lo, hi = band("equivalent", 1.0, 0.1)
+    assert (round(lo, 2), round(hi, 2)) == (0.17, 1.83)
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("algorithm,tau_over_h", [("jacobi", 0.0), ("gauss-seidel", 0.5), ("jacobi", 0.5)])
+def test_design_reports_the_laws_delay_rho_range_band_and_lambda(algorithm, tau_over_h):
+    h = 1e-3
+    (row,) = pneucosim.design(EQUIVALENT, [h], algorithms=[algorithm], dead_times=[tau_over_h * h])
+    D = (1.0 if algorithm == "jacobi" else 0.0) + tau_over_h
+    assert row["loop_delay_recommended"] == pytest.approx(D) and row["loop_delay"] == pytest.approx(D)
+    lo, hi = rho_range()
+    assert row["rho_range"] == pytest.approx((lo, hi), rel=1e-4)
+    assert row["stable_band"] == pytest.approx(band("equivalent", D, row["estimator_gain"]), abs=1e-6)
+    holds = [lam for lam in laws.LAMBDAS if (b := band("equivalent", D, lam)) and b[0] < lo and hi < b[1]]
+    assert row["estimator_gain_recommended"] == max(holds)
+    assert "warning" not in row
+
+
+def _validate(*sets):
+    args = [a for s in sets for a in ("--set", s)]
+    return subprocess.run([sys.executable, "-m", "pneucosim.cli", "validate", str(EQUIVALENT), *args],
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.integration
+def test_validate_warns_in_one_line_when_rho_leaves_the_band_and_not_inside_it():
+    inside = _validate()
+    assert inside.returncode == 0 and inside.stderr == ""
+    lo, hi = band("equivalent", 0.0, 0.1)
+    rlo, rhi = rho_range(M_nominal=100.0)  # b̂ from the heaviest load: ρ up to 3.3
+    assert rhi > hi  # the theory says this one leaves the band
+    out = _validate("controller.M_nominal=100")
+    assert out.returncode == 0, out.stderr
+    (line,) = out.stderr.splitlines()
+    assert line.startswith("pneucosim: warning: law equivalent: b/b_hat ranges over") and "chatter" in line
+    assert f"[{rlo:.3g}, {rhi:.3g}]" in line and f"{hi:.3g}" in line
+    with pytest.warns(UserWarning, match="b/b_hat ranges over"):
+        pneucosim.validate(EQUIVALENT, set={"controller.M_nominal": 100})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        pneucosim.validate(EQUIVALENT)
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("scenario_name,algorithm", [("laws_equivalent.yaml", "gauss-seidel"),
+                                                     ("laws_equivalent.yaml", "jacobi"),
+                                                     ("laws_unknown_load.yaml", "jacobi")])
+def test_the_error_constant_predicts_the_equivalent_laws_error(scenario_name, algorithm):
+    """max |e| ≈ C·h² from laws.predict_error within 3 % of co-simulation, for M(y) varying along the
+    trajectory (ρ drifts: the term κ·ρ·h²·d(φ/ρ)/dt) and for the unknown load (ρ constant after 3 s)."""
+    from pneucosim.config import scenario
+    h = 1e-3
+    values = {"master.step": h, "master.algorithm": algorithm, "controller.law": "equivalent"}
+    s = scenario.with_values(scenario.read(SCENARIOS / scenario_name), values)
+    D = 1.0 if algorithm == "jacobi" else 0.0
+    predicted = laws.predict_error(s, h, D, s.metrics.transient)["predicted_max_abs_error"]
+    measured = pneucosim.run(s, trace=False, plot=False).metrics["max_abs_error_after_transient"]
+    assert measured == pytest.approx(predicted, rel=0.03)
+
+
+@pytest.mark.integration
+def test_design_prints_the_laws_advice_and_warning_below_its_table(capsys):
+    from pneucosim.cli import main
+    assert main(["design", str(EQUIVALENT), "--steps", "1e-3", "--algorithm", "jacobi", "--dead-times", "0",
+                 "--set", "controller.M_nominal=100"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    lo, hi = band("equivalent", 1.0, 0.1)
+    rlo, rhi = rho_range(M_nominal=100.0)
+    (line,) = [x for x in lines if x.startswith("h = 0.001, jacobi, tau/h = 0: loop_delay 1 (recommended 1)")]
+    assert f"rho = b/b_hat in [{rlo:.3g}, {rhi:.3g}], stable for {lo:.3g} < rho < {hi:.3g}" in line
+    assert "; warning: law equivalent: b/b_hat ranges over" in line
