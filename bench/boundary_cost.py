@@ -4,7 +4,7 @@
 
 On scenarios/boundary_paper.yaml at step h, for each algorithm, the fastest of R repeats of
     one run        a co-simulation at the model's δ_min (runner.run, no trace), as a trial runs
-    one pair       analysis.study.run_study for that single pair with W workers: the theory task,
+    one pair       analysis.studies.study.run_study for that single pair with W workers: the theory task,
                    then the search around its prediction (W = 1 runs in this process; W > 1 starts a
                    local pool, whose start-up is included)
 and prints runs per pair, the wall time per pair and the ratio pair / run (target <= 4.5 with 1
@@ -18,7 +18,8 @@ import time
 from pathlib import Path
 
 from pneucosim import api
-from pneucosim.analysis import boundary, study, theory
+from pneucosim.analysis.studies import boundary, study
+from pneucosim.analysis.theory import theory
 from pneucosim.fmi import build as fmus
 
 ROOT = Path(__file__).resolve().parent.parent

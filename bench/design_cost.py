@@ -10,7 +10,7 @@ import argparse
 import time
 from pathlib import Path
 
-from pneucosim.analysis import design
+from pneucosim.analysis.studies import design
 from pneucosim.config import scenario
 from pneucosim.cosim import runner
 

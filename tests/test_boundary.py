@@ -4,7 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from pneucosim.analysis import boundary, theory
+from pneucosim.analysis.studies import boundary
+from pneucosim.analysis.theory import theory
 from pneucosim.config import scenario
 from pneucosim.cosim.metrics import BURST_CHANGES, BURST_STEPS, OnlineMetrics
 

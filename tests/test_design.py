@@ -5,7 +5,8 @@ import pytest
 
 import pneucosim
 from conftest import SCENARIOS
-from pneucosim.analysis import band, boundary, theory
+from pneucosim.analysis.theory import band, theory
+from pneucosim.analysis.studies import boundary
 from pneucosim.cli import main
 from pneucosim.config import scenario
 from pneucosim.errors import ScenarioError

@@ -10,7 +10,7 @@ import pytest
 
 import pneucosim
 from conftest import SCENARIOS
-from pneucosim.analysis import failures
+from pneucosim.analysis.theory import failures
 from pneucosim.cli import main
 from pneucosim.errors import FMUError, ScenarioError, describe
 

@@ -1,4 +1,4 @@
-"""The sampling-aware laws' theory (analysis/laws.py) against hand calculations and the laws themselves;
+"""The sampling-aware laws' theory (analysis/theory/laws.py) against hand calculations and the laws themselves;
 the `pneucosim laws` study on a short case; `pneucosim design` and `validate` for these laws against the
 theory computed here independently: the stable band from the characteristic polynomial of the linear
 recursion S_(k+1) = S_k + ρ·v̄_k with the law written as a transfer function (not laws.step_matrix's
@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 import pneucosim
 from conftest import SCENARIOS
 from pneucosim import cli
-from pneucosim.analysis import laws
+from pneucosim.analysis.theory import laws
 from pneucosim.fmu_src import cylinder
 
 

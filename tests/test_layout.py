@@ -83,7 +83,23 @@ def test_small_modules_and_a_short_top_level():
     assert len(top) <= 8, sorted(p.name for p in top)
 
 
-@pytest.mark.parametrize("module", ["pneucosim.analysis.theory", "pneucosim.cosim.metrics"])
+THEORY = sorted(m for m in modules() if m.startswith("pneucosim.analysis.theory"))
+
+
+def test_the_theory_is_apart_from_the_studies():
+    """analysis/theory/ derives what the sampled loop does without running it; analysis/studies/ runs
+    co-simulations and the reference: the studies use the theory, never the other way round."""
+    assert "pneucosim.analysis.theory.theory" in THEORY and len(THEORY) >= 8
+    wrong = [(m, dep) for m in THEORY for dep in imports(m, modules()[m]) if dep.startswith("pneucosim.analysis.studies")]
+    assert not wrong, wrong
+    assert set(modules()) & {f"pneucosim.analysis.{n}" for n in ("theory", "studies")} == \
+        {"pneucosim.analysis.theory", "pneucosim.analysis.studies"}
+    loose = [m for m in modules() if m.count(".") == 2 and m.startswith("pneucosim.analysis.")
+             and m.split(".")[2] not in ("theory", "studies")]
+    assert not loose, f"{loose}: analysis/ holds its two folders only"
+
+
+@pytest.mark.parametrize("module", sorted({"pneucosim.analysis.theory.theory", "pneucosim.cosim.metrics", *THEORY}))
 def test_pure_layers_import_without_fmpy_or_scipy_integrators(module):
     code = (f"import sys, {module}, pneucosim; "
             "bad = [m for m in ('fmpy', 'scipy.integrate', 'matplotlib') if m in sys.modules]; "

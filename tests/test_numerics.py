@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from pneucosim.analysis.numerics import BracketSearch
+from pneucosim.analysis.theory.numerics import BracketSearch
 
 
 def _search(true, guess=1.0, k=1, rel_tol=0.02):

@@ -5,7 +5,7 @@ import pytest
 
 import pneucosim
 from conftest import SCENARIOS
-from pneucosim.analysis import band, theory
+from pneucosim.analysis.theory import band, theory
 from pneucosim.config import scenario
 
 pytestmark = [pytest.mark.slow, pytest.mark.integration]

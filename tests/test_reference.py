@@ -7,7 +7,7 @@ import pytest
 from scipy import signal
 from scipy.integrate import solve_ivp
 
-from pneucosim.analysis import convergence, reference
+from pneucosim.analysis.studies import convergence, reference
 from pneucosim.config import scenario
 from pneucosim.errors import ScenarioError
 from pneucosim.fmu_src import cylinder, smc

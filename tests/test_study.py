@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from pneucosim.analysis import report, study
+from pneucosim.analysis.studies import report, study
 from pneucosim.cli import main
 from pneucosim.errors import ScenarioError
 
@@ -20,7 +20,7 @@ def test_parse_steps():
 
 
 def test_slope_by_hand():
-    from pneucosim.analysis.numerics import fit_order
+    from pneucosim.analysis.theory.numerics import fit_order
     assert fit_order([1e-4, 1e-3, 1e-2], [3e-2, 3e-1, 3.0]) == pytest.approx(1.0)
     assert fit_order([1.0, 4.0], [1.0, 2.0]) == pytest.approx(0.5)
     assert fit_order([1.0, 2.0, 4.0], [1.0, float("nan"), 2.0]) == pytest.approx(0.5)
@@ -93,7 +93,7 @@ def test_reference_refuses_the_sign_law_with_one_line(tmp_path, capsys):
 
 
 def test_parse_dead_times_in_seconds_and_multiples_of_h():
-    from pneucosim.analysis.deadtime_report import parse_dead_times
+    from pneucosim.analysis.studies.deadtime_report import parse_dead_times
     assert parse_dead_times("0,0.25h,1e-5,2h")(1e-4) == pytest.approx([0.0, 2.5e-5, 1e-5, 2e-4], rel=1e-12)
     for bad in ("a", "0,-1", "inf", "1hh"):
         with pytest.raises(ScenarioError, match="--dead-times"):

@@ -11,8 +11,8 @@ import time
 import pytest
 
 from pneucosim import api
-from pneucosim.analysis import study
-from pneucosim.analysis.study_store import StudyStore
+from pneucosim.analysis.studies import study
+from pneucosim.analysis.studies.study_store import StudyStore
 from pneucosim.cli import main
 from pneucosim.errors import ScenarioError
 from pneucosim.sweeps import executors

@@ -6,8 +6,8 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from pneucosim.analysis import theory
-from pneucosim.analysis.numerics import bisect_boundary
+from pneucosim.analysis.theory import theory
+from pneucosim.analysis.theory.numerics import bisect_boundary
 from pneucosim.config import scenario
 from pneucosim.fmu_src import cylinder, smc
 
@@ -149,7 +149,7 @@ def test_bisection_rejects_a_bad_bracket():
         bisect_boundary(lambda d: True, 4.0, 2.0)
 
 
-# Dead time: D = coupling delay + τ/h steps (analysis/deadtime.py, docs/theory.md §10)
+# Dead time: D = coupling delay + τ/h steps (analysis/theory/deadtime.py, docs/theory.md §10)
 
 def _lagged_matrix(G, gamma, h, D):
     """The one-step matrix written from scratch for a delay D = q + f: state (e, ė, S_k−1 ... S_k−q−1)."""
@@ -176,7 +176,7 @@ def _lagged_matrix(G, gamma, h, D):
 @pytest.mark.parametrize("D", [0.0, 0.125, 0.3, 1.0, 1.5, 2.25, 3.0])
 @pytest.mark.parametrize("G,h", [(0.3, 1e-3), (1.2, 1e-2), (0.9, 1e-4)])
 def test_dead_time_polynomial_is_the_recursion(D, G, h):
-    from pneucosim.analysis import deadtime
+    from pneucosim.analysis.theory import deadtime
     gamma = 2.0 * h
     p = deadtime.characteristic(G, gamma, D)
     for A in (_lagged_matrix(G, gamma, h, D), deadtime.step_matrix(G, gamma, h, D)):
@@ -188,7 +188,7 @@ def test_dead_time_polynomial_is_the_recursion(D, G, h):
 
 @pytest.mark.parametrize("gamma", [1e-6, 2e-3, 0.02])
 def test_dead_time_critical_gain_is_the_jury_limit_and_extends_both_couplings(gamma):
-    from pneucosim.analysis import deadtime
+    from pneucosim.analysis.theory import deadtime
     assert deadtime.critical_gain(gamma, 0.0) == pytest.approx(theory.critical_gain(gamma, "none"), rel=1e-8)
     assert deadtime.critical_gain(gamma, 1.0) == pytest.approx(theory.critical_gain(gamma, "delay"), rel=1e-8)
     for D in (0.125, 0.25, 0.5, 0.75, 1.5, 2.0):
@@ -229,7 +229,7 @@ def test_theory_for_reads_the_plants_dead_time(paper_raw):
        sign_law=st.booleans(), bound=st.booleans(), delta=st.floats(1e-3, 10.0))
 def test_compiled_recursion_equals_the_python_loop_to_the_bit(n, seed, D, sign_law, bound, delta):
     """recursion.c restates deadtime.recursion's loop; with the same inputs it gives the same S and e."""
-    from pneucosim.analysis import deadtime
+    from pneucosim.analysis.theory import deadtime
     rng = np.random.default_rng(seed)
     bK, sigma = rng.uniform(1e3, 1e6, n), rng.uniform(-2.0, 2.0, n)
     c1 = np.full(n, 2.0)

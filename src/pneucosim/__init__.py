@@ -10,7 +10,7 @@ The public API (api.py), one function per job:
     reference(scenario), convergence(scenario, steps), export_ssp(scenario, out), build(out)
     schema('scenario' | 'sweep')                       the JSON Schema of a file format -> dict
 
-The names are loaded on first use (PEP 562), so `import pneucosim.analysis.theory` or
+The names are loaded on first use (PEP 562), so `import pneucosim.analysis.theory.theory` or
 `import pneucosim.cosim.metrics` loads neither fmpy nor scipy's integrators.
 """
 __version__ = "0.1.0"

@@ -60,10 +60,10 @@ def schema(kind: str = "scenario") -> dict:
 
 def validate(scenario, *, set=None, fmu_dir=None):  # noqa: A002
     """Check a scenario against its FMUs without running it; returns the fmi.system.Plan. Warns when a
-    sampling-aware law's range of b/b_hat leaves its stable band (analysis.laws.recommend)."""
+    sampling-aware law's range of b/b_hat leaves its stable band (analysis.theory.laws.recommend)."""
     import warnings
 
-    from .analysis import laws
+    from .analysis.theory import laws
     from .fmi import system
     plan = system.plan(s := load(scenario, set), fmu_dir)
     advice = laws.recommend(s) if _is_standard_loop(s) else None
@@ -74,7 +74,7 @@ def validate(scenario, *, set=None, fmu_dir=None):  # noqa: A002
 
 def _is_standard_loop(s) -> bool:
     """Whether the analysis maps the scenario onto the one plant and controller it knows."""
-    from .analysis import loop
+    from .analysis.theory import loop
     from .errors import ScenarioError as Unmapped
     try:
         loop.loop(s)
@@ -124,7 +124,7 @@ def sweep(sweep_file, *, out=None, resume=False, workers=None, scheduler=None, p
     """Run a sweep file (a path, or a sweeps.spec.Sweep already read) on a local process pool or on Dask
     (scheduler 'local' or an address); returns SweepResult. out: the sweep folder (sweep.db, sweep.csv, heatmaps); None runs in a
     temporary folder that is removed (no files, no heatmaps). resume continues the store in out."""
-    from .analysis.overlay import theory_line
+    from .analysis.studies.overlay import theory_line
     from .sweeps import run as sweep_run
     from .sweeps import spec as sweep_spec
     spec = sweep_file if isinstance(sweep_file, sweep_spec.Sweep) else sweep_spec.read(Path(sweep_file))
@@ -139,7 +139,7 @@ def sweep(sweep_file, *, out=None, resume=False, workers=None, scheduler=None, p
 
 @dataclass(frozen=True)
 class BoundaryResult:
-    """The δ_min(h) study: one row per (h, algorithm) (analysis.study.COLUMNS), its wall time, the folder."""
+    """The δ_min(h) study: one row per (h, algorithm) (analysis.studies.study.COLUMNS), its wall time, the folder."""
 
     rows: list
     wall_time_s: float
@@ -165,8 +165,8 @@ def boundary(scenario, steps, *, algorithms=ALGORITHMS, set=None, out=None, over
     """
     import shutil
 
-    from .analysis import deadtime_report, report, study
-    from .analysis.study_store import StudyStore
+    from .analysis.studies import deadtime_report, report, study
+    from .analysis.studies.study_store import StudyStore
     s = load(scenario, set)
     steps = _steps(steps)
     dead_times = _dead_times(dead_times)
@@ -206,7 +206,7 @@ def boundary(scenario, steps, *, algorithms=ALGORITHMS, set=None, out=None, over
 
 def _steps(steps) -> list[float]:
     """A '--steps' text ('1e-6:1e-3:7' or '1e-5,1e-4') or a list of steps."""
-    from .analysis import study
+    from .analysis.studies import study
     return study.parse_steps(steps) if isinstance(steps, str) else [float(h) for h in steps]
 
 
@@ -219,7 +219,7 @@ def _algorithms(algorithms) -> tuple:
 
 def _dead_times(value):
     """None, a '--dead-times' text or a list of seconds -> None or a function h -> [τ, ...]."""
-    from .analysis import deadtime_report
+    from .analysis.studies import deadtime_report
     if value is None or callable(value):
         return value
     if isinstance(value, str):
@@ -228,22 +228,22 @@ def _dead_times(value):
 
 
 def design(scenario, steps, *, algorithms=ALGORITHMS, dead_times=None, margin=1.2, verify=False,
-           set=None, fmu_dir=None):  # noqa: A002 - returns analysis.design.Rows, a list of dicts
+           set=None, fmu_dir=None):  # noqa: A002 - returns analysis.studies.design.Rows, a list of dicts
     """Recommend δ for every step, dead time and algorithm from the time-varying model (no
-    co-simulation; analysis/design.py): rows with h, algorithm, dead_time, delta_min, delta_recommended
+    co-simulation; analysis/studies/design.py): rows with h, algorithm, dead_time, delta_min, delta_recommended
     = margin·delta_min, predicted_max_abs_error (and predicted_max_abs_S for a sign-law scenario), status.
     verify co-simulates each recommendation and adds chattering and the measured error. A row that fails
     has status failed and its one-line error instead of numbers; the result's .failed lists them."""
-    from .analysis import design as design_mod
+    from .analysis.studies import design as design_mod
     s = load(scenario, set)
     steps, algorithms = _steps(steps), _algorithms(algorithms)
     return design_mod.design(s, steps, algorithms, _dead_times(dead_times), margin, verify, fmu_dir)
 
 
 def reference(scenario, *, set=None, out=None, overwrite=False, interval=None, plot=True, fmu_dir=None):  # noqa: A002
-    """Solve the loop in continuous time (no sampling) with scipy; returns analysis.reference.ReferenceResult.
+    """Solve the loop in continuous time (no sampling) with scipy; returns analysis.studies.reference.ReferenceResult.
     out: writes trace.csv (the co-simulation's columns), scenario.resolved.yaml and figure.png there."""
-    from .analysis import reference as ref
+    from .analysis.studies import reference as ref
     from .fmi import system
     s = load(scenario, set)
     plan = system.plan(s, fmu_dir)
@@ -262,11 +262,11 @@ def reference(scenario, *, set=None, out=None, overwrite=False, interval=None, p
 
 def convergence(scenario, steps, *, set=None, out=None, overwrite=False, fmu_dir=None):  # noqa: A002
     """Error of the co-simulation against the continuous reference over h, and the fitted order; returns
-    analysis.convergence.Convergence (.failed: the steps whose co-simulation failed, with their error).
+    analysis.studies.convergence.Convergence (.failed: the steps whose co-simulation failed, with their error).
     out: writes convergence.csv (h, max_abs_y_error, status, error) and convergence.png there."""
     import csv
 
-    from .analysis import convergence as conv
+    from .analysis.studies import convergence as conv
     s = load(scenario, set)
     steps = _steps(steps)
     conv.check_steps(steps)  # before anything is written

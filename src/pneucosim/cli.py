@@ -80,7 +80,7 @@ def _parser() -> argparse.ArgumentParser:
     des.add_argument("--verify", action="store_true", help="co-simulate each recommendation and report the measured error")
     des.add_argument("--json", action="store_true", help="print a JSON array, one object per row")
     _common(des)
-    from .analysis import lawstudy  # the laws study's options live beside it
+    from .analysis.studies import lawstudy  # the laws study's options live beside it
     lawstudy.add_arguments(sub.add_parser("laws", help="compare the control laws over h, couplings and dead times"), _common)
     ref = sub.add_parser("reference", help="solve the loop in continuous time (no sampling) with scipy")
     ref.add_argument("scenario", type=Path)
@@ -139,7 +139,7 @@ def main(argv=None) -> int:
 
 def _steps(text: str) -> list[float]:
     """--steps LO:HI:N or a list: at most MAX_STEPS finite steps (study.parse_steps)."""
-    from .analysis import study
+    from .analysis.studies import study
     return study.parse_steps(text, limit=MAX_STEPS)
 
 
@@ -186,7 +186,7 @@ def cmd_validate(args) -> int:
 
 
 def cmd_build(args) -> int:
-    from .analysis import deadtime
+    from .analysis.theory import deadtime
     from .cosim import kernel, native
     for path in api.build(args.out, force=args.force, standalone=args.standalone, native=args.native, fmi=args.fmi):
         print(path) if not args.quiet else None
@@ -230,7 +230,7 @@ def cmd_boundary(args) -> int:
 
 
 def cmd_design(args) -> int:
-    from .analysis import design
+    from .analysis.studies import design
     s = _scenario(args)
     algorithms = api.ALGORITHMS if args.algorithm == "both" else (args.algorithm,)
     rows = api.design(s, args.steps, algorithms=algorithms, dead_times=args.dead_times, margin=args.margin,
@@ -244,8 +244,8 @@ def cmd_design(args) -> int:
                      if args.quiet else "listed above")
 
 
-def cmd_laws(args) -> int:  # the study, its folder and its output: analysis/lawstudy.py
-    from .analysis import lawstudy
+def cmd_laws(args) -> int:  # the study, its folder and its output: analysis/studies/lawstudy.py
+    from .analysis.studies import lawstudy
     return lawstudy.command(args, _scenario(args), _steps(args.steps), api.ALGORITHMS if args.algorithm == "both" else (args.algorithm,))
 
 

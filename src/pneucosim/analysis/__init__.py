@@ -1,2 +1,7 @@
-"""Studies over runs: the δ_min(h) theory, the observed boundary and its study, the continuous-time
-reference and the convergence order."""
+"""What the runs mean, in two folders that import one way (studies -> theory, tests/test_layout.py):
+
+    theory/   derived without running anything (no FMU, no fmpy, no scipy.integrate, no matplotlib):
+              the δ_min(h) limit, dead time, the sampling-aware laws' bands and error constants, numerics
+    studies/  over co-simulation runs and the continuous-time reference: the boundary study, the laws'
+              study, design, convergence, their reports and figures
+"""

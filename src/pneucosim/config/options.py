@@ -1,5 +1,5 @@
 """Command-line option values: argparse with one-line errors, and the checked types of --interval and
---workers (the CLI's other values, --set and --steps, are parsed by overrides.py and analysis.study)."""
+--workers (the CLI's other values, --set and --steps, are parsed by overrides.py and analysis.studies.study)."""
 from __future__ import annotations
 
 import argparse

@@ -1,5 +1,5 @@
 """Small C helpers compiled once per machine and loaded with ctypes: the master's stepping loop
-(kernel.c) and the time-varying model's recursion (analysis/recursion.c).
+(kernel.c) and the time-varying model's recursion (analysis/theory/recursion.c).
 
 Each source is compiled with the C compiler of the FMU loaders (fmi.standalone.compiler: $CC, cc or
 gcc) into the cache folder (files.cache_dir(): $PNEUCOSIM_CACHE, else $XDG_CACHE_HOME/pneucosim, else

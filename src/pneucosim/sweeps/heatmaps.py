@@ -86,7 +86,7 @@ def sweep_heatmaps(sweep, rows, out_dir: Path, overlay: Overlay | None = None) -
     """One heatmap of sweep.metric per combination of the non-axis grid values; -> PNG paths.
 
     overlay(sweep, point) gives the curve drawn over the map of the group holding `point`, and its
-    label, or None (the boundary study's theory line: analysis.overlay.theory_line).
+    label, or None (the boundary study's theory line: analysis.studies.overlay.theory_line).
     """
     if sweep.heatmap is None or not rows:
         return []

@@ -18,8 +18,8 @@ import sqlite3
 from datetime import datetime, timezone
 from pathlib import Path
 
-from ..errors import ScenarioError
-from ..sweeps.store import canonical, open_meta
+from ...errors import ScenarioError
+from ...sweeps.store import canonical, open_meta
 
 SCHEMA_VERSION = "1"
 STATUSES = ("ok", "failed")

@@ -13,8 +13,8 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from ..errors import ScenarioError
-from ..fmu_src import cylinder, smc
+from ...errors import ScenarioError
+from ...fmu_src import cylinder, smc
 
 PLANT, CONTROLLER = "PneumaticCylinder", "SlidingModeController"
 INITIAL = {PLANT: ("y0", "v0", "dead_time"), CONTROLLER: ("ym0", "vm0")}

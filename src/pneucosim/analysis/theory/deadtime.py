@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cosim import native
+from ...cosim import native
 
 RECURSION = Path(__file__).with_name("recursion.c")  # recursion's loop in C (cosim/native.py)
 

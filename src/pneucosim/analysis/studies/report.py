@@ -5,10 +5,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cosim.metrics import CHATTERING_RULE
-from ..files import write_text
+from ...cosim.metrics import CHATTERING_RULE
+from ...files import write_text
 from .deadtime_report import has_dead_times, table as dead_time_table
-from .numerics import fit_order as slope  # least-squares log-log slope
+from ..theory.numerics import fit_order as slope  # least-squares log-log slope
 
 
 def _table(rows) -> list[str]:
@@ -50,7 +50,7 @@ def _failed(rows) -> list[str]:
 
 def figure(rows, path: Path, title: str) -> Path:
     """Observed δ_min (points) and both theories (lines) against h, log-log, one colour per algorithm."""
-    from ..figures import save, subplots
+    from ...figures import save, subplots
     fig, ax = subplots(figsize=(6.5, 4.6))
     rows = [r for r in rows if r.get("status", "ok") == "ok"]
     for color, algorithm in zip(("C0", "C3"), sorted({r["algorithm"] for r in rows})):

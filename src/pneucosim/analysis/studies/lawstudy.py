@@ -14,13 +14,14 @@ import json
 import time
 from pathlib import Path
 
-from ..cosim import runner
-from ..config import scenario as scenario_mod
-from ..errors import DivergenceError
-from ..files import check_target, staged_folder, write_text
-from . import boundary, laws
-from .loop import loop
-from .numerics import fit_order
+from ...cosim import runner
+from ...config import scenario as scenario_mod
+from ...errors import DivergenceError
+from ...files import check_target, staged_folder, write_text
+from . import boundary
+from ..theory import laws
+from ..theory.loop import loop
+from ..theory.numerics import fit_order
 
 VARIANTS = ("sat at δ_min", "sat at 1.2·δ_min", "implicit", "equivalent")
 KEYS = ("max_abs_error_after_transient", "chattering", "tv_u_per_s", "max_abs_S", "s_burst_sign_changes",
@@ -122,7 +123,7 @@ def table(rows, fitted) -> list[str]:
 
 def figure(rows, path, title):
     """max |e| after the transient against h, one line per law (and per algorithm, τ/h)."""
-    from ..figures import save, subplots
+    from ...figures import save, subplots
     fig, ax = subplots(figsize=(6.5, 4.6))
     styles = dict(zip(VARIANTS, ("C0", "C2", "C1", "C3")))
     groups = {}
@@ -147,7 +148,7 @@ def command(args, s, steps, algorithms) -> int:
 
     from . import deadtime_report
     if s.metrics is None:
-        from ..errors import ScenarioError
+        from ...errors import ScenarioError
         raise ScenarioError("laws: the scenario needs a metrics section (its transient sets the window)")
     taus = deadtime_report.parse_dead_times(args.dead_times)
     out = args.out or Path("results") / f"{s.name}-laws"

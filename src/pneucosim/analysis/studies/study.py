@@ -32,16 +32,17 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import scenario
-from ..errors import ScenarioError, SimulationError, describe
-from ..files import atomic_write
-from ..fmi import build as fmus, kinds, system
-from ..sweeps import executors
-from ..sweeps.store import canonical
-from . import boundary, theory
-from .failures import short_window, window_steps
-from .loop import loop
-from .numerics import BracketSearch
+from ...config import scenario
+from ...errors import ScenarioError, SimulationError, describe
+from ...files import atomic_write
+from ...fmi import build as fmus, kinds, system
+from ...sweeps import executors
+from ...sweeps.store import canonical
+from . import boundary
+from ..theory import theory
+from ..theory.failures import short_window, window_steps
+from ..theory.loop import loop
+from ..theory.numerics import BracketSearch
 
 COLUMNS = ("h", "algorithm", "dead_time", "delta_min_observed", "delta_lo", "delta_hi", "delta_min_theory",
            "delta_min_model", "ratio", "ratio_model", "best_max_abs_error", "best_rms_error", "runs",

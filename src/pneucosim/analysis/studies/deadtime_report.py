@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
-from ..errors import ScenarioError
-from . import deadtime
+from ...errors import ScenarioError
+from ..theory import deadtime
 
 
 def parse_dead_times(text: str):
@@ -75,7 +75,7 @@ def theory_curve(gamma: float, base_delay: int, fractions) -> np.ndarray:
 
 def figure(rows, path, title: str, c1: float = 2.0):
     """δ_min(τ)/δ_min(0) against τ/h: observed (markers per h), model (dashed), frozen theory (line)."""
-    from ..figures import save, subplots
+    from ...figures import save, subplots
     fig, ax = subplots(figsize=(6.5, 4.6))
     ratios = ratio_rows(rows)
     top = max((f for _, _, f, *_ in ratios), default=2.0)

@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from ..fmu_src import cylinder, smc
+from ...fmu_src import cylinder, smc
 from .loop import loop
 
 SPLIT_TOL = 1e-9

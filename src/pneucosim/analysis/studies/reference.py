@@ -29,10 +29,10 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..errors import ScenarioError, SimulationError
-from ..files import atomic_write
-from ..fmu_src import cylinder, smc
-from .loop import Loop, breakpoints, loop
+from ...errors import ScenarioError, SimulationError
+from ...files import atomic_write
+from ...fmu_src import cylinder, smc
+from ..theory.loop import Loop, breakpoints, loop
 
 
 @dataclass(frozen=True)

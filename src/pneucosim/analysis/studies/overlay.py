@@ -7,9 +7,9 @@ from __future__ import annotations
 
 from typing import Callable
 
-from ..config import scenario
-from ..errors import ScenarioError
-from . import theory
+from ...config import scenario
+from ...errors import ScenarioError
+from ..theory import theory
 
 COUPLING_LABELS = {"none": "no delay", "delay": "one-step delay"}
 

@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import time
 
-from ..config import scenario as scenario_mod
-from ..cosim import runner
-from ..errors import DivergenceError, ScenarioError, SimulationError, describe
-from ..fmu_src import smc
-from . import band, laws, theory
-from .loop import loop
+from ...config import scenario as scenario_mod
+from ...cosim import runner
+from ...errors import DivergenceError, ScenarioError, SimulationError, describe
+from ...fmu_src import smc
+from ..theory import band, laws, theory
+from ..theory.loop import loop
 
 KEYS = ("h", "algorithm", "dead_time", "delta_min", "delta_recommended", "predicted_max_abs_error")
 

@@ -7,8 +7,8 @@ numbers; errors.describe words any other failure without Python class names.
 """
 from __future__ import annotations
 
-from ..cosim.grid import Grid
-from ..cosim.metrics import BURST_CHANGES, burst_steps
+from ...cosim.grid import Grid
+from ...cosim.metrics import BURST_CHANGES, burst_steps
 
 
 def window_steps(start: float, stop: float, transient: float, h: float) -> int:

@@ -10,11 +10,11 @@ search over many (h, algorithm) pairs at once, on the sweeps' executors.
 """
 from __future__ import annotations
 
-from ..config import scenario as scenario_mod
-from ..cosim import runner
-from ..errors import DivergenceError, SimulationError
-from .numerics import Boundary, BracketSearch, bisect_boundary
-from .theory import theory_for
+from ...config import scenario as scenario_mod
+from ...cosim import runner
+from ...errors import DivergenceError, SimulationError
+from ..theory.numerics import Boundary, BracketSearch, bisect_boundary
+from ..theory.theory import theory_for
 
 
 def with_step(s, h: float, algorithm: str | None = None, overrides=()):

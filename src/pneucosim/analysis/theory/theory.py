@@ -28,9 +28,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..cosim.metrics import burst_sign_changes, burst_steps, chattering
-from ..errors import NoBoundaryError
-from ..fmu_src import cylinder, smc
+from ...cosim.metrics import burst_sign_changes, burst_steps, chattering
+from ...errors import NoBoundaryError
+from ...fmu_src import cylinder, smc
 from . import deadtime
 from .deadtime import jury_stable  # noqa: F401 - part of this module's interface
 from .failures import short_window

@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import scenario as scenario_mod
-from ..cosim import runner
-from ..errors import ScenarioError, SimulationError, describe
+from ...config import scenario as scenario_mod
+from ...cosim import runner
+from ...errors import ScenarioError, SimulationError, describe
 from . import reference
-from .numerics import fit_order
+from ..theory.numerics import fit_order
 
 
 @dataclass(frozen=True)
@@ -79,7 +79,7 @@ def convergence(s, steps, *, interval=None, png=None, fmu_dir=None, **reference_
 
 def plot(steps, errors, order, png, title="") -> Path:
     """Log-log figure of max|Δy| against h with the fitted line and a slope-1 guide (Agg backend)."""
-    from ..figures import save, subplots
+    from ...figures import save, subplots
 
     steps, errors = np.asarray(steps), np.asarray(errors)
     ok = np.isfinite(errors) & (errors > 0)  # a failed step has no point
