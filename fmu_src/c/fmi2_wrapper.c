@@ -17,25 +17,6 @@
 #define ENTER(c, g, m, function) GUARD(c, g); pc_instance *m = (pc_instance *) g; (void) m; \
     if (!pc_allowed(g, #function, PC_MASK_##function)) return fmi2Error
 
-fmi2Status pc_fail_step(pc_instance *m, const char *format, ...)
-{
-    char message[768];
-    va_list args;
-    va_start(args, format);
-    vsnprintf(message, sizeof message, format, args);
-    va_end(args);
-    pc_log(&m->guard, fmi2Error, "%s", message);
-    return fmi2Discard;
-}
-
-static void start_values(pc_instance *m)
-{
-    for (size_t i = 0; i < PC_N_VARIABLES; i++)
-        m->value[i] = pc_variables[i].start;
-    m->guard.start_time = m->guard.next_time = 0.0;
-    pc_model_reset(m);
-}
-
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
@@ -65,7 +46,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         free(m);
         return NULL;
     }
-    start_values(m);
+    pc_instance_start(m);
     return m;
 }
 
@@ -74,10 +55,7 @@ void fmi2FreeInstance(fmi2Component c)
     pc_guard *g = pc_guard_of(c);
     if (!g)
         return;
-    pc_state_free_all(g);
-    pc_model_free(((pc_instance *) g)->model);
-    pc_guard_release(g);
-    free(g);
+    pc_instance_free(g);
 }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
@@ -135,7 +113,7 @@ fmi2Status fmi2Terminate(fmi2Component c)
 fmi2Status fmi2Reset(fmi2Component c)
 {
     ENTER(c, g, m, fmi2Reset);
-    start_values(m);
+    pc_instance_start(m);
     g->state = PC_INSTANTIATED;
     g->terminate_requested = 0;
     return fmi2OK;

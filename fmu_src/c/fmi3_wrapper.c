@@ -49,28 +49,9 @@
 static const char *const NO_CLOCKS = "this FMU has no clocks";
 static const char *const NO_ME = "this is a co-simulation FMU: Model Exchange functions are not provided";
 
-fmi2Status pc_fail_step(pc_instance *m, const char *format, ...)
-{
-    char message[768];
-    va_list args;
-    va_start(args, format);
-    vsnprintf(message, sizeof message, format, args);
-    va_end(args);
-    pc_log(&m->guard, fmi2Error, "%s", message);
-    return fmi2Discard;
-}
-
 static void emit(const pc_guard *g, fmi2Status status, const char *category, const char *message)
 {
     ((fmi3LogMessageCallback) g->emit_target)(g->environment, STATUS(status), category, message);
-}
-
-static void start_values(pc_instance *m)
-{
-    for (size_t i = 0; i < PC_N_VARIABLES; i++)
-        m->value[i] = pc_variables[i].start;
-    m->guard.start_time = m->guard.next_time = 0.0;
-    pc_model_reset(m);
 }
 
 const char *fmi3GetVersion(void) { return fmi3Version; }
@@ -122,7 +103,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
         free(m);
         return NULL;
     }
-    start_values(m);
+    pc_instance_start(m);
     return m;
 }
 
@@ -163,10 +144,7 @@ void fmi3FreeInstance(fmi3Instance instance)
     pc_guard *g = pc_guard_of(instance);
     if (!g)
         return;
-    pc_state_free_all(g);
-    pc_model_free(((pc_instance *) g)->model);
-    pc_guard_release(g);
-    free(g);
+    pc_instance_free(g);
 }
 
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
@@ -217,7 +195,7 @@ fmi3Status fmi3Terminate(fmi3Instance instance)
 fmi3Status fmi3Reset(fmi3Instance instance)
 {
     ENTER(instance, g, m, fmi3Reset);
-    start_values(m);
+    pc_instance_start(m);
     g->state = PC_INSTANTIATED;
     g->terminate_requested = 0;
     return fmi3OK;

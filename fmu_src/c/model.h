@@ -41,6 +41,11 @@ fmi2Status pc_model_get_real(pc_instance *m, fmi2ValueReference vr, double *valu
 void pc_model_save(const void *model, pc_writer *w);
 int pc_model_restore(void *model, pc_reader *r);
 
+/* instance.c: the start values (at fmi2Instantiate and fmi2Reset, or their FMI 3.0 kin) and the end of an
+ * instance, shared by both wrappers. */
+void pc_instance_start(pc_instance *m);
+void pc_instance_free(pc_guard *g);
+
 /* A failed step as pythonfmu reports an exception in do_step: an error message, status fmi2Discard. */
 fmi2Status pc_fail_step(pc_instance *m, const char *format, ...)
 #if defined(__GNUC__)

@@ -40,8 +40,8 @@ from .build import BUILTIN, FMU_SRC, complete_model_description
 C_DIR = FMU_SRC / "c"
 RECIPE = "native-1"  # bump when the packing below changes
 GENERATION_TOOL = "pneucosim native C"
-COMMON = {2: ("fmi2_wrapper.c", "fmi2_guard.c", "fmu_state.c", "pymath.c"),
-          3: ("fmi3_wrapper.c", "fmi2_guard.c", "fmu_state.c", "pymath.c")}
+COMMON = {2: ("fmi2_wrapper.c", "fmi2_guard.c", "instance.c", "fmu_state.c", "pymath.c"),
+          3: ("fmi3_wrapper.c", "fmi2_guard.c", "instance.c", "fmu_state.c", "pymath.c")}
 HEADERS = ("fmi2_guard.h", "fmu_state.h", "model.h", "pymath.h")
 MODEL_FILES = {  # model -> its own C file, its physics, the physics' header
     "PneumaticCylinder": ("pneumatic_cylinder.c", "cylinder.c", "cylinder.h"),

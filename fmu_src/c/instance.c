@@ -1,0 +1,35 @@
+/* What both FMI wrappers (fmi2_wrapper.c, fmi3_wrapper.c) do with an instance of model.h the same way:
+ * its start values, its end, and a failed step's report. */
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "fmu_state.h"
+#include "model.h"
+
+void pc_instance_start(pc_instance *m)
+{
+    for (size_t i = 0; i < PC_N_VARIABLES; i++)
+        m->value[i] = pc_variables[i].start;
+    m->guard.start_time = m->guard.next_time = 0.0;
+    pc_model_reset(m);
+}
+
+void pc_instance_free(pc_guard *g)
+{
+    pc_state_free_all(g);
+    pc_model_free(((pc_instance *) g)->model);
+    pc_guard_release(g);
+    free(g);
+}
+
+fmi2Status pc_fail_step(pc_instance *m, const char *format, ...)
+{
+    char message[768];
+    va_list args;
+    va_start(args, format);
+    vsnprintf(message, sizeof message, format, args);
+    va_end(args);
+    pc_log(&m->guard, fmi2Error, "%s", message);
+    return fmi2Discard;  /* the FMI 3.0 wrapper maps it to fmi3Discard */
+}
