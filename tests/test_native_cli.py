@@ -53,3 +53,31 @@ def test_a_sweep_over_both_kinds_gives_the_same_metrics(native_fmu_dir, tmp_path
     kind, step, error = (header.index(k) for k in ("master.fmu_kind", "master.step", "max_abs_error_after_transient"))
     by = {(r[kind], r[step]): r[error] for r in rows}
     assert len(by) == 4 and all(by[("native", h)] == by[("python", h)] for h in ("0.001", "0.002"))
+
+
+def only_native(folder):
+    """Every FMU stamp in folder (and below) is a native build: nothing was built as pythonfmu there."""
+    stamps = [json.loads(p.read_text()) for p in folder.rglob("*.fmu.json")]
+    return bool(stamps) and all(s.get("kind") == "native" for s in stamps) and not (folder / "python").exists()
+
+
+def test_fmu_dir_holding_native_fmus_serves_the_studies(native_fmu_dir, tmp_path, capsys, monkeypatch):
+    """boundary, design --verify and convergence run on the folder's native FMUs as they are (every
+    built-in name resolves into that folder; with one worker the boundary trials run in this process)."""
+    import shutil
+
+    from pneucosim.fmi import kinds, model
+    folder = tmp_path / "native"
+    shutil.copytree(native_fmu_dir, folder)
+    resolved, real = [], kinds.resolve
+    monkeypatch.setattr(kinds, "resolve", lambda *a, **k: resolved.append(real(*a, **k)) or resolved[-1])
+    q, short = str(SCENARIOS / "quickstart.yaml"), ["--set", "master.stop_time=1", "--set", "metrics.transient=0.5"]
+    assert main(["convergence", q, "--steps", "2e-3,1e-3,5e-4", "--out", str(tmp_path / "c"), *short,
+                 "--set", "controller.delta=200", "--fmu-dir", str(folder)]) == 0
+    assert main(["design", q, "--steps", "1e-3", "--algorithm", "gauss-seidel", "--verify", *short,
+                 "--fmu-dir", str(folder), "--quiet"]) == 0
+    assert main(["boundary", q, "--steps", "1e-3", "--algorithm", "gauss-seidel", "--out", str(tmp_path / "b"),
+                 *short, "--workers", "1", "--fmu-dir", str(folder), "--quiet"]) == 0
+    capsys.readouterr()
+    assert only_native(folder) and len(resolved) >= 6
+    assert all(p.parent == folder and model.model_info(p).kind == "native" for p in resolved)
