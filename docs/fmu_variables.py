@@ -64,27 +64,44 @@ def _cell(value) -> str:
     return "" if value is None else str(value).replace("|", "\\|")
 
 
-def render(fmu_paths: list[Path]) -> str:
-    """The markdown of docs/fmu-variables.md for these FMUs, in the order given."""
-    parts = [INTRO]
-    for path in fmu_paths:
-        md = read_model_description(str(path))
-        lines = [f"## {md.modelName}", "", _cell(md.description), "",
-                 "| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
-        for v in md.modelVariables:
-            cells = (f"`{v.name}`", v.causality, v.variability, v.type, v.unit, v.start, v.description, v.valueReference)
-            lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
-        parts.append("\n".join(lines) + "\n")
+FMI3_INTRO = """\
+## FMI 3.0
+
+The native FMI 3.0 FMUs (`pneucosim build --native --fmi 3`, [interop.md](interop.md#fmi-30)) hold
+the same variables, generated from the same table: names, value references, causality, variability,
+units, starts and descriptions, with FMI 3.0's types (Float64 for Real, Int32 for Integer) and the
+independent variable `time` that FMI 3.0 requires, after the model's own value references.
+"""
+
+
+def _table(path: Path, heading: str) -> str:
+    md = read_model_description(str(path))
+    lines = [heading.format(name=md.modelName), "", _cell(md.description), "",
+             "| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    for v in md.modelVariables:
+        cells = (f"`{v.name}`", v.causality, v.variability, v.type, v.unit, v.start, v.description, v.valueReference)
+        lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def render(fmu_paths: list[Path], fmi3_paths: list[Path] = ()) -> str:
+    """The markdown of docs/fmu-variables.md for these FMUs (FMI 2.0, then the FMI 3.0 ones), in order."""
+    parts = [INTRO] + [_table(path, "## {name}") for path in fmu_paths]
+    if fmi3_paths:
+        parts += [FMI3_INTRO] + [_table(path, "### {name} (FMI 3.0)") for path in fmi3_paths]
     return "\n".join(parts)
 
 
 def build_and_render() -> str:
-    """Build the built-in FMUs into a temporary folder (as `pneucosim build` does) and render them."""
+    """Build the built-in FMUs into a temporary folder (as `pneucosim build` does, and the native FMI 3.0
+    ones as `pneucosim build --native --fmi 3` does) and render them."""
     from pneucosim.cli import main as cli_main
     with tempfile.TemporaryDirectory() as tmp:
-        if cli_main(["build", "--out", tmp, "--quiet"]) != 0:
+        three = Path(tmp) / "fmi3"
+        if cli_main(["build", "--out", tmp, "--quiet"]) != 0 or \
+                cli_main(["build", "--native", "--fmi", "3", "--out", str(three), "--quiet"]) != 0:
             raise SystemExit("docs/fmu_variables.py: building the FMUs failed")
-        return render([Path(tmp) / f"{name}.fmu" for name in FMUS])
+        return render([Path(tmp) / f"{name}.fmu" for name in FMUS], [three / f"{name}.fmu" for name in FMUS])
 
 
 def main(argv=None) -> int:

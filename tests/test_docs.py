@@ -19,9 +19,10 @@ def _load_generator():
 
 
 @pytest.mark.integration
-def test_fmu_variable_tables_are_current(fmu_dir):
+def test_fmu_variable_tables_are_current(fmu_dir, native3_fmu_dir):
     gen = _load_generator()
-    expected = gen.render([fmu_dir / f"{name}.fmu" for name in gen.FMUS])
+    expected = gen.render([fmu_dir / f"{name}.fmu" for name in gen.FMUS],
+                          [native3_fmu_dir / f"{name}.fmu" for name in gen.FMUS])
     committed = (DOCS / "fmu-variables.md").read_text(encoding="utf-8")
     assert committed == expected, "docs/fmu-variables.md is stale: run python docs/fmu_variables.py"
 
