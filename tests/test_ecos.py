@@ -10,14 +10,23 @@ Ecos is a Jacobi master that exchanges the outputs after initialisation before t
 pneucosim's `jacobi` does, so its CSV row at t_k must equal pneucosim's Jacobi trace row at t_k.
 Ecos writes the values with 6 fixed decimals, so a value differs from the double it stands
 for by at most 5e-7: y and u must agree to 5e-7 plus 1e-9 for the simulations themselves (the
-bound fmpy.ssp meets, tests/test_ssp.py). The test skips only when ecospy is not installed or its
+bound fmpy.ssp meets, tests/test_ssp.py). Three FMU kinds are exported: pythonfmu, native FMI 2.0 and
+native FMI 3.0 (the scenario sets master.fmi_version: 3; the test checks the archive's FMUs say
+fmiVersion="3.0" and Ecos says "Loading FMI version 3..." for each). Ecos names a Float64 column as
+a Real one (`plant::y[REAL]`), so one column map serves both versions; for FMI 3.0 it also writes each
+FMU's independent variable (`plant::time[REAL]`), which the test does not compare. Ecos prints
+`Function "fmi3GetVersion" is not provided by this FMU.` once per FMU although the binaries export
+it (nm -D): in the source of fmi4c, the FMI library linked into ecos, a function is a placeholder
+printing that line until the binary's functions are loaded at instantiation; the run is unaffected. The test skips only when ecospy is not installed or its
 binary cannot start because libtbb is missing; CI installs both (.ci/run).
 """
 import copy
 import importlib.util
+import io
 import re
 import shutil
 import subprocess
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -67,9 +76,11 @@ def ecos(tmp_path_factory):
     return exe
 
 
-def _scenario(raw, plant, signal, algorithm="jacobi"):
+def _scenario(raw, plant, signal, algorithm="jacobi", fmi_version=None):
     raw = copy.deepcopy(raw)
     raw["master"].update(algorithm=algorithm, step=H, stop_time=STOP)
+    if fmi_version is not None:
+        raw["master"]["fmi_version"] = fmi_version
     raw["master"].pop("order")            # default order: the controller first
     raw["fmus"]["plant"]["parameters"].update(plant)
     raw["signals"]["controller.r"] = signal
@@ -81,23 +92,46 @@ def _trace(raw, out, fmu_dir):
     return read_trace(out / "trace.csv")
 
 
+def _fmi_versions(ssp_path):
+    """The fmiVersion of every FMU the archive holds."""
+    versions = set()
+    with zipfile.ZipFile(ssp_path) as archive:
+        for name in archive.namelist():
+            if name.endswith(".fmu"):
+                with zipfile.ZipFile(io.BytesIO(archive.read(name))) as fmu:
+                    description = fmu.read("modelDescription.xml").decode()
+                versions.add(re.search(r'fmiVersion="([^"]+)"', description).group(1))
+    return versions
+
+
 def _read_csv(path):
     lines = path.read_text().splitlines()
     header = [name.strip() for name in lines[0].split(",")]
     return header, [[cell.strip() for cell in line.split(",")] for line in lines[1:]]
 
 
-@pytest.fixture(params=["pythonfmu", "native"])
+KINDS = {  # the FMU folder's fixture, the scenario's master.fmi_version
+    "pythonfmu": ("fmu_dir", None),
+    "native": ("native_fmu_dir", None),
+    "native-fmi3": ("native3_fmu_dir", 3),
+}
+
+
+@pytest.fixture(params=list(KINDS))
 def kind_dir(request):
-    """The folder of the pythonfmu FMUs or of the native FMUs: Ecos runs either kind's SSP."""
-    return request.getfixturevalue("fmu_dir" if request.param == "pythonfmu" else "native_fmu_dir")
+    """The folder of the pythonfmu FMUs, of the native FMUs or of the native FMI 3.0 FMUs, and the
+    master.fmi_version a scenario needs to pick that folder's FMUs: Ecos runs each kind's SSP."""
+    fixture, fmi_version = KINDS[request.param]
+    return request.getfixturevalue(fixture), fmi_version
 
 
 @pytest.mark.parametrize("case", list(CASES))
 def test_ecos_runs_the_ssp_like_the_pneucosim_jacobi_run(case, ecos, paper_raw, kind_dir, tmp_path):
-    fmu_dir = kind_dir
-    raw = _scenario(paper_raw, *CASES[case])
+    fmu_dir, fmi_version = kind_dir
+    raw = _scenario(paper_raw, *CASES[case], fmi_version=fmi_version)
     path = ssp.export(scenario.parse(raw), tmp_path / "loop.ssp", fmu_dir)
+    versions = _fmi_versions(path)
+    assert versions == {"3.0" if fmi_version == 3 else "2.0"}, versions
     work = tmp_path / "ecos"
     (work / "tmp").mkdir(parents=True)
     command = [str(ecos), "simulate", "--path", str(path), "--stepSize", repr(H), "--stopTime", repr(STOP),
@@ -105,6 +139,8 @@ def test_ecos_runs_the_ssp_like_the_pneucosim_jacobi_run(case, ecos, paper_raw, 
     done = subprocess.run(command, cwd=work, env={"TMPDIR": str(work / "tmp")}, capture_output=True,
                           text=True, timeout=120)
     assert done.returncode == 0, f"ecos exit {done.returncode}:\n{done.stdout[-2000:]}\n{done.stderr[-2000:]}"
+    if fmi_version == 3:  # Ecos says so once per FMU; it prints nothing of the kind for FMI 2.0
+        assert done.stdout.count("Loading FMI version 3...") == 3, done.stdout[-2000:]
     header, cells = _read_csv(work / "loop.csv")  # written to the working folder, named after the archive
 
     n = round((STOP - 0.0) / H)
@@ -114,7 +150,7 @@ def test_ecos_runs_the_ssp_like_the_pneucosim_jacobi_run(case, ecos, paper_raw, 
     assert np.max(np.abs(times - np.arange(n) * H)) < 1e-9
 
     names, ours = _trace(raw, tmp_path / "jacobi", fmu_dir)
-    _, gauss_seidel = _trace(_scenario(paper_raw, *CASES[case], algorithm="gauss-seidel"), tmp_path / "gs", fmu_dir)
+    _, gauss_seidel = _trace(_scenario(paper_raw, *CASES[case], algorithm="gauss-seidel", fmi_version=fmi_version), tmp_path / "gs", fmu_dir)
     assert len(ours) == n + 1 and np.max(np.abs(ours[:n, 0] - times)) < 1e-9
     digits = re.compile(rf"-?\d+\.\d{{{DECIMALS}}}")
     for column, ecos_column in COLUMNS.items():
