@@ -4,10 +4,10 @@ FMI 2.0 FMUs mixed in one system, `fmu:` naming an FMI 3.0 file, and failures at
 import copy
 
 import pytest
-from test_native_traces import SOURCES, bits, scenario
+from test_native_traces import SOURCES, bits, failure, scenario  # failure(folder, other folder, raw)
 
 import pneucosim
-from pneucosim.errors import FMUDivergenceError, FMUError
+from pneucosim.errors import FMUDivergenceError
 
 pytestmark = pytest.mark.integration
 
@@ -88,15 +88,6 @@ def test_fmi_version_3_from_the_scenario(native3_fmu_dir, tmp_path, paper_raw):
     raw["master"]["fmu_kind"] = "python"
     with pytest.raises(pneucosim.errors.ScenarioError, match="master: fmi_version 3 needs kind native or auto"):
         pneucosim.run(raw, plot=False, fmu_dir=tmp_path)
-
-
-def failure(native3_fmu_dir, native_fmu_dir, raw):
-    errors = []
-    for folder in (native3_fmu_dir, native_fmu_dir):
-        with pytest.raises(FMUError) as info:
-            pneucosim.run(copy.deepcopy(raw), plot=False, fmu_dir=folder)
-        errors.append(info.value)
-    return errors
 
 
 def test_a_diverging_plant_fails_alike(native3_fmu_dir, native_fmu_dir, paper_raw):
