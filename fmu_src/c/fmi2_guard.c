@@ -78,15 +78,20 @@ pc_guard *pc_guard_of(fmi2Component c)
 
 void pc_log(const pc_guard *g, fmi2Status status, const char *format, ...)
 {
-    char message[1024];
     va_list args;
+    va_start(args, format);
+    pc_vlog(g, status, format, args);
+    va_end(args);
+}
+
+void pc_vlog(const pc_guard *g, fmi2Status status, const char *format, va_list args)
+{
+    char message[1024];
     const char *category = status == fmi2OK ? "logAll" : status == fmi2Warning ? "logStatusWarning"
         : status == fmi2Discard ? "logStatusDiscard" : status == fmi2Error ? "logStatusError" : "logStatusFatal";
     if (!g || !(g->logger || g->emit) || (status < fmi2Discard && !g->logging_on))
         return;
-    va_start(args, format);
     vsnprintf(message, sizeof message, format, args);
-    va_end(args);
     if (g->emit) {  /* FMI 3.0: the message is plain text */
         g->emit(g, status, category, message);
         return;
@@ -125,18 +130,14 @@ int pc_allowed(pc_guard *g, const char *function, int mask)
     return 0;
 }
 
-#define refuse pc_refuse
-
 const char *pc_type_name(const pc_guard *g, pc_type type) { return TYPE_NAME(g, type); }
 
 int pc_refuse(pc_guard *g, const char *format, ...)
 {
-    char message[768];
     va_list args;
     va_start(args, format);
-    vsnprintf(message, sizeof message, format, args);
+    pc_vlog(g, fmi2Error, format, args);
     va_end(args);
-    pc_log(g, fmi2Error, "%s", message);
     if (g->state != PC_FATAL)
         g->state = PC_ERROR;
     return 0;
@@ -159,32 +160,40 @@ int pc_check_access(pc_guard *g, const char *function, pc_type type, int set, co
     if (!pc_allowed(g, function, set ? PC_MASK_SET : PC_MASK_GET))
         return 0;
     if (nvr > 0 && (!vr || !values))
-        return refuse(g, "%s: nvr = %lu but the %s array is NULL", function, (unsigned long) nvr, vr ? "value" : "vr");
+        return pc_refuse(g, "%s: nvr = %lu but the %s array is NULL", function, (unsigned long) nvr, vr ? "value" : "vr");
     for (size_t i = 0; i < nvr; i++) {
         const pc_variable *v = vr[i] < g->n_variables ? &g->variables[vr[i]] : NULL;
         if (!v && g->fmi_version == 3 && vr[i] == g->n_variables)
-            return refuse(g, "%s: value reference %u is Float64 'time', not %s", function, vr[i], TYPE_NAME(g, type));
+            return pc_refuse(g, "%s: value reference %u is Float64 'time', not %s", function, vr[i], TYPE_NAME(g, type));
         if (!v)
-            return refuse(g, "%s: unknown value reference %u (this FMU has 0..%lu)", function, vr[i],
+            return pc_refuse(g, "%s: unknown value reference %u (this FMU has 0..%lu)", function, vr[i],
                           (unsigned long) g->n_variables - (g->fmi_version == 3 ? 0 : 1));  /* 3.0: + time */
         if (v->type != type)
-            return refuse(g, "%s: value reference %u is %s '%s', not %s", function, vr[i], TYPE_NAME(g, v->type),
+            return pc_refuse(g, "%s: value reference %u is %s '%s', not %s", function, vr[i], TYPE_NAME(g, v->type),
                           v->name, TYPE_NAME(g, type));
         if (set && !settable(g, v))
-            return refuse(g, "%s: '%s' is a %s %s and cannot be set in state %s", function, v->name,
+            return pc_refuse(g, "%s: '%s' is a %s %s and cannot be set in state %s", function, v->name,
                           VARIABILITY_NAMES[v->variability], CAUSALITY_NAMES[v->causality], state_name(g, g->state));
         if (set && type == PC_REAL && !isfinite(((const fmi2Real *) values)[i]))
-            return refuse(g, "%s: '%s' = %s: only finite values are allowed", function, v->name,
+            return pc_refuse(g, "%s: '%s' = %s: only finite values are allowed", function, v->name,
                           pc_repr(((const fmi2Real *) values)[i], text, sizeof text));
         if (set && type == PC_BOOLEAN && g->fmi_version == 3 && ((const unsigned char *) values)[i] > 1)
-            return refuse(g, "%s: '%s' = %d: a Boolean is 0 or 1", function, v->name, ((const unsigned char *) values)[i]);
+            return pc_refuse(g, "%s: '%s' = %d: a Boolean is 0 or 1", function, v->name, ((const unsigned char *) values)[i]);
         if (set && type == PC_BOOLEAN && g->fmi_version != 3 && ((const fmi2Boolean *) values)[i] != fmi2True
             && ((const fmi2Boolean *) values)[i] != fmi2False)
-            return refuse(g, "%s: '%s' = %d: a Boolean is 0 or 1", function, v->name, ((const fmi2Boolean *) values)[i]);
+            return pc_refuse(g, "%s: '%s' = %d: a Boolean is 0 or 1", function, v->name, ((const fmi2Boolean *) values)[i]);
         if (set && type == PC_STRING && !((const fmi2String *) values)[i])
-            return refuse(g, "%s: '%s' = NULL: a String is not NULL", function, v->name);
+            return pc_refuse(g, "%s: '%s' = NULL: a String is not NULL", function, v->name);
     }
     return 1;
+}
+
+int pc_check_start(pc_guard *g, const char *function, double start_time)
+{
+    char text[40];
+    if (isfinite(start_time))
+        return 1;
+    return pc_refuse(g, "%s: startTime = %s: it must be finite", function, pc_repr(start_time, text, sizeof text));
 }
 
 int pc_check_step(pc_guard *g, fmi2Real t, fmi2Real h)
@@ -195,12 +204,12 @@ int pc_check_step(pc_guard *g, fmi2Real t, fmi2Real h)
     if (!pc_allowed(g, function, PC_MASK_fmi2DoStep))
         return 0;
     if (!(h > 0.0) || !isfinite(h))
-        return refuse(g, "%s: communicationStepSize = %s: it must be finite and > 0", function, pc_repr(h, a, sizeof a));
+        return pc_refuse(g, "%s: communicationStepSize = %s: it must be finite and > 0", function, pc_repr(h, a, sizeof a));
     if (!isfinite(t) || !isfinite(t + h))
-        return refuse(g, "%s: currentCommunicationPoint = %s: it must be finite", function, pc_repr(t, a, sizeof a));
+        return pc_refuse(g, "%s: currentCommunicationPoint = %s: it must be finite", function, pc_repr(t, a, sizeof a));
     slack = PC_TIME_SLACK_STEP * h + PC_TIME_SLACK_TIME * fabs(g->next_time);
     if (!(fabs(t - g->next_time) <= slack))  /* also refuses when next_time is not finite */
-        return refuse(g, "%s: currentCommunicationPoint = %s, but the last step ended at %s "
+        return pc_refuse(g, "%s: currentCommunicationPoint = %s, but the last step ended at %s "
                       "(a step starts where the last one ended)", function, pc_repr(t, a, sizeof a),
                       pc_repr(g->next_time, b, sizeof b));
     return 1;
@@ -232,7 +241,7 @@ fmi2Status pc_status_query(pc_guard *g, const char *function, fmi2StatusKind kin
     if (!pc_allowed(g, function, PC_MASK_STATUS))
         return fmi2Error;
     if (!value)
-        return refuse(g, "%s: the value pointer is NULL", function), fmi2Error;
+        return pc_refuse(g, "%s: the value pointer is NULL", function), fmi2Error;
     if (kind == fmi2Terminated && type == PC_BOOLEAN) {
         *(fmi2Boolean *) value = g->terminate_requested ? fmi2True : fmi2False;
         return fmi2OK;

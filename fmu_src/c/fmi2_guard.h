@@ -33,6 +33,7 @@
 #ifndef PC_FMI2_GUARD_H
 #define PC_FMI2_GUARD_H
 
+#include <stdarg.h>
 #include <stddef.h>
 
 #include "fmi2Functions.h"
@@ -111,6 +112,7 @@ void pc_log(const pc_guard *g, fmi2Status status, const char *format, ...)
     __attribute__((format(printf, 3, 4)))
 #endif
     ;
+void pc_vlog(const pc_guard *g, fmi2Status status, const char *format, va_list args);
 
 /* Shortest text that reads back as x (like Python's repr of a float), into buf. */
 const char *pc_repr(double x, char *buf, size_t size);
@@ -132,6 +134,9 @@ int pc_allowed(pc_guard *g, const char *function, int mask);
  * a get. 1 when every value reference, state and value is acceptable, else 0 after one message. */
 int pc_check_access(pc_guard *g, const char *function, pc_type type, int set, const fmi2ValueReference vr[],
                     size_t nvr, const void *values);
+
+/* 1 when a start time (fmi2SetupExperiment, fmi3EnterInitializationMode) is finite, else 0 after one message. */
+int pc_check_start(pc_guard *g, const char *function, double start_time);
 
 /* 1 when fmi2DoStep(t, h) is acceptable, else 0 after one message (state becomes error). */
 int pc_check_step(pc_guard *g, fmi2Real t, fmi2Real h);

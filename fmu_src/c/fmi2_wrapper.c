@@ -63,9 +63,8 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 {
     ENTER(c, g, m, fmi2SetDebugLogging);
     if (nCategories > 0 && !categories)
-        return pc_log(g, fmi2Error, "fmi2SetDebugLogging: nCategories = %lu but categories is NULL",
-                      (unsigned long) nCategories),
-               pc_result(g, fmi2Error);
+        return pc_refuse(g, "fmi2SetDebugLogging: nCategories = %lu but categories is NULL",
+                         (unsigned long) nCategories), fmi2Error;
     g->logging_on = loggingOn != fmi2False;
     return fmi2OK;
 }
@@ -73,12 +72,10 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
-    char text[40];
     ENTER(c, g, m, fmi2SetupExperiment);
     (void) toleranceDefined, (void) tolerance, (void) stopTimeDefined, (void) stopTime;
-    if (!isfinite(startTime))
-        return pc_log(g, fmi2Error, "fmi2SetupExperiment: startTime = %s: it must be finite",
-                      pc_repr(startTime, text, sizeof text)), pc_result(g, fmi2Error);
+    if (!pc_check_start(g, "fmi2SetupExperiment", startTime))
+        return fmi2Error;
     g->start_time = g->next_time = startTime;
     pc_model_setup(m, startTime);
     return fmi2OK;

@@ -161,12 +161,10 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, siz
 fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
                                        fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime)
 {
-    char text[40];
     ENTER(instance, g, m, fmi3EnterInitializationMode);
     (void) toleranceDefined, (void) tolerance, (void) stopTimeDefined, (void) stopTime;
-    if (!isfinite(startTime))
-        return pc_refuse(g, "fmi3EnterInitializationMode: startTime = %s: it must be finite",
-                         pc_repr(startTime, text, sizeof text)), fmi3Error;
+    if (!pc_check_start(g, "fmi3EnterInitializationMode", startTime))
+        return fmi3Error;
     g->start_time = g->next_time = startTime;
     pc_model_setup(m, startTime);
     g->state = PC_INITIALIZATION;

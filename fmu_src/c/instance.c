@@ -1,7 +1,6 @@
 /* What both FMI wrappers (fmi2_wrapper.c, fmi3_wrapper.c) do with an instance of model.h the same way:
  * its start values, its end, and a failed step's report. */
 #include <stdarg.h>
-#include <stdio.h>
 #include <stdlib.h>
 
 #include "fmu_state.h"
@@ -25,11 +24,9 @@ void pc_instance_free(pc_guard *g)
 
 fmi2Status pc_fail_step(pc_instance *m, const char *format, ...)
 {
-    char message[768];
     va_list args;
     va_start(args, format);
-    vsnprintf(message, sizeof message, format, args);
+    pc_vlog(&m->guard, fmi2Error, format, args);
     va_end(args);
-    pc_log(&m->guard, fmi2Error, "%s", message);
     return fmi2Discard;  /* the FMI 3.0 wrapper maps it to fmi3Discard */
 }

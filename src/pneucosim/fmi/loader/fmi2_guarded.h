@@ -54,7 +54,7 @@ typedef struct {
 #define FORWARD(g, name, arguments) \
     (real_##name ? pc_result(g, real_##name arguments) : pc_missing(g, #name))
 #define REAL(g) (((pc_loaded *) (g))->real)
-#define REFUSE(g, ...) (pc_log(g, fmi2Error, __VA_ARGS__), pc_result(g, fmi2Error))
+#define REFUSE(g, ...) (pc_refuse(g, __VA_ARGS__), fmi2Error)
 
 static const char UNSUPPORTED_STATE[] = "canGetAndSetFMUstate is false: no FMU state can be stored";
 
@@ -145,11 +145,10 @@ FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingO
 FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                            fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
-    char text[40];
     fmi2Status status;
     ENTER(c, g, fmi2SetupExperiment);
-    if (!isfinite(startTime))
-        return REFUSE(g, "fmi2SetupExperiment: startTime = %s: it must be finite", pc_repr(startTime, text, sizeof text));
+    if (!pc_check_start(g, "fmi2SetupExperiment", startTime))
+        return fmi2Error;
     status = FORWARD(g, fmi2SetupExperiment, (REAL(g), toleranceDefined, tolerance, startTime, stopTimeDefined,
                                               stopTime));
     if (status <= fmi2Warning)
