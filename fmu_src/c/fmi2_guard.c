@@ -9,9 +9,10 @@
 #include <string.h>
 
 /* A step may start this far from where the last one ended: the rounding of t0 + k*h against
- * t_(k-1) + h, relative to the step and to the time. */
-#define PC_TIME_SLACK_STEP 1e-6
-#define PC_TIME_SLACK_TIME (8.0 * DBL_EPSILON)
+ * t_(k-1) + h (a few ulps of the times, t0 included, for k*h may exceed t_k when t0 < 0), and 1e-9 of
+ * the step. (1e-6 of the step let a huge step start a whole second early: the misuse fuzzer found it.) */
+#define PC_TIME_SLACK_STEP 1e-9
+#define PC_TIME_SLACK_TIME (16.0 * DBL_EPSILON)
 
 static const char *const STATE_NAMES[] = {"instantiated", "initializationMode", "stepComplete", "stepFailed",
                                           "terminated", "error", "fatal"};
@@ -207,7 +208,7 @@ int pc_check_step(pc_guard *g, fmi2Real t, fmi2Real h)
         return pc_refuse(g, "%s: communicationStepSize = %s: it must be finite and > 0", function, pc_repr(h, a, sizeof a));
     if (!isfinite(t) || !isfinite(t + h))
         return pc_refuse(g, "%s: currentCommunicationPoint = %s: it must be finite", function, pc_repr(t, a, sizeof a));
-    slack = PC_TIME_SLACK_STEP * h + PC_TIME_SLACK_TIME * fabs(g->next_time);
+    slack = PC_TIME_SLACK_STEP * h + PC_TIME_SLACK_TIME * (fabs(g->next_time) + fabs(g->start_time));
     if (!(fabs(t - g->next_time) <= slack))  /* also refuses when next_time is not finite */
         return pc_refuse(g, "%s: currentCommunicationPoint = %s, but the last step ended at %s "
                       "(a step starts where the last one ended)", function, pc_repr(t, a, sizeof a),
