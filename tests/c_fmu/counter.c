@@ -25,7 +25,7 @@
 
 typedef struct {
     fmi2CallbackFunctions cb;
-    fmi2String name;
+    char name[64];  /* a copy: the host's string lives only during fmi2Instantiate */
     double t, x, u, y, stop_at, last_ok;
     int counter, mode, discarded;
 } Counter;
@@ -50,7 +50,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     if (!c)
         return NULL;
     c->cb = *cb;
-    c->name = name;
+    snprintf(c->name, sizeof c->name, "%s", name ? name : "");
     c->stop_at = 1e300;
     return c;
 }
