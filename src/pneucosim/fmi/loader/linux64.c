@@ -668,6 +668,25 @@ __attribute__((constructor)) static void find_self(void)
         copy(self_path, sizeof self_path, info.dli_fname);
 }
 
+/* pythonfmu 0.7.0 releases its interpreter state twice when the process exits: the C++ destructor of
+ * its global std::shared_ptr<PyState> runs first (an exit handler registered when its binary was
+ * loaded), then its ELF destructor (onLibraryUnload) assigns nullptr to that destroyed shared_ptr and
+ * releases the freed control block again: a write into freed memory, which glibc reported later as
+ * "corrupted double-linked list" (abort) in a Python host that had run the FMU; in a host whose freed
+ * memory still reads as a live count it is a second destructor call through a stale vtable (SIGSEGV).
+ * The cure is its own finalizePythonInterpreter (pyState = nullptr) before either: called from an
+ * exit handler registered after pythonfmu's binary was loaded, so that it runs before pythonfmu's
+ * (exit handlers run in reverse order; registered from this library, it runs at its dlclose when the
+ * host unloads the FMU first). Instances still alive keep their own references: only the global one
+ * goes. (Windows needs nothing: there DllMain's detach runs before the DLL's C++ destructors.) */
+static void (*real_finalizePythonInterpreter)(void);
+
+static void release_python_state(void)
+{
+    if (real_finalizePythonInterpreter)
+        real_finalizePythonInterpreter();
+}
+
 static int load_real(Report *tried)
 {
     char path[PATH_MAX + 32];
@@ -691,6 +710,9 @@ static int load_real(Report *tried)
         note(tried, "%s has no fmi2Instantiate", path);
         return 0;
     }
+    real_finalizePythonInterpreter = (void (*)(void)) dlsym(real, "finalizePythonInterpreter");
+    if (real_finalizePythonInterpreter)
+        atexit(release_python_state);
     return 1;
 }
 
