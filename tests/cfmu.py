@@ -1,9 +1,10 @@
 """Build the tests' tiny C FMU (tests/c_fmu/counter.c): compiled with the system C compiler against
 fmpy's FMI 2.0 headers, a hand-written modelDescription.xml beside it, zipped into an .fmu.
 
-Its variables and behaviour are described in counter.c: Real x, y, u, stop_at; Integer counter, mode;
-Boolean odd. It asks to stop (fmi2Discard, then fmi2Terminated = true) at the first step at or
-after stop_at when mode = 0, as the Reference FMU Stair does at t = 9 s.
+Its variables and behaviour are described in counter.c: Real x, y, u, stop_at; Integer counter, mode,
+complete; Boolean odd. It asks to stop (fmi2Discard, then fmi2Terminated = true) at the first step at
+or after stop_at when mode = 0; with complete = 1 it does that step first and says so
+(fmi2LastSuccessfulTime = t + h), as the Reference FMU Stair does with the step to t = 9 s.
 """
 import shutil
 import subprocess
@@ -25,6 +26,7 @@ VARIABLES = [  # name, type, vr, causality, variability, start
     ("stop_at", "Real", 3, "parameter", "fixed", "1e300"),
     ("counter", "Integer", 0, "output", "discrete", "0"),
     ("mode", "Integer", 1, "parameter", "fixed", "0"),
+    ("complete", "Integer", 2, "parameter", "fixed", "0"),
     ("odd", "Boolean", 0, "output", "discrete", "false"),
 ]
 

@@ -7,12 +7,17 @@
  *   Real     u (input, vr 1)         any value
  *   Real     y (output, vr 2)        the u it saw at the start of the last completed step
  *   Real     stop_at (parameter, vr 3)  the first doStep with currentCommunicationPoint >= stop_at
- *                                    returns fmi2Discard and leaves the state as it was
+ *                                    returns fmi2Discard (leaving the state as it was unless complete)
  *   Integer  counter (output, vr 0)  the number of completed steps
  *   Integer  mode (parameter, vr 1)  what fmi2GetBooleanStatus(fmi2Terminated) answers after that
  *                                    discard: 0 fmi2OK and fmi2True (the FMU asks to end the
  *                                    simulation, like the Reference FMU Stair), 1 fmi2OK and
  *                                    fmi2False, 2 fmi2Discard, 3 fmi2Error (each with a log line)
+ *   Integer  complete (parameter, vr 2)  that discarded step: 0 not done, fmi2GetRealStatus(
+ *                                    fmi2LastSuccessfulTime) answers its start t; 1 done first (x, y,
+ *                                    counter as after any step) and the answer is t + h, as Stair's
+ *                                    (it completes the step to 9 s, then asks to stop); 2 done first,
+ *                                    but fmi2GetRealStatus fails (fmi2Error, with a log line)
  *   Boolean  odd (output, vr 0)      counter is odd
  *
  * Value references are per type, as FMI 2.0 allows (x, counter and odd all have vr 0).
@@ -27,7 +32,7 @@ typedef struct {
     fmi2CallbackFunctions cb;
     fmi2String name;
     double t, x, u, y, stop_at, last_ok;
-    int counter, mode, discarded;
+    int counter, mode, complete, discarded;
 } Counter;
 
 static void say(Counter *c, fmi2Status status, const char *category, const char *message)
@@ -109,9 +114,9 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 {
     Counter *k = c;
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] > 1)
+        if (vr[i] > 2)
             return fmi2Error;
-        v[i] = vr[i] == 0 ? k->counter : k->mode;
+        v[i] = vr[i] == 0 ? k->counter : vr[i] == 1 ? k->mode : k->complete;
     }
     return fmi2OK;
 }
@@ -120,9 +125,12 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 {
     Counter *k = c;
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] != 1)
+        if (vr[i] == 1)
+            k->mode = v[i];
+        else if (vr[i] == 2)
+            k->complete = v[i];
+        else
             return fmi2Error;
-        k->mode = v[i];
     }
     return fmi2OK;
 }
@@ -159,8 +167,9 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior)
 {
     Counter *k = c;
+    int stop = t >= k->stop_at;
     (void) no_prior;
-    if (t >= k->stop_at) {
+    if (stop && !k->complete) {
         char text[96];
         snprintf(text, sizeof text, "the counter stops at t=%g (stop_at=%g)", t, k->stop_at);
         say(k, fmi2Discard, "logStatusDiscard", text);
@@ -170,6 +179,13 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
     k->y = k->u;
     k->counter += 1;
     k->t = k->x = k->last_ok = t + h;
+    if (stop) {
+        char text[96];
+        snprintf(text, sizeof text, "the counter did the step at t=%g and stops (stop_at=%g)", t, k->stop_at);
+        say(k, fmi2Discard, "logStatusDiscard", text);
+        k->discarded = 1;
+        return fmi2Discard;
+    }
     return fmi2OK;
 }
 
@@ -185,6 +201,10 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
     Counter *k = c;
     if (s != fmi2LastSuccessfulTime)
         return fmi2Error;
+    if (k->complete == 2) {
+        say(k, fmi2Error, "logStatusError", "fmi2GetRealStatus: not supported");
+        return fmi2Error;
+    }
     *v = k->last_ok;
     return fmi2OK;
 }
