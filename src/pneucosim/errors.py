@@ -59,12 +59,14 @@ def describe(exc: BaseException) -> str:
 
 
 class StopRequested(PneucosimError):
-    """An FMU asked to end the simulation: its fmi2DoStep returned fmi2Discard and
+    """An FMU asked to end the simulation: its fmi2DoStep(t, h) returned fmi2Discard and
     fmi2GetBooleanStatus(fmi2Terminated) then succeeded with true (FMI 2.0 co-simulation, "Retrieving
     Status Information from the Slave"; the exact rule: fmi.instance.FMUInstance.asks_to_stop). Not a
-    failure: the master ends the run after the last completed step (cosim/master.py); it never
-    reaches the user."""
+    failure: the master ends the run (cosim/master.py, cosim/stops.py); it never reaches the user.
+    completed: the FMU's fmi2LastSuccessfulTime is t + h (it did the whole step before it asked, as the
+    Reference FMU Stair does): the master completes that step and ends after it; else after the step
+    before."""
 
-    def __init__(self, instance: str, time: float):
+    def __init__(self, instance: str, time: float, completed: bool = False):
         super().__init__(f"{instance} asked to stop the simulation at t = {time:.9g} s")
-        self.instance, self.time = instance, time
+        self.instance, self.time, self.completed = instance, time, completed

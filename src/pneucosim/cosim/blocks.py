@@ -5,14 +5,19 @@ A block runs from a start (0, an observer's stop such as an event's step, or the
 block) for at most BLOCK_STEPS steps; the grid's last step always runs alone, with its own step size.
 The step that leaves a watched value not finite and the steps before it reach the observers as two
 blocks; a failed fmi2 call raises the instance's error after the observers have seen every step
-before it. Execution.k follows the Python loop's meaning (the step being run, n after the last).
+before it. An FMI 2.0 FMU that asks to stop after doing the whole step (cosim/stops.py) has the step
+completed here in Python, its tapped values written into its row (CompiledLoop.capture) and shown to
+the observers as a block of one step. Execution.k follows the Python loop's meaning (the step being
+run, n after the last).
 """
 from __future__ import annotations
 
 import numpy as np
 
+from ..errors import StopRequested
 from . import kernel
 from .observer import overrides
+from .stops import finish_step
 
 BLOCK_STEPS = 4096  # rows of taps per block: a few hundred kB, one Python round per 4096 steps
 
@@ -25,7 +30,8 @@ def run_blocks(ex, units):
     itaps = [r for r in read if ex.kind(r) in ("int", "bool")]  # Integer and Boolean, after the Real taps
     taps = [r for r in read if r not in itaps]
     watch = sorted({taps.index(r) for o in obs for r in o.watches(plan)})
-    loop = kernel.CompiledLoop(units, plan.scenario.master.algorithm == "jacobi", [ex.buffer(r) for r in drives],
+    jacobi = plan.scenario.master.algorithm == "jacobi"
+    loop = kernel.CompiledLoop(units, jacobi, [ex.buffer(r) for r in drives],
                                [ex.buffer(r) for r in taps], watch, BLOCK_STEPS, ex.gets, [ex.buffer(r) for r in itaps])
     columns = ({r: i for i, r in enumerate(drives)}, {r: i for i, r in enumerate(taps + itaps)})
     pre = [o.pre_block for o in obs if overrides(o, "pre_block")]
@@ -44,7 +50,8 @@ def run_blocks(ex, units):
         ex.k = k
         for hook in pre:
             hook(ex, block)
-        done, outcome = loop.run(t0, h, h if k1 < n else grid.step(n - 1), k, k1 - k)
+        step = h if k1 < n else grid.step(n - 1)
+        done, outcome = loop.run(t0, h, step, k, k1 - k)
         if outcome == kernel.NOT_FINITE:  # the steps before, then the step that left a watched value
             _post(ex, post, block.rows(0, done - 1))
             _post(ex, post, block.rows(done - 1, done))
@@ -56,7 +63,18 @@ def run_blocks(ex, units):
         if isinstance(outcome, tuple):
             unit, function, status = outcome
             ex.k = k + done
-            unit.fmu.fail(function, status, float(times[done]))
+            try:
+                unit.fmu.fail(function, status, float(times[done]), step)
+            except StopRequested as stop:  # a completed step ends the run after it, else before it
+                if not stop.completed:
+                    raise
+                ex.stop_requests.insert(0, (stop.instance, float(times[done + 1])))
+                if not finish_step(units, jacobi, stop, float(times[done]), step):
+                    raise StopRequested(stop.instance, stop.time) from None  # a later unit did not complete it
+                ex.fetch_discrete(ex, k + done + 1, None)
+                loop.capture(done)
+                _post(ex, post, block.rows(done, done + 1))
+                return ex.stop(k + done + 1)
         k += done
     ex.k = n
 

@@ -136,6 +136,7 @@ class CompiledLoop:
                           ctypes.addressof(get_a), len(gets), ctypes.addressof(itap_p), len(itaps))
         self.drive = np.zeros((rows, len(drives)))
         self.tap = np.zeros((rows, len(taps) + len(itaps)))
+        self._tapped = list(taps) + list(itaps)  # the slots behind tap's columns, for capture
         self._done, self._failure = ctypes.c_long(), _Failure()
 
     def run(self, t0: float, h: float, step: float, k0: int, m: int):
@@ -152,3 +153,9 @@ class CompiledLoop:
         if code == TERMINATED:
             return self._done.value, (TERMINATED, self.units[f.terminate])
         return self._done.value, code
+
+    def capture(self, row: int):
+        """tap[row] = the tapped values now, as kernel.c writes a row after a step (step 4): for a step
+        completed outside the kernel (cosim/stops.py); an int slot's value becomes a double exactly."""
+        for j, (values, i) in enumerate(self._tapped):
+            self.tap[row, j] = values[i]

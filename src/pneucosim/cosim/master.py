@@ -7,11 +7,13 @@ Lifecycle of a run (Execution.run):
     for k in 0..n-1:  observers.pre_step(k, t_k) -> algorithm.step(t_k, h_k) -> observers.post_step(k+1, t_(k+1))
     terminate -> free (always, also on error) -> observers.post_terminate(error or None)
 
-An FMU that asks to end the simulation ends the loop after the last completed step k, in either loop:
-FMI 2.0 (fmi2DoStep returns fmi2Discard, fmi2GetBooleanStatus(fmi2Terminated) says true: FMUInstance.fail
-raises StopRequested) or FMI 3.0 (fmi3DoStep completes with terminateSimulation: stop()). Then
-Execution.stopped = {"instance", "time": t_k, "step": k}, the instances are terminated and freed, and
-post_terminate gets no error (the observers read ex.stopped). Every other failed call stays an error.
+An FMU that asks to end the simulation ends the run cleanly, in either loop: FMI 3.0 (fmi3DoStep of
+step k completes with terminateSimulation: stop()) after step k; FMI 2.0 (fmi2DoStep of step k returns
+fmi2Discard, fmi2GetBooleanStatus(fmi2Terminated) says true: StopRequested) after step k - 1, or after
+step k when the FMU did the whole step (fmi2LastSuccessfulTime = t_k + h): the master then completes it
+for the whole system and the observers see it (cosim/stops.py). Execution.stopped = {"instance", "time",
+"step"} of that end; the instances are terminated and freed, post_terminate gets no error (the observers
+read ex.stopped). Every other failed call stays an error.
 
 Algorithms (both fixed-step, zero-order hold on every connection):
     gauss-seidel  for each instance in `order`: copy its connected inputs from the latest outputs,
@@ -29,7 +31,7 @@ Two loops run these algorithms, with the same calls in the same order and bitwis
 
 Integer (and Enumeration) and Boolean outputs that an observer reads (the recorder: connections are
 Real only) are fetched after every step with one fmi2GetInteger / fmi2GetBoolean per instance, after
-the step's other calls: in C by the compiled loop, by _fetch_discrete in the Python loop; a system
+the step's other calls: in C by the compiled loop, by fetch_discrete in the Python loop; a system
 without them makes no such call.
 
 Each instance's three FMI calls are prepared once (FMUInstance.prepared: function pointers with fixed
@@ -49,7 +51,8 @@ from ..fmi.system import System
 from . import kernel, native
 from .blocks import run_blocks
 from .grid import Grid
-from .observer import overrides, supports_blocks
+from .observer import supports_blocks
+from .stops import step_hooks, stopped
 
 DISCRETE = {"Integer": "int", "Enumeration": "int", "Boolean": "bool"}  # buffer kind of non-Real reads
 
@@ -174,8 +177,8 @@ class Execution:
                         run_blocks(self, units)
                     else:
                         self._run_steps(self._step_function(units))
-                except StopRequested as stop:  # steps 0 .. k-1 are complete; ex.k is k in both loops
-                    self.stopped = {"instance": stop.instance, "time": self.grid.time(self.k), "step": self.k}
+                except StopRequested as stop:  # in step k = ex.k, in both loops
+                    stopped(self, units, stop)
         except BaseException as exc:
             error = exc
             raise
@@ -199,12 +202,8 @@ class Execution:
 
     def _run_steps(self, step):
         """The Python loop: one call of the step function and of every per-step hook per step."""
-        pre = [o.pre_step for o in self.observers if overrides(o, "pre_step")]
-        post = [o.post_step for o in self.observers if overrides(o, "post_step")]
-        if self.gets:  # Integer and Boolean reads, after the step and before the observers see it
-            post.insert(0, self._fetch_discrete)
-        grid, n, h = self.grid, self.grid.n, self.grid.h
-        t0 = grid.start
+        pre, post = step_hooks(self)  # post: the Integer and Boolean reads first (fetch_discrete)
+        grid, n, h, t0 = self.grid, self.grid.n, self.grid.h, self.grid.start
         for k in range(n - 1):
             self.k = k
             t = t0 + k * h
@@ -238,7 +237,8 @@ class Execution:
             hook(self, k + 1, grid.time(k + 1))
         self.k = k + 1
 
-    def _fetch_discrete(self, ex, k, t):
+    def fetch_discrete(self, ex, k, t):
+        """The Integer and Boolean reads after step k - 1 (a post_step hook of the Python loop)."""
         for fmu, function, call, args in self.gets:
             status = call(*args)
             if status > 1:
@@ -274,7 +274,7 @@ class Execution:
                     fmu.fail("fmi2SetReal", status, t)
                 status = do_step(component, ct, ch, 1)
                 if status > 1:
-                    fmu.fail("fmi2DoStep", status, t)
+                    fmu.fail("fmi2DoStep", status, t, h)
                 status = get_real(*get_args)
                 if status > 1:
                     fmu.fail("fmi2GetReal", status, t)
@@ -290,7 +290,7 @@ class Execution:
             for fmu, _, _, _, do_step, component, _, _ in units:
                 status = do_step(component, ct, ch, 1)
                 if status > 1:
-                    fmu.fail("fmi2DoStep", status, t)
+                    fmu.fail("fmi2DoStep", status, t, h)
             for fmu, _, _, _, _, _, get_real, get_args in units:
                 status = get_real(*get_args)
                 if status > 1:

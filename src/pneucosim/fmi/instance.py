@@ -14,7 +14,10 @@ Every FMI call is checked in one place (_check): a status of discard, error or f
 naming the instance, the function, the simulation time and the FMU's last log message. The one
 exception is FMI 2.0's way for an FMU to end the simulation: fmi2DoStep returns fmi2Discard and
 fmi2GetBooleanStatus(fmi2Terminated) then succeeds (ok or warning) with fmi2True; that raises
-StopRequested, which the master turns into a clean end after the last completed step (asks_to_stop).
+StopRequested, which the master turns into a clean end (asks_to_stop). The request says whether the
+FMU completed the step it discarded: fmi2GetRealStatus(fmi2LastSuccessfulTime) succeeds with t + h
+(within the guard's step-time tolerance, reached); the master then completes the step for the whole
+system and ends after it, else it ends after the step before (a failing inquiry: not completed).
 Unless the FMU's last log message has status error or fatal: pythonfmu 0.7.0 answers fmi2Terminated
 = true after every unsuccessful do_step, also one that failed, and pneucosim's FMUs fail a step by
 logging the error and returning False (fmu_src/fmi_support.guarded), so such a discard stays a failure. A KeyboardInterrupt
@@ -35,8 +38,10 @@ from __future__ import annotations
 import atexit
 import ctypes
 import gc
+import math
 import shutil
 import signal
+import sys
 import tempfile
 import threading
 from collections import deque
@@ -52,6 +57,15 @@ from .model import ModelInfo
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
 DISCARD = 2
 TERMINATED = 3  # fmi2Terminated, the fmi2StatusKind that fmi2GetBooleanStatus answers after a discard
+LAST_SUCCESSFUL_TIME = 2  # fmi2LastSuccessfulTime, the fmi2StatusKind that fmi2GetRealStatus answers
+
+
+def reached(last: float, t: float, h: float) -> bool:
+    """Whether a step (t, h) ended at `last` (an fmi2LastSuccessfulTime): |last - (t + h)| within the
+    tolerance of the guard's step check (fmu_src/c/fmi2_guard.c): 1e-9 of the step and a few ulps of
+    the times."""
+    slack = 1e-9 * h + 16 * sys.float_info.epsilon * (abs(t + h) + abs(t))
+    return math.isfinite(last) and abs(last - (t + h)) <= slack
 
 
 _EXTRACTED: dict = {}
@@ -204,7 +218,7 @@ class FMUInstance:
     def do_step(self, t: float, h: float):
         status = self._do_step(self.component, t, h, 1)
         if status > 1:
-            self.fail("fmi2DoStep", status, t)
+            self.fail("fmi2DoStep", status, t, h)
         self.time = t
 
     def prepared(self, port_in, port_out) -> Calls:
@@ -223,30 +237,40 @@ class FMUInstance:
         get_real, get_args = port("fmi2GetReal", *port_out)
         return Calls(set_real, set_args, raw("fmi2DoStep"), component, get_real, get_args)
 
-    def fail(self, function: str, status: int, t: float):
+    def fail(self, function: str, status: int, t: float, h: float | None = None):
         """Raise the error of a failed hot-loop call (status > 1) made at simulation time t, or
-        StopRequested when the call was an fmi2DoStep whose discard means the FMU asks to stop."""
+        StopRequested when the call was an fmi2DoStep whose discard means the FMU asks to stop; h, the
+        step's size, says whether it completed the step (completed_step; not without h)."""
         self.time = t
         if function == "fmi2DoStep" and status == DISCARD and not self._interrupted() and self.asks_to_stop():
-            raise StopRequested(self.name, t)
+            raise StopRequested(self.name, t, h is not None and self.completed_step(t, h))
         self._check(function, status)
 
-    def asks_to_stop(self) -> bool:
-        """After fmi2DoStep returned fmi2Discard: True if the FMU's last log message is not an error
-        (status error or fatal, see the module docstring) and fmi2GetBooleanStatus(fmi2Terminated)
-        succeeds (ok or warning) with fmi2True. Whatever the inquiry logs is dropped, so that a failure
-        keeps the FMU's own message about the step."""
-        if self.log and self.log_status >= 3:
-            return False
+    def _inquire(self, function: str, kind: int, value) -> int:
+        """The status of one fmi2Get*Status(kind) into the ctypes value. Whatever the inquiry logs is
+        dropped, so that a failure keeps the FMU's own message about the step."""
         kept, kept_status = list(self.log), self.log_status
-        value = ctypes.c_int(0)  # fmi2Boolean
         try:
-            status = self._fns["fmi2GetBooleanStatus"](self.component, TERMINATED, ctypes.byref(value))
+            return self._fns[function](self.component, kind, ctypes.byref(value))
         finally:
             self.log.clear()
             self.log.extend(kept)
             self.log_status = kept_status
-        return status <= 1 and bool(value.value)
+
+    def asks_to_stop(self) -> bool:
+        """After fmi2DoStep returned fmi2Discard: True if the FMU's last log message is not an error
+        (status error or fatal, see the module docstring) and fmi2GetBooleanStatus(fmi2Terminated)
+        succeeds (ok or warning) with fmi2True (the inquiry's own log is dropped: _inquire)."""
+        if self.log and self.log_status >= 3:
+            return False
+        value = ctypes.c_int(0)  # fmi2Boolean
+        return self._inquire("fmi2GetBooleanStatus", TERMINATED, value) <= 1 and bool(value.value)
+
+    def completed_step(self, t: float, h: float) -> bool:
+        """After a discard that asks to stop: True if fmi2GetRealStatus(fmi2LastSuccessfulTime)
+        succeeds (ok or warning) with t + h (reached): the FMU did the whole step before it asked."""
+        value = ctypes.c_double(math.nan)  # fmi2Real
+        return self._inquire("fmi2GetRealStatus", LAST_SUCCESSFUL_TIME, value) <= 1 and reached(value.value, t, h)
 
     def terminate(self):
         self._call("fmi2Terminate")

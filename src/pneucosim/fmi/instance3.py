@@ -151,7 +151,8 @@ class FMU3Instance(FMUInstance):
         get_real, get_args = port("fmi3GetFloat64", *port_out)
         return Calls(set_real, set_args, do_step, component, get_real, get_args)
 
-    def fail(self, function: str, status: int, t: float):
+    def fail(self, function: str, status: int, t: float, h: float | None = None):
+        """FMUInstance.fail's signature; h is unused: an FMI 3.0 stop request is no failure (stop_list)."""
         self.time = t
         self._check(function.replace("fmi2SetReal", "fmi3SetFloat64").replace("fmi2GetReal", "fmi3GetFloat64")
                     .replace("fmi2DoStep", "fmi3DoStep").replace("fmi2GetInteger", DISCRETE["fmi2GetInteger"])
