@@ -10,7 +10,7 @@ prints "done" after the run and must then exit with 0:
 - pneucosim's pythonfmu FMUs in fmpy (their loader calls pythonfmu's finalizePythonInterpreter from an
   exit handler of its own) and in the plain C host under env -i, where pythonfmu starts the
   interpreter itself;
-- a plain pythonfmu FMU (no loader of ours) in pneucosim (FMUInstance calls the binary's
+- a plain pythonfmu FMU (no loader of ours) in pneucosim (fmi/pythonfmu_exit.py calls the binary's
   finalizePythonInterpreter at exit).
 The control: the same plain pythonfmu FMU in bare fmpy still dies, so the poison does find the fault.
 """

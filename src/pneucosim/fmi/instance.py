@@ -52,6 +52,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference)
 
 from ..errors import FMUDivergenceError, FMUError, StopRequested
+from . import pythonfmu_exit
 from .model import ModelInfo
 
 STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
@@ -101,28 +102,6 @@ def remove_extracted():
         shutil.rmtree(folder, ignore_errors=True)
 
 
-_PYTHONFMU_STATES: dict = {}  # library path -> finalizePythonInterpreter of a plain pythonfmu binary loaded here
-
-
-def _keep_pythonfmu_state(dll):
-    """Note a plain pythonfmu 0.7.0 binary (one that exports finalizePythonInterpreter; pneucosim's own
-    FMUs hide it behind their loader, which cures the same fault itself: loader/linux64.c): at process
-    exit it releases its interpreter state twice and corrupts the heap of its host. Its own
-    finalizePythonInterpreter, called before (release_pythonfmu_states), prevents that."""
-    finalize = getattr(dll, "finalizePythonInterpreter", None)
-    if finalize is not None:
-        finalize.restype, finalize.argtypes = None, []
-        _PYTHONFMU_STATES.setdefault(dll._name, finalize)
-
-
-@atexit.register
-def release_pythonfmu_states():
-    """Drop the global interpreter state of every plain pythonfmu binary loaded here (at exit; instances
-    not yet freed keep their own)."""
-    for finalize in _PYTHONFMU_STATES.values():
-        finalize()
-
-
 class Calls(NamedTuple):
     """The prepared hot-loop calls of one instance; each returns the fmi2Status as an int.
 
@@ -153,7 +132,7 @@ class FMUInstance:
         self.log_status = 0  # the fmi2Status of the last log message
         self._fmu = FMU2Slave(guid=info.guid, unzipDirectory=_unzipped(info),
                               modelIdentifier=info.model_identifier, instanceName=name)
-        _keep_pythonfmu_state(self._fmu.dll)
+        pythonfmu_exit.keep(self._fmu.dll)
         self._fns = f = self._fmu._functions
         self._do_step, self._set_real, self._get_real = f["fmi2DoStep"], f["fmi2SetReal"], f["fmi2GetReal"]
         self._callbacks = fmi2CallbackFunctions()
