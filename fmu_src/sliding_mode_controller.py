@@ -18,13 +18,12 @@ over the last floor(loop_delay) + 2 steps (0 before the first) and, for the esti
 and the estimate ψ. That state is kept for every law (a law changed by an event starts from the
 recent commands); only the equivalent law updates ψ. loop_delay is fixed: it sizes the buffer.
 """
-from math import inf
 from operator import attrgetter
 
 from pythonfmu import Fmi2Slave
 
 from fmi_support import FastAccess, guarded, register_all
-from smc import (LAW_IMPLICIT, MAX_LOOP_DELAY, PAPER_CONTROLLER, ControllerParams, control, delay_split, measure, model_law,
+from smc import (LAW_IMPLICIT, MAX_LOOP_DELAY, PAPER_CONTROLLER, ControllerParams, check, control, delay_split, measure, model_law,
                  reference_step, transition_matrix)
 
 VARIABLES = (
@@ -128,21 +127,3 @@ class SlidingModeController(FastAccess, Fmi2Slave):
         self.ym, self.vm = ym, vm
         self._state = reference_step(ym, vm, self.r, self._transition(step_size), c.am1, c.bm)
         return True
-
-
-def check(c):
-    """Reject parameter values for which the law or the reference model is undefined."""
-    if (c.law == 0 or c.law == 1) and c.q1 > 0.0 and c.delta > 0.0 and c.am1 > 0.0 and c.am2 > 0.0 \
-            and 0.0 <= c.loop_delay <= MAX_LOOP_DELAY:
-        return  # the common case, tested without a loop (this runs when a parameter changed)
-    if c.law not in (0, 1, 2, 3):
-        raise ValueError(f"law must be 0 (sat) or 1 (sign), 2 (implicit) or 3 (equivalent), got {c.law}")
-    for name in ("q1", "delta", "am1", "am2") + (("M_nominal", "gain_nominal", "estimator_gain") if c.law > 1 else ()):
-        if not getattr(c, name) > 0.0:
-            raise ValueError(f"{name} must be > 0, got {getattr(c, name)}")
-    if c.law > 1 and not c.estimator_gain <= 1.0:
-        raise ValueError(f"estimator_gain must be <= 1, got {c.estimator_gain}")
-    if c.law > 1 and not 0.0 <= c.u_max < inf:
-        raise ValueError(f"u_max must be >= 0 and finite (0: no bound beyond K), got {c.u_max}")
-    if not 0.0 <= c.loop_delay <= MAX_LOOP_DELAY:
-        raise ValueError(f"loop_delay must be >= 0 and <= {MAX_LOOP_DELAY:g} steps, got {c.loop_delay}")

@@ -27,7 +27,7 @@ A = [[0, 1], [−am1, −am2]]. Φ is computed in closed form, so the reference 
 Standard library only: this module runs inside the FMU, in whatever Python hosts it.
 """
 from collections import namedtuple
-from math import cos, cosh, exp, floor, sin, sinh, sqrt
+from math import cos, cosh, exp, floor, inf, sin, sinh, sqrt
 
 LAW_SAT = 0   # Theorem 3.2: boundary layer of width delta
 LAW_SIGN = 1  # Theorem 3.1: discontinuous law
@@ -177,3 +177,21 @@ def reference_step(ym, vm, r, phi, am1, bm):
     dy = ym - y_eq
     (a, b), (c, d) = phi
     return y_eq + a * dy + b * vm, c * dy + d * vm
+
+
+def check(c):
+    """Reject parameter values for which the law or the reference model is undefined."""
+    if (c.law == 0 or c.law == 1) and c.q1 > 0.0 and c.delta > 0.0 and c.am1 > 0.0 and c.am2 > 0.0 \
+            and 0.0 <= c.loop_delay <= MAX_LOOP_DELAY:
+        return  # the common case, tested without a loop (this runs when a parameter changed)
+    if c.law not in (0, 1, 2, 3):
+        raise ValueError(f"law must be 0 (sat) or 1 (sign), 2 (implicit) or 3 (equivalent), got {c.law}")
+    for name in ("q1", "delta", "am1", "am2") + (("M_nominal", "gain_nominal", "estimator_gain") if c.law > 1 else ()):
+        if not getattr(c, name) > 0.0:
+            raise ValueError(f"{name} must be > 0, got {getattr(c, name)}")
+    if c.law > 1 and not c.estimator_gain <= 1.0:
+        raise ValueError(f"estimator_gain must be <= 1, got {c.estimator_gain}")
+    if c.law > 1 and not 0.0 <= c.u_max < inf:
+        raise ValueError(f"u_max must be >= 0 and finite (0: no bound beyond K), got {c.u_max}")
+    if not 0.0 <= c.loop_delay <= MAX_LOOP_DELAY:
+        raise ValueError(f"loop_delay must be >= 0 and <= {MAX_LOOP_DELAY:g} steps, got {c.loop_delay}")

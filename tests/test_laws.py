@@ -12,6 +12,7 @@ import warnings
 
 import numpy as np
 import pytest
+import yaml
 from numpy.polynomial import polynomial as P
 from scipy.integrate import solve_ivp
 
@@ -19,6 +20,7 @@ import pneucosim
 from conftest import SCENARIOS
 from pneucosim import cli
 from pneucosim.analysis.theory import laws
+from pneucosim.errors import ScenarioError
 from pneucosim.fmu_src import cylinder
 
 
@@ -230,3 +232,24 @@ def test_design_prints_the_laws_advice_and_warning_below_its_table(capsys):
     (line,) = [x for x in lines if x.startswith("h = 0.001, jacobi, tau/h = 0: loop_delay 1 (recommended 1)")]
     assert f"rho = b/b_hat in [{rlo:.3g}, {rhi:.3g}], stable for {lo:.3g} < rho < {hi:.3g}" in line
     assert "; warning: law equivalent: b/b_hat ranges over" in line
+
+
+@pytest.mark.parametrize("command", [["validate"], ["design", "--steps", "1e-3"], ["laws", "--steps", "1e-3"]])
+def test_parameters_the_controller_refuses_are_one_line_before_any_analysis(command, tmp_path, capsys):
+    """am1 = 0: the reference model's exact step divides by am1; the analysis came first and raised
+    ZeroDivisionError (the slow fuzz found it, laws_equivalent.yaml). The controller's own check
+    (smc.check, the rule its FMUs apply) now refuses it for every analysis, as the FMU would."""
+    out = ["--out", str(tmp_path / "out")] if command[0] == "laws" else []
+    code = cli.main([*command, str(SCENARIOS / "laws_equivalent.yaml"), "--set", "fmus.controller.parameters.am1=0",
+                     "--quiet", *out])
+    assert (code, capsys.readouterr().err) == (2, "pneucosim: error: fmus.controller.parameters: am1 must be > 0, "
+                                                  "got 0.0\n")
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_event_that_retunes_the_controller_to_refused_values_is_named():
+    raw = {**yaml.safe_load((SCENARIOS / "laws_unknown_load.yaml").read_text()),
+           "events": [{"time": 3.0, "set": {"plant.M0": 100}}, {"time": 5.0, "set": {"controller.delta": 0.0}}]}
+    with pytest.raises(ScenarioError, match=r"^events\[1\] \(t = 5 s\): the controller's parameters: "
+                                                      r"delta must be > 0, got 0\.0$"):
+        pneucosim.validate(raw)

@@ -78,6 +78,8 @@ def _is_standard_loop(s) -> bool:
     from .errors import ScenarioError as Unmapped
     try:
         loop.loop(s)
+    except loop.Refused:  # the controller FMU would refuse the parameters: validate says so
+        raise
     except Unmapped:
         return False
     return True

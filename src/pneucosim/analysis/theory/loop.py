@@ -75,6 +75,18 @@ def _check_connections(scenario, plant, ctrl):
                             "controller.u -> plant.u) can be reproduced")
 
 
+class Refused(ScenarioError):
+    """Parameter values that the controller FMU itself refuses (smc.check): no analysis can run on them."""
+
+
+def _accepted(c: smc.ControllerParams, where: str) -> smc.ControllerParams:
+    try:
+        smc.check(c)
+    except ValueError as exc:
+        raise Refused(f"{where}: {exc}") from None
+    return c
+
+
 def loop(scenario) -> Loop:
     """Map a validated Scenario onto the continuous closed loop (see the module docstring)."""
     plant_i, ctrl_i = _instance(scenario, PLANT), _instance(scenario, CONTROLLER)
@@ -90,17 +102,19 @@ def loop(scenario) -> Loop:
     m = scenario.master
     signal = next((s for s in scenario.signals if s.target == (ctrl_i.name, "r")), None)
     r = signal.function() if signal else (lambda t: 0.0)
-    pieces, start = [], m.start_time
+    pieces, start, where = [], m.start_time, f"fmus.{ctrl_i.name}.parameters"
     for k, event in enumerate(e for e in scenario.events if e.time < m.stop_time):
         if event.time > start:
-            pieces.append(Piece(start, event.time, params[plant_i.name], params[ctrl_i.name]))
+            pieces.append(Piece(start, event.time, params[plant_i.name], _accepted(params[ctrl_i.name], where)))
             start = event.time
         for (inst, name), value in event.set:
             if inst not in values:
                 raise ScenarioError(f"events[{k}]: reference cannot apply an event to '{inst}'")
             fmu = values[inst][0]
             params[inst], _ = _apply(params[inst], initial, fmu, name, value, f"events[{k}].set.{inst}.{name}")
-    pieces.append(Piece(start, m.stop_time, params[plant_i.name], params[ctrl_i.name]))
+            if inst == ctrl_i.name:
+                where = f"events[{k}] (t = {event.time:g} s): the controller's parameters"
+    pieces.append(Piece(start, m.stop_time, params[plant_i.name], _accepted(params[ctrl_i.name], where)))
     x0 = (initial["y0"], initial["v0"], initial["ym0"], initial["vm0"])
     return Loop(plant_i.name, ctrl_i.name, x0, r, tuple(pieces), m.start_time, m.stop_time,
                 initial["dead_time"])
