@@ -20,7 +20,6 @@ from pathlib import Path
 import pytest
 
 pytestmark = [pytest.mark.slow, pytest.mark.integration]
-pytest.importorskip("pyfmi", reason="PyFMI is not installed (it is built by hand, docs/interop.md)")
 
 ROOT = Path(__file__).resolve().parent.parent
 H, STOP = 1e-3, 1.0
@@ -36,6 +35,7 @@ def _bench():
 
 @pytest.mark.parametrize("kind", ["native", "python"])
 def test_pyfmi_runs_the_loop_like_pneucosim(kind, fmu_dir, native_fmu_dir, tmp_path):
+    pytest.importorskip("pyfmi", reason="PyFMI is not installed (it is built by hand, docs/interop.md)")
     folder = native_fmu_dir if kind == "native" else fmu_dir
     rows = _bench().compare(kind, folder, tmp_path, H, STOP)
     assert [r["algorithm"] for r in rows] == ["jacobi", "gauss-seidel"]
