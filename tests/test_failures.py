@@ -121,3 +121,14 @@ def test_a_sweep_with_failed_points_exits_1_with_the_count(tmp_path, capsys):
     assert len(bad) == 2 and all("delta must be > 0" in r["error"] and not CLASS_NAME.search(r["error"]) for r in bad)
     result = pneucosim.sweep(path, workers=1)
     assert sorted(r["error"] for r in result.failed) == sorted(r["error"] for r in bad)
+
+
+@pytest.mark.integration
+def test_a_run_whose_fmu_refuses_a_parameter_says_so_without_class_names(tmp_path, capsys):
+    """The FMU's own log says "ValueError: am1 must be > 0, got 0.0"; the line the user reads does not
+    name the class (describe)."""
+    out = tmp_path / "r"
+    code = main(["run", QUICK, "--set", "fmus.controller.parameters.am1=0", "--set", "master.stop_time=0.01",
+                 "--set", "metrics.transient=0", "--out", str(out), "--quiet", "--no-plot"])
+    assert (code, capsys.readouterr().err) == (1, "pneucosim: failed: controller: fmi2DoStep failed with status discard "
+                                                  f"at t=0: am1 must be > 0, got 0.0 (partial results in {out}/)\n")

@@ -21,7 +21,7 @@ from .config.options import Parser as _Parser
 from .config.options import interval as _interval
 from .config.options import line as _line
 from .config.options import workers as _workers
-from .errors import BuildError, ScenarioError, SimulationError
+from .errors import BuildError, ScenarioError, SimulationError, describe
 
 MAX_STEPS = 1000  # --steps: a study of more steps than this is a typo, not a plan
 SUMMARY = ("max_abs_error_after_transient", "rms_error_after_transient", "tv_u_per_s",
@@ -123,7 +123,7 @@ def main(argv=None) -> int:
         print(f"pneucosim: error: {_line(exc)}", file=sys.stderr)
         return 2
     except (SimulationError, BuildError) as exc:
-        print(f"pneucosim: failed: {_line(exc)}", file=sys.stderr)
+        print(f"pneucosim: failed: {_line(describe(exc))}", file=sys.stderr)  # no Python class names
         return 1
     except KeyboardInterrupt:
         print("pneucosim: interrupted", file=sys.stderr)
