@@ -12,12 +12,14 @@ run, n after the last).
 """
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from ..errors import StopRequested
 from . import kernel
 from .observer import overrides
-from .stops import finish_step
+from .stops import complete
 
 BLOCK_STEPS = 4096  # rows of taps per block: a few hundred kB, one Python round per 4096 steps
 
@@ -30,8 +32,7 @@ def run_blocks(ex, units):
     itaps = [r for r in read if ex.kind(r) in ("int", "bool")]  # Integer and Boolean, after the Real taps
     taps = [r for r in read if r not in itaps]
     watch = sorted({taps.index(r) for o in obs for r in o.watches(plan)})
-    jacobi = plan.scenario.master.algorithm == "jacobi"
-    loop = kernel.CompiledLoop(units, jacobi, [ex.buffer(r) for r in drives],
+    loop = kernel.CompiledLoop(units, plan.scenario.master.algorithm == "jacobi", [ex.buffer(r) for r in drives],
                                [ex.buffer(r) for r in taps], watch, BLOCK_STEPS, ex.gets, [ex.buffer(r) for r in itaps])
     columns = ({r: i for i, r in enumerate(drives)}, {r: i for i, r in enumerate(taps + itaps)})
     pre = [o.pre_block for o in obs if overrides(o, "pre_block")]
@@ -66,17 +67,19 @@ def run_blocks(ex, units):
             try:
                 unit.fmu.fail(function, status, float(times[done]), step)
             except StopRequested as stop:  # a completed step ends the run after it, else before it
-                if not stop.completed:
-                    raise
-                ex.stop_requests.insert(0, (stop.instance, float(times[done + 1])))
-                if not finish_step(units, jacobi, stop, float(times[done]), step):
-                    raise StopRequested(stop.instance, stop.time) from None  # a later unit did not complete it
-                ex.fetch_discrete(ex, k + done + 1, None)
-                loop.capture(done)
-                _post(ex, post, block.rows(done, done + 1))
-                return ex.stop(k + done + 1)
+                if complete(ex, units, stop, partial(_show_row, ex, loop, post, block, done)):
+                    return None
+                raise StopRequested(stop.instance, stop.time) from None  # Execution.run ends after step k - 1
         k += done
     ex.k = n
+
+
+def _show_row(ex, loop, post, block, i):
+    """Row i of the block, a step completed in Python (cosim/stops.py), to the observers: the Integer and
+    Boolean reads, the tapped values into the row, the row as a block of its own."""
+    ex.fetch_discrete(ex, block.k0 + i + 1, None)
+    loop.capture(i)
+    _post(ex, post, block.rows(i, i + 1))
 
 
 def _post(ex, hooks, block):

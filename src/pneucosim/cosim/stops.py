@@ -60,14 +60,28 @@ def finish_step(units, jacobi: bool, stop: StopRequested, t: float, h: float) ->
     return True
 
 
+def complete(ex, units, stop: StopRequested, show) -> bool:
+    """End the run after step k = ex.k when stop.instance completed it: the step completed for the
+    system (finish_step), show() shows step k + 1 to the observers (each loop its own way), and
+    ex.stop(k + 1). False, with nothing shown, when the step was not completed by every unit."""
+    k, grid = ex.k, ex.grid
+    if not stop.completed:
+        return False
+    ex.stop_requests.insert(0, (stop.instance, grid.time(k + 1)))
+    if not finish_step(units, ex.plan.scenario.master.algorithm == "jacobi", stop, grid.time(k), grid.step(k)):
+        return False
+    show()
+    ex.stop(k + 1)
+    return True
+
+
 def stopped(ex, units, stop: StopRequested):
     """Execution.run's end of a run in whose step ex.k an FMU asked to stop (see the module docstring).
     A completed step comes here from the Python loop only (the compiled loop's: cosim/blocks.py)."""
     k, grid = ex.k, ex.grid
-    if stop.completed:
-        ex.stop_requests.insert(0, (stop.instance, grid.time(k + 1)))
-        if finish_step(units, ex.plan.scenario.master.algorithm == "jacobi", stop, grid.time(k), grid.step(k)):
-            for hook in step_hooks(ex)[1]:
-                hook(ex, k + 1, grid.time(k + 1))
-            return ex.stop(k + 1)
-    ex.stopped = {"instance": stop.instance, "time": grid.time(k), "step": k}
+
+    def show():
+        for hook in step_hooks(ex)[1]:
+            hook(ex, k + 1, grid.time(k + 1))
+    if not complete(ex, units, stop, show):
+        ex.stopped = {"instance": stop.instance, "time": grid.time(k), "step": k}
