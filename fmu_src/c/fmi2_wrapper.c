@@ -24,30 +24,15 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
-    pc_instance *m = calloc(1, sizeof *m);
+    pc_instance *m = pc_instance_new(instanceName, functions, loggingOn);
     (void) fmuResourceLocation, (void) visible;
-    if (!m || pc_guard_init(&m->guard, instanceName, functions, loggingOn, pc_variables, PC_N_VARIABLES) != 0) {
-        free(m);
+    if (!m)
         return NULL;
-    }
-    if (fmuType != fmi2CoSimulation || !fmuGUID || strcmp(fmuGUID, PC_GUID) != 0) {
-        pc_log(&m->guard, fmi2Error, fmuType != fmi2CoSimulation
-               ? "fmi2Instantiate: " PC_MODEL_IDENTIFIER " is a co-simulation FMU (fmuType must be fmi2CoSimulation)"
-               : "fmi2Instantiate: fmuGUID does not match " PC_GUID " of this binary (another build of "
-                 PC_MODEL_IDENTIFIER "?)");
-        pc_guard_release(&m->guard);
-        free(m);
-        return NULL;
-    }
-    m->model = pc_model_new();
-    if (!m->model) {
-        pc_log(&m->guard, fmi2Error, "fmi2Instantiate: out of memory");
-        pc_guard_release(&m->guard);
-        free(m);
-        return NULL;
-    }
-    pc_instance_start(m);
-    return m;
+    return pc_instance_finish(m, "fmi2Instantiate", fmuType != fmi2CoSimulation
+        ? PC_MODEL_IDENTIFIER " is a co-simulation FMU (fmuType must be fmi2CoSimulation)"
+        : !fmuGUID || strcmp(fmuGUID, PC_GUID) != 0
+        ? "fmuGUID does not match " PC_GUID " of this binary (another build of " PC_MODEL_IDENTIFIER "?)"
+        : NULL);
 }
 
 void fmi2FreeInstance(fmi2Component c)

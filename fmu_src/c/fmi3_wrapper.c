@@ -61,14 +61,14 @@ static const char *instantiate_problem(fmi3String name, fmi3String token, fmi3Bo
                                        size_t nRequiredIntermediateVariables)
 {
     if (!name || !name[0])
-        return "fmi3InstantiateCoSimulation: instanceName must be a non-empty string";
+        return "instanceName must be a non-empty string";
     if (!token || strcmp(token, PC_GUID) != 0)
-        return "fmi3InstantiateCoSimulation: instantiationToken does not match " PC_GUID " of this binary "
-               "(another build of " PC_MODEL_IDENTIFIER "?)";
+        return "instantiationToken does not match " PC_GUID " of this binary (another build of "
+               PC_MODEL_IDENTIFIER "?)";
     if (eventModeUsed)
-        return "fmi3InstantiateCoSimulation: hasEventMode is false: instantiate with eventModeUsed = false";
+        return "hasEventMode is false: instantiate with eventModeUsed = false";
     if (nRequiredIntermediateVariables > 0)
-        return "fmi3InstantiateCoSimulation: providesIntermediateUpdate is false: no intermediate variables";
+        return "providesIntermediateUpdate is false: no intermediate variables";
     return NULL;
 }
 
@@ -81,30 +81,19 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
                                          fmi3LogMessageCallback logMessage,
                                          fmi3IntermediateUpdateCallback intermediateUpdate)
 {
-    pc_instance *m = calloc(1, sizeof *m);
-    const char *problem = instantiate_problem(instanceName, instantiationToken, eventModeUsed,
-                                              nRequiredIntermediateVariables);
+    pc_instance *m = pc_instance_new(instanceName, NULL, loggingOn);
     (void) resourcePath, (void) visible, (void) earlyReturnAllowed, (void) requiredIntermediateVariables;
     (void) intermediateUpdate;
-    if (!m || pc_guard_init(&m->guard, instanceName, NULL, loggingOn, pc_variables, PC_N_VARIABLES) != 0) {
-        free(m);
+    if (!m)
         return NULL;
-    }
     m->guard.fmi_version = 3;
     m->guard.environment = instanceEnvironment;
     if (logMessage) {
         m->guard.emit = emit;
         m->guard.emit_target = (void (*)(void)) logMessage;
     }
-    m->model = problem ? NULL : pc_model_new();
-    if (!m->model) {
-        pc_log(&m->guard, fmi2Error, "%s", problem ? problem : "fmi3InstantiateCoSimulation: out of memory");
-        pc_guard_release(&m->guard);
-        free(m);
-        return NULL;
-    }
-    pc_instance_start(m);
-    return m;
+    return pc_instance_finish(m, "fmi3InstantiateCoSimulation", instantiate_problem(instanceName, instantiationToken,
+                              eventModeUsed, nRequiredIntermediateVariables));
 }
 
 static void refuse_instance(fmi3InstanceEnvironment environment, fmi3LogMessageCallback logMessage,

@@ -41,8 +41,12 @@ fmi2Status pc_model_get_real(pc_instance *m, fmi2ValueReference vr, double *valu
 void pc_model_save(const void *model, pc_writer *w);
 int pc_model_restore(void *model, pc_reader *r);
 
-/* instance.c: the start values (at fmi2Instantiate and fmi2Reset, or their FMI 3.0 kin) and the end of an
- * instance, shared by both wrappers. */
+/* instance.c, shared by both wrappers: a new instance (its guard set up, no model yet; NULL when memory
+ * runs out), the end of instantiation (pc_instance_finish: the model made and started, or NULL after one
+ * error message, `problem` when the call is refused, with the instance released), the start values (at
+ * fmi2Instantiate and fmi2Reset, or their FMI 3.0 kin) and the end of an instance. */
+pc_instance *pc_instance_new(const char *instance_name, const fmi2CallbackFunctions *functions, int logging_on);
+pc_instance *pc_instance_finish(pc_instance *m, const char *function, const char *problem);
 void pc_instance_start(pc_instance *m);
 void pc_instance_free(pc_guard *g);
 
