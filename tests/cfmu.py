@@ -53,19 +53,23 @@ def _description() -> str:
 """
 
 
-def build_counter(folder: Path) -> Path:
-    """folder/Counter.fmu, built from tests/c_fmu/counter.c."""
+def _build(folder, source: Path, identifier: str, description: str, platform: str, *flags) -> Path:
+    """folder/<Name>.fmu from one C file: the library compiled with -Wall -Werror, and the description."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    library = folder / "counter.so"
-    headers = Path(fmpy.__file__).parent / "c-code"
-    subprocess.run([CC, "-shared", "-fPIC", "-O1", "-Wall", "-Werror", "-I", str(headers), "-o", str(library),
-                    str(SOURCE)], check=True, capture_output=True, text=True)
-    fmu = folder / "Counter.fmu"
+    library = folder / f"{identifier}.so"
+    subprocess.run([CC, "-shared", "-fPIC", "-O1", "-Wall", "-Werror", *flags, "-o", str(library), str(source)],
+                   check=True, capture_output=True, text=True)
+    fmu = folder / f"{identifier.capitalize()}.fmu"
     with zipfile.ZipFile(fmu, "w") as z:
-        z.writestr("modelDescription.xml", _description())
-        z.write(library, "binaries/linux64/counter.so")
+        z.writestr("modelDescription.xml", description)
+        z.write(library, f"binaries/{platform}/{identifier}.so")
     return fmu
+
+
+def build_counter(folder: Path) -> Path:
+    """folder/Counter.fmu, built from tests/c_fmu/counter.c."""
+    return _build(folder, SOURCE, "counter", _description(), "linux64", "-I", str(Path(fmpy.__file__).parent / "c-code"))
 
 
 SOURCE3 = SOURCE.with_name("counter3.c")
@@ -89,13 +93,4 @@ DESCRIPTION3 = """<?xml version="1.0" encoding="UTF-8"?>
 
 def build_counter3(folder: Path) -> Path:
     """folder/Counter3.fmu (FMI 3.0 CS), built from tests/c_fmu/counter3.c."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    library = folder / "counter3.so"
-    subprocess.run([CC, "-shared", "-fPIC", "-O1", "-Wall", "-Werror", "-o", str(library), str(SOURCE3)],
-                   check=True, capture_output=True, text=True)
-    fmu = folder / "Counter3.fmu"
-    with zipfile.ZipFile(fmu, "w") as z:
-        z.writestr("modelDescription.xml", DESCRIPTION3)
-        z.write(library, "binaries/x86_64-linux/counter3.so")
-    return fmu
+    return _build(folder, SOURCE3, "counter3", DESCRIPTION3, "x86_64-linux")
