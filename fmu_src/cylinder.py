@@ -108,13 +108,14 @@ def applied_input(history, s):
     return value
 
 
-def advance_delayed(t, y, v, history, tau, h, max_step, p):
-    """Integrate over [t, t + h] applying u(s − τ) from history, the delivered inputs (t_j, u_j).
+def held_pieces(t, history, tau, h, max_step):
+    """The RK4 pieces (start, length, u) of one step over [t, t + h] with the input u(s − τ) applied
+    from history, the delivered inputs (t_j, u_j) ascending.
 
     The substeps are those of advance (ceil(h/max_step) equal ones); a substep that holds a switching
-    instant t_j + τ is split into two RK4 steps there, so the held input is integrated exactly. A switch
+    instant t_j + τ is split into two pieces there, so the held input is integrated exactly. A switch
     within SWITCH_TOL·h of a substep boundary counts as on it (τ = h, 2h, ... then splits nothing).
-    Over each piece the input is the one applied at its midpoint.
+    Over each piece the input is the one applied at its midpoint. Both plants step through these.
     """
     n = substeps(h, max_step)
     dt = h / n
@@ -124,11 +125,18 @@ def advance_delayed(t, y, v, history, tau, h, max_step, p):
         a, b = t + i * dt, t + (i + 1) * dt
         inside = [s for s in switches if a + eps < s < b - eps]
         if not inside:
-            y, v = rk4_step(a, y, v, applied_input(history, a + 0.5 * dt - tau), dt, p)
+            yield a, dt, applied_input(history, a + 0.5 * dt - tau)
             continue
         cuts = [a, *inside, b]
         for lo, hi in zip(cuts, cuts[1:]):
-            y, v = rk4_step(lo, y, v, applied_input(history, 0.5 * (lo + hi) - tau), hi - lo, p)
+            yield lo, hi - lo, applied_input(history, 0.5 * (lo + hi) - tau)
+
+
+def advance_delayed(t, y, v, history, tau, h, max_step, p):
+    """Integrate over [t, t + h] applying u(s − τ) from history, the delivered inputs (t_j, u_j), in
+    the pieces of held_pieces."""
+    for start, length, u in held_pieces(t, history, tau, h, max_step):
+        y, v = rk4_step(start, y, v, u, length, p)
     return y, v
 
 

@@ -51,12 +51,14 @@ BUILTIN = {
         Model("PneumaticCylinder", "pneumatic_cylinder.py", ("cylinder.py", "fmi_support.py")),
         Model("SlidingModeController", "sliding_mode_controller.py", ("smc.py", "fmi_support.py")),
         Model("SignalSource", "signal_source.py", ("signal_math.py", "fmi_support.py")),
+        Model("PneumaticRig", "pneumatic_rig.py", ("rig.py", "cylinder.py", "fmi_support.py")),
     )
 }
 
 MINIMA = {  # model -> Real parameter -> its least value, declared as min="..." (the FMU checks it too)
     "PneumaticCylinder": {"dead_time": "0", "y_quantum": "0", "v_quantum": "0", "u_quantum": "0"},
     "SlidingModeController": {"loop_delay": "0", "u_max": "0"},
+    "PneumaticRig": {"dead_time": "0", "y_quantum": "0", "v_quantum": "0"},
 }
 
 UNITS = {  # unit name -> BaseUnit attributes (SI exponents and factor)
@@ -68,6 +70,19 @@ UNITS = {  # unit name -> BaseUnit attributes (SI exponents and factor)
     "rad": {"rad": "1"},
     "rad/s": {"rad": "1", "s": "-1"},
     "1/s2": {"s": "-2"},
+    "1": {},
+    "m": {"m": "1"},
+    "m/s": {"m": "1", "s": "-1"},
+    "m3": {"m": "3"},
+    "Pa": {"kg": "1", "m": "-1", "s": "-2"},
+    "N": {"kg": "1", "m": "1", "s": "-2"},
+    "N/m": {"kg": "1", "s": "-2"},
+    "N.s/m": {"kg": "1", "s": "-1"},
+    "Hz": {"s": "-1"},
+    "K": {"K": "1"},
+    "J/(kg.K)": {"m": "2", "s": "-2", "K": "-1"},
+    "kg/m3": {"kg": "1", "m": "-3"},
+    "m3/(s.Pa)": {"kg": "-1", "m": "4", "s": "1"},
 }
 
 
