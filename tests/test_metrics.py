@@ -175,3 +175,65 @@ def test_ring_aware_count_against_a_direct_computation(S, window):
         if any(undamped[i] for i in inside):
             best = max(best, len(inside))
     assert _ring_aware(S, window)["s_burst_undamped"] == best
+
+
+def _cycle_metrics(S, delta=1.0):
+    from pneucosim.cosim.metrics import RING_DECAY
+    m = OnlineMetrics(0.0, BURST_STEPS, RING_DECAY)
+    m.update_block(np.arange(len(S)) * 1e-3, np.zeros(len(S)), np.zeros(len(S)), np.asarray(S, float),
+                   np.full(len(S), delta))
+    return m.result()
+
+
+@pytest.mark.parametrize("period", [2, 6, 40, 400, 4000])
+def test_a_sustained_cycle_of_any_period_through_the_layer_is_chattering(period):
+    """A limit cycle of S that swings through the whole layer (amplitude 2δ), 2 to 4000 steps a period:
+    chattering, whatever the burst rule sees; the same cycle inside the layer (0.5δ) is not."""
+    k = np.arange(4 * period + 8)
+    wave = np.sin(2 * np.pi * k / period + np.pi / 4)  # no sample exactly on zero
+    r = _cycle_metrics(2.0 * wave)
+    assert r["chattering"] and r["s_cycle_changes"] >= 6
+    inside = _cycle_metrics(0.5 * wave)
+    assert inside["s_cycle_changes"] == 0
+    if period >= 40:  # far fewer than BURST_CHANGES changes in BURST_STEPS steps: only the cycle rule sees it
+        assert r["s_burst_undamped"] < BURST_CHANGES and not inside["chattering"]
+
+
+def test_a_decaying_slow_ring_and_an_irregular_slow_S_are_not_chattering():
+    """A cycle of 400 steps that keeps 30 % of its amplitude per period, and a slow S through the layer whose
+    zero crossings come at irregular intervals (half-cycles of 50, 400, 60, 900, ... steps)."""
+    k = np.arange(4000)
+    ring = 5.0 * 0.3 ** (k / 400) * np.sin(2 * np.pi * k / 400 + 0.1)
+    assert _cycle_metrics(ring)["s_cycle_changes"] < 6 and not _cycle_metrics(ring)["chattering"]
+    lengths = [50, 400, 60, 900, 40, 500, 45, 700, 55]
+    S = np.concatenate([(-1.0) ** i * 3.0 * np.sin(np.pi * (np.arange(n) + 0.5) / n) for i, n in enumerate(lengths)])
+    r = _cycle_metrics(S)
+    assert r["s_cycle_changes"] < 6 and not r["chattering"]
+
+
+@settings(max_examples=60, deadline=None)
+@given(S=arrays(float, 120, elements=st.sampled_from([-3.0, -1.5, -0.2, 0.3, 1.2, 2.5])),
+       cuts=st.lists(st.integers(1, 119), max_size=10))
+def test_cycle_count_against_a_direct_computation(S, cuts):
+    """s_cycle_changes from the half-cycles written out directly, in samples and in blocks."""
+    from pneucosim.cosim.metrics import CYCLE_REGULARITY, RING_DECAY
+    delta = 1.0
+    flips = [i for i in range(1, len(S)) if S[i] * S[i - 1] < 0]
+    starts = [0] + flips
+    peaks = [max(abs(S[a:b])) for a, b in zip(starts, flips)]
+    lengths = [b - a if j else math.inf for j, (a, b) in enumerate(zip(starts, flips))]
+    best = run = 0
+    for j in range(len(flips)):
+        ok = (j >= 2 and peaks[j] >= RING_DECAY * peaks[j - 2] and peaks[j] / delta >= 1.0 and j >= 1
+              and lengths[j] <= CYCLE_REGULARITY * lengths[j - 1] and lengths[j - 1] <= CYCLE_REGULARITY * lengths[j])
+        run = run + 1 if ok else 0
+        best = max(best, run)
+    t = np.arange(len(S)) * 1e-3
+    one, blocks = OnlineMetrics(0.0, BURST_STEPS, RING_DECAY), OnlineMetrics(0.0, BURST_STEPS, RING_DECAY)
+    for row in zip(t, S):
+        one.update(row[0], 0.0, 0.0, float(row[1]), delta)
+    edges = [0, *sorted(set(cuts)), len(S)]
+    for a, b in zip(edges, edges[1:]):
+        blocks.update_block(t[a:b], np.zeros(b - a), np.zeros(b - a), S[a:b], np.full(b - a, delta))
+    assert one.result()["s_cycle_changes"] == best
+    assert blocks.result() == one.result()

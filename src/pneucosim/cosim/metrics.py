@@ -13,6 +13,7 @@ Samples with t >= start + transient form the window "after the transient".
     max_abs_S                      max |S| in the window (the sign law's quasi-sliding band, docs/theory.md §11)
     s_burst_sign_changes           most sign changes of S within any burst_steps(D) consecutive window steps
     s_burst_undamped               the same, counted only in windows that hold an undamped sign change (below)
+    s_cycle_changes                the longest run of consecutive sign changes of a sustained cycle (below)
     chattering                     see CHATTERING_RULE
 
 A decaying ring is not chattering. A sign change j ends a half-cycle of S (the samples of one sign since
@@ -25,6 +26,16 @@ undamped change; an unstable or marginal sampled loop keeps or grows its amplitu
 half-cycles of the same sign keeps an offset S_eq (which makes consecutive half-cycles unequal) out of the
 comparison. A burst of BURST_CHANGES changes within the window always holds one change that can be
 tested, its last.
+
+A sustained cycle of any period is chattering too. The burst rule sees the sampled layer loop's own
+oscillation, a few steps long; a loop whose actuator lags (the rig's valves) oscillates instead with a
+period of tens of milliseconds, thousands of steps. A sign change belongs to a sustained cycle when
+it is undamped by the same-sign comparison above (without the window), the half-cycle it ends leaves
+the layer (its peak |S|/δ >= 1: the command reached its bound on that side) and its length is within
+CYCLE_REGULARITY of the half-cycle's before it. CYCLE_CHANGES = 6 such changes in a row (three
+periods that keep their amplitude, swing through the whole layer and keep their period) are a limit
+cycle. Smooth tracking inside the layer never leaves it, a decaying ring shrinks, and a slowly varying
+S (zero crossings of the equivalent control) has neither the amplitude nor the regular period.
 """
 from __future__ import annotations
 
@@ -40,11 +51,17 @@ from .observer import Observer
 BURST_STEPS = 16
 BURST_CHANGES = 4
 RING_DECAY = 0.5
-CHATTERING_RULE = (f"chattering = s_burst_undamped >= {BURST_CHANGES}: after the transient, S changes "
+CYCLE_CHANGES = 6
+CYCLE_REGULARITY = 3.0
+CHATTERING_RULE = (f"chattering = s_burst_undamped >= {BURST_CHANGES} or s_cycle_changes >= {CYCLE_CHANGES}: "
+                   f"after the transient, S changes "
                    f"sign at least {BURST_CHANGES} times within some {BURST_STEPS} consecutive steps "
                    f"(ceil({BURST_STEPS}·(2D + 1)/3) steps with a feedback delay of D > 1 steps), and one of "
                    f"those changes is undamped: it ends a half-cycle whose peak |S| is at least {RING_DECAY:g} "
-                   f"of the same-sign half-cycle's before it (a decaying ring is not chattering)")
+                   f"of the same-sign half-cycle's before it (a decaying ring is not chattering); or a sustained "
+                   f"cycle of any period: {CYCLE_CHANGES} sign changes in a row, each undamped, each ending a "
+                   f"half-cycle that leaves the layer (peak |S|/δ >= 1) and lasts within {CYCLE_REGULARITY:g}x "
+                   f"of the one before it")
 
 
 def burst_steps(delay_steps: float = 0.0) -> int:
@@ -59,7 +76,7 @@ def burst_steps(delay_steps: float = 0.0) -> int:
     return math.ceil(BURST_STEPS * (2.0 * delay_steps + 1.0) / 3.0 - 1e-9)
 
 
-def chattering(s_burst_sign_changes: int) -> bool:
+def chattering(s_burst_sign_changes: int, s_cycle_changes: int = 0) -> bool:
     """The one chattering rule, shared by metrics.json and the boundary search.
 
     Chattering is the sampled layer loop's own oscillation: past its limit it alternates S every step
@@ -68,8 +85,10 @@ def chattering(s_burst_sign_changes: int) -> bool:
     steps. The rule asks whether such a burst occurs, not for how long: the instability of the layer
     lasts only while M(y) is near its minimum, a few percent of the run near the limit, so a duty-cycle
     rule (the former "rate > 5 %") flagged it only well below the limit (docs/theory.md).
+    A loop whose actuator lags instead keeps a slow limit cycle through the whole layer: s_cycle_changes
+    counts its sign changes (the module docstring), and CYCLE_CHANGES of them are chattering too.
     """
-    return bool(s_burst_sign_changes >= BURST_CHANGES)
+    return bool(s_burst_sign_changes >= BURST_CHANGES or s_cycle_changes >= CYCLE_CHANGES)
 
 
 def burst_sign_changes(S, burst_window: int = BURST_STEPS) -> int:
@@ -86,7 +105,8 @@ class OnlineMetrics:
     """Accumulates the metrics one sample at a time; O(1) memory.
 
     ring_decay: the RING_DECAY of the rule (the MetricsObserver's); None counts every sign change as
-    undamped, so that chattering is the plain burst count (s_burst_undamped = s_burst_sign_changes).
+    undamped, so that chattering is the plain burst count (s_burst_undamped = s_burst_sign_changes, and
+    no sustained cycle is looked for: s_cycle_changes = 0).
     """
 
     def __init__(self, window_start: float, burst_window: int = BURST_STEPS, ring_decay: float | None = None):
@@ -111,6 +131,11 @@ class OnlineMetrics:
         self.prev = None  # (u, S) of the previous window sample
         self.recent = deque()  # window-pair indices of the sign changes in the last BURST_STEPS pairs
         self.burst = 0
+        self.peak_rel = 0.0  # peak |S|/δ of the current half-cycle
+        self.prev_rel = 0.0  # |S|/δ of the previous window sample
+        self.last_len = math.nan  # length in pairs of the half-cycle before the current one (nan: none)
+        self.cycle_run = 0  # sign changes in a row that belong to a sustained cycle, up to the last one
+        self.cycle = 0  # the longest such run (s_cycle_changes)
 
     def update(self, t, e, u, S, delta):
         if not (abs(e) < math.inf and abs(u) < math.inf and abs(S) < math.inf):
@@ -132,12 +157,29 @@ class OnlineMetrics:
             self.tv_u += abs(u - u0)
             if S * S0 < 0.0:
                 self.sign_changes += 1
+                self._cycle(self.pairs)
                 self._change(self.pairs, abs(S))
+                self.peak_rel = abs(S) / delta
             else:
                 self.peak = max(self.peak, abs(S))
+                self.peak_rel = max(self.peak_rel, abs(S) / delta)
         else:
             self.peak = abs(S)
+            self.peak_rel = abs(S) / delta
         self.prev = (u, S)
+        self.prev_rel = abs(S) / delta
+
+    def _cycle(self, pair):
+        """Whether the sign change at `pair` continues a sustained cycle (the module docstring); before
+        _change, which moves the half-cycle peaks on."""
+        if self.ring_decay is None:
+            return
+        length = pair - self.last3[2]
+        undamped = bool(self.peak >= self.ring_decay * self.peaks[0])
+        regular = length <= CYCLE_REGULARITY * self.last_len and self.last_len <= CYCLE_REGULARITY * length
+        self.cycle_run = self.cycle_run + 1 if undamped and self.peak_rel >= 1.0 and regular else 0
+        self.cycle = max(self.cycle, self.cycle_run)
+        self.last_len = length
 
     def _change(self, pair, new_peak):
         """A sign change at window pair `pair`: the half-cycle that ends, the burst windows."""
@@ -178,19 +220,24 @@ class OnlineMetrics:
         self.max_abs_error_after = max(self.max_abs_error_after, float(np.max(np.abs(e))))
         self.max_s_over_delta = max(self.max_s_over_delta, float(np.max(np.abs(S) / delta)))
         self.max_abs_S = max(self.max_abs_S, float(np.max(np.abs(S))))
+        rel = np.abs(S) / delta
         if self.prev is not None:
             u, S = np.concatenate(([self.prev[0]], u)), np.concatenate(([self.prev[1]], S))
+            rel = np.concatenate(([self.prev_rel], rel))
         first = self.pairs + 1  # the number of the block's first pair (u[0], u[1])
         self.pairs += len(u) - 1
         self.tv_u += float(np.sum(np.abs(np.diff(u))))
         at = np.nonzero(S[1:] * S[:-1] < 0.0)[0] + 1  # sample index (in S) of each sign change
         flips = at - 1 + first  # the pair numbers of the sign changes
         segments = np.maximum.reduceat(np.abs(S), np.concatenate(([0], at)))  # peak of each half-cycle piece
+        segments_rel = np.maximum.reduceat(rel, np.concatenate(([0], at)))  # the same of |S|/δ
         ended = np.concatenate(([max(self.peak, float(segments[0]))], segments[1:-1])) if len(at) else np.zeros(0)
         if len(flips):
             self.sign_changes += len(flips)
             full = np.concatenate((self.peaks, ended))
             pairs = np.concatenate((self.last3, flips))
+            if self.ring_decay is not None:
+                self._cycle_block(flips, pairs, full, segments_rel)
             short = flips - pairs[:len(flips)] < self.burst_window  # change j − 3 within the window
             undamped = np.ones(len(flips), bool) if self.ring_decay is None else \
                 short & (full[2:] >= self.ring_decay * full[:-2])
@@ -209,9 +256,28 @@ class OnlineMetrics:
             self.recent, self.recent_undamped = deque(known[keep].tolist()), deque(known_undamped[keep].tolist())
             self.peaks = tuple(float(x) for x in full[-2:])
             self.peak = float(segments[-1])
+            self.peak_rel = float(segments_rel[-1])
         else:
             self.peak = max(self.peak, float(segments[-1]))
+            self.peak_rel = max(self.peak_rel, float(segments_rel[-1]))
         self.prev = (float(u[-1]), float(S[-1]))
+        self.prev_rel = float(rel[-1])
+
+    def _cycle_block(self, flips, pairs, full, segments_rel):
+        """_cycle for each sign change of a block: flips (their pairs), pairs (the three changes before
+        them, then flips), full (the two half-cycle peaks before them, then each ended half-cycle's),
+        segments_rel (the peak |S|/δ of each piece between them)."""
+        length = flips - pairs[2:-1]
+        before = np.concatenate(([self.last_len], length[:-1]))
+        ended_rel = np.concatenate(([max(self.peak_rel, float(segments_rel[0]))], segments_rel[1:-1]))
+        undamped = full[2:] >= self.ring_decay * full[:-2]
+        ok = undamped & (ended_rel >= 1.0) & (length <= CYCLE_REGULARITY * before) & (before <= CYCLE_REGULARITY * length)
+        index = np.arange(len(ok))
+        last_break = np.maximum.accumulate(np.where(ok, -1, index))  # the last change that broke the run
+        run = np.where(last_break < 0, self.cycle_run + index + 1, index - last_break)
+        self.cycle = max(self.cycle, int(run.max()))
+        self.cycle_run = int(run[-1])
+        self.last_len = float(length[-1])
 
     def result(self) -> dict:
         duration = (self.t_last - self.t_first) if self.count > 1 else 0.0
@@ -226,7 +292,8 @@ class OnlineMetrics:
             "max_abs_S": self.max_abs_S,
             "s_burst_sign_changes": self.burst,
             "s_burst_undamped": self.undamped,
-            "chattering": chattering(self.undamped),
+            "s_cycle_changes": self.cycle,
+            "chattering": chattering(self.undamped, self.cycle),
         }
 
 
