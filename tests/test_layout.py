@@ -76,9 +76,23 @@ def test_no_import_cycle_also_through_function_level_imports():
             visit(m, [m])
 
 
-def test_small_modules_and_a_short_top_level():
+FUNCTION_LINES = 80  # a function reads on one screen (cli._parser, the option table, is the longest)
+MODULE_LINES = 400  # a guideline: a module past it must be listed here with the reason it stays whole
+LONG_MODULES = {}  # module -> why it is one concept
+
+
+def test_short_functions_modules_of_one_concept_and_a_short_top_level():
+    """Sizes that serve the reader: every function under FUNCTION_LINES; a module past MODULE_LINES only
+    when it is listed with its reason (code is never moved only to meet a number)."""
+    long = {}
+    for m, path in modules().items():
+        tree = ast.parse(path.read_text())
+        long.update({f"{m}.{f.name}": f.end_lineno - f.lineno + 1 for f in ast.walk(tree)
+                     if isinstance(f, (ast.FunctionDef, ast.AsyncFunctionDef))
+                     and f.end_lineno - f.lineno + 1 > FUNCTION_LINES})
+    assert not long, long
     sizes = {m: len(p.read_text().splitlines()) for m, p in modules().items()}
-    assert max(sizes.values()) <= 300, {m: n for m, n in sizes.items() if n > 300}
+    assert not {m: n for m, n in sizes.items() if n > MODULE_LINES and m not in LONG_MODULES}
     top = list(SRC.glob("*.py"))
     assert len(top) <= 8, sorted(p.name for p in top)
 
