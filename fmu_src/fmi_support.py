@@ -2,7 +2,8 @@
 
 - register_all declares the variables from one table per model (name, type, causality, variability,
   unit, text). pythonfmu 0.7.0 has no unit attribute; UnitReal adds it to the <Real> element and the
-  build step adds the matching <UnitDefinitions>.
+  build step adds the matching <UnitDefinitions>. pythonfmu writes a start value with 16 significant
+  digits, which do not always give the float back (the rig's F_s); UnitReal then writes its repr.
 - FastAccess replaces pythonfmu's get_real/set_real, which test every variable with isinstance
   against an ABC, by lookups in tables built once by register_all. Per call they only copy: get_real
   keeps one operator.attrgetter per distinct list of value references (the host asks for the same
@@ -37,8 +38,12 @@ class UnitReal(Real):
 
     def to_xml(self):
         node = super().to_xml()
+        real = node.find("Real")
         if self.unit:
-            node.find("Real").set("unit", self.unit)
+            real.set("unit", self.unit)
+        start = real.get("start")
+        if start is not None and float(start) != self.start:  # pythonfmu writes 16 digits: 17 if they are needed
+            real.set("start", repr(float(self.start)))
         return node
 
 

@@ -116,7 +116,10 @@ class PneumaticRig(FastAccess, Fmi2Slave):
         else:
             self.v = quantize(1000.0 * v, self.v_quantum)
         self.p1, self.p2, self.opening1, self.opening2, self.M = p1, p2, s1, s2, p.M0
-        self.F_p = pneumatic_force(p1, p2, p, derived(p))
+        try:
+            self.F_p = pneumatic_force(p1, p2, p, derived(p))
+        except ZeroDivisionError:  # A1 = 0 (no bore): undefined, as a state that left the reals
+            self.F_p = nan
         try:
             self.F_f = lugre(v, z, p)[1]
         except (ArithmeticError, ValueError):  # F_c = F_s = 0 at rest: undefined, as a state that left the reals
@@ -124,7 +127,10 @@ class PneumaticRig(FastAccess, Fmi2Slave):
 
     def exit_initialization_mode(self):
         p = self.params()
-        self._state = rest_state(p, derived(p))
+        try:
+            self._state = rest_state(p, derived(p))
+        except ZeroDivisionError:  # A1 = 0 (no bore) has no rest pressure: the first do_step says it diverged
+            self._state = (nan,) * 9
         self._history.clear()
         self._outputs()
 

@@ -18,6 +18,18 @@ class CylinderParams(ctypes.Structure):
                                                  "stribeck_velocity", "disturbance_amplitude")]
 
 
+RIG_FIELDS = ("bore rod_diameter stroke x0 V01 V02 p_supply p_atm p2_rest p_command_min p_command_max n_poly R_gas "
+              "T_gas C_valve b_valve rho0 f_v zeta_v dp_band kappa F_s F_c v_s sigma0 sigma1 sigma2 M0 dac_bits").split()
+
+
+class RigParams(ctypes.Structure):
+    _fields_ = [(n, ctypes.c_double) for n in RIG_FIELDS]
+
+
+class RigDerived(ctypes.Structure):
+    _fields_ = [(n, ctypes.c_double) for n in ("A1", "A2", "p1_rest", "omega")]
+
+
 class ControllerParams(ctypes.Structure):
     _fields_ = [(n, ctypes.c_double) for n in ("q1", "q2", "ff", "fp", "fs", "p", "c1", "delta", "am1", "am2", "bm")] \
         + [("law", ctypes.c_int)] \
@@ -34,6 +46,7 @@ class History(ctypes.Structure):
 
 
 D, P, INT = ctypes.c_double, ctypes.POINTER, ctypes.c_int
+RP, RD = P(RigParams), P(RigDerived)
 SIGNATURES = {
     "pc_mass": (D, [D, P(CylinderParams), P(INT)]),
     "pc_friction": (D, [D, D, P(CylinderParams), P(INT)]),
@@ -45,6 +58,23 @@ SIGNATURES = {
     "pc_applied_input": (D, [P(History), D]),
     "pc_prune_history": (None, [P(History), D, D]),
     "pc_advance_delayed": (None, [D, P(D), P(D), P(History), D, D, D, P(CylinderParams), P(INT)]),
+    "pc_held_pieces": (None, [D, P(History), D, D, D, ctypes.c_void_p, ctypes.c_void_p, P(INT)]),
+    "pc_rig_derive": (RigDerived, [RP, P(INT)]),
+    "pc_rig_clip": (D, [D, D, D]),
+    "pc_rig_dac": (D, [D, RP, P(INT)]),
+    "pc_rig_commands": (None, [D, RP, RD, P(D), P(D), P(INT)]),
+    "pc_rig_pneumatic_force": (D, [D, D, RP, RD]),
+    "pc_rig_flow_function": (D, [D, D, P(INT)]),
+    "pc_rig_mass_flow": (D, [D, D, RP, P(INT)]),
+    "pc_rig_stribeck": (D, [D, RP, P(INT)]),
+    "pc_rig_lugre": (D, [D, D, RP, P(D), P(INT)]),
+    "pc_rig_derivatives": (None, [P(D), D, D, RP, RD, P(D), P(INT)]),
+    "pc_rig_end_stop": (None, [P(D), RP]),
+    "pc_rig_rk4_step": (None, [P(D), D, D, D, RP, RD, P(INT)]),
+    "pc_rig_rest_state": (None, [RP, RD, P(D)]),
+    "pc_rig_advance": (None, [P(D), D, D, D, RP, P(INT)]),
+    "pc_rig_advance_delayed": (None, [D, P(D), P(History), D, D, D, RP, P(INT)]),
+    "pc_rig_position_mm": (D, [D, D, RP]),
     "pc_sat": (D, [D]),
     "pc_surface": (D, [D, D, D]),
     "pc_bound": (D, [D, D, D, D, D, D, P(ControllerParams)]),
@@ -74,7 +104,7 @@ SIGNATURES = {
 def compile_library(folder: Path) -> ctypes.CDLL:
     """The physics files compiled into folder/physics.so and loaded with their signatures."""
     out = folder / "physics.so"
-    sources = [str(native.C_DIR / f) for f in ("cylinder.c", "smc.c", "signal_math.c", "pymath.c")]
+    sources = [str(native.C_DIR / f) for f in ("cylinder.c", "rig.c", "smc.c", "signal_math.c", "pymath.c")]
     subprocess.run(standalone.compiler() + ["-shared", "-fPIC", *native.FLAGS, f"-I{native.C_DIR}", "-o", str(out),
                                             *sources, "-lm"], check=True, capture_output=True)
     lib = ctypes.CDLL(str(out))

@@ -123,9 +123,9 @@ void pc_prune_history(pc_history *hist, double t, double tau)
     }
 }
 
-/* One substep [a, b] of advance_delayed, split at the switching instants inside it. */
-static void delayed_substep(double t, double a, double b, double dt, double *y, double *v, const pc_history *hist,
-                            double tau, double h, const pc_cylinder_params *p, py_error *err)
+/* One substep [a, b] of held_pieces, split at the switching instants inside it. */
+static void held_substep(double t, double a, double b, double dt, const pc_history *hist, double tau, double h,
+                         pc_piece piece, void *plant, py_error *err)
 {
     double eps = PC_SWITCH_TOL * h, lo = a;
     int split = 0;
@@ -133,24 +133,42 @@ static void delayed_substep(double t, double a, double b, double dt, double *y, 
         double s = pc_history_t(hist, j) + tau;
         if (!(t + eps < s && s < t + h - eps) || !(a + eps < s && s < b - eps))
             continue;
-        pc_rk4_step(lo, y, v, pc_applied_input(hist, 0.5 * (lo + s) - tau), s - lo, p, err);
+        piece(lo, s - lo, pc_applied_input(hist, 0.5 * (lo + s) - tau), plant, err);
         lo = s, split = 1;
     }
     if (*err)
         return;
     if (!split)
-        pc_rk4_step(a, y, v, pc_applied_input(hist, a + 0.5 * dt - tau), dt, p, err);
+        piece(a, dt, pc_applied_input(hist, a + 0.5 * dt - tau), plant, err);
     else
-        pc_rk4_step(lo, y, v, pc_applied_input(hist, 0.5 * (lo + b) - tau), b - lo, p, err);
+        piece(lo, b - lo, pc_applied_input(hist, 0.5 * (lo + b) - tau), plant, err);
+}
+
+void pc_held_pieces(double t, const pc_history *hist, double tau, double h, double max_step, pc_piece piece,
+                    void *plant, py_error *err)
+{
+    double n = pc_substeps(h, max_step, err);
+    double dt = h / n;
+    for (double i = 0.0; i < n && !*err; i += 1.0)
+        held_substep(t, t + i * dt, t + (i + 1.0) * dt, dt, hist, tau, h, piece, plant, err);
+}
+
+typedef struct {
+    double *y, *v;
+    const pc_cylinder_params *p;
+} cylinder_plant;
+
+static void cylinder_piece(double start, double length, double u, void *plant, py_error *err)
+{
+    cylinder_plant *c = plant;
+    pc_rk4_step(start, c->y, c->v, u, length, c->p, err);
 }
 
 void pc_advance_delayed(double t, double *y, double *v, const pc_history *hist, double tau, double h,
                         double max_step, const pc_cylinder_params *p, py_error *err)
 {
-    double n = pc_substeps(h, max_step, err);
-    double dt = h / n;
-    for (double i = 0.0; i < n && !*err; i += 1.0)
-        delayed_substep(t, t + i * dt, t + (i + 1.0) * dt, dt, y, v, hist, tau, h, p, err);
+    cylinder_plant plant = {y, v, p};
+    pc_held_pieces(t, hist, tau, h, max_step, cylinder_piece, &plant, err);
 }
 
 double pc_quantize(double x, double quantum, py_error *err)

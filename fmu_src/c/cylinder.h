@@ -38,6 +38,13 @@ double pc_history_t(const pc_history *hist, size_t i);
 double pc_history_u(const pc_history *hist, size_t i);
 double pc_applied_input(const pc_history *hist, double s);
 void pc_prune_history(pc_history *hist, double t, double tau);
+/* One piece of a step with a delayed input: integrate [start, start + length] with u held (plant: the
+ * caller's state and parameters). */
+typedef void (*pc_piece)(double start, double length, double u, void *plant, py_error *err);
+/* cylinder.held_pieces: the pieces of a step over [t, t + h] with u(s - tau) applied from hist, handed
+ * to piece in order; none after an error. Both plants (cylinder.c, rig.c) step through these. */
+void pc_held_pieces(double t, const pc_history *hist, double tau, double h, double max_step, pc_piece piece,
+                    void *plant, py_error *err);
 void pc_advance_delayed(double t, double *y, double *v, const pc_history *hist, double tau, double h,
                         double max_step, const pc_cylinder_params *p, py_error *err);
 

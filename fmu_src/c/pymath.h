@@ -1,10 +1,11 @@
 /* Python's float arithmetic in C, for the restatements of fmu_src's Python (cylinder.c, smc.c,
- * signal_math.c): the same IEEE operations, and the same cases in which Python raises instead of
+ * signal_math.c, rig.c): the same IEEE operations, and the same cases in which Python raises instead of
  * returning inf or nan. Each function records the first error in *err and returns what C gives:
  *
  *   PY_ZERO_DIVISION  x / 0.0 and x / -0.0                    (ZeroDivisionError: float division by zero)
- *   PY_DOMAIN         sin, cos of +-inf; fmod(x, 0), fmod(inf, y) (ValueError: math domain error)
- *   PY_RANGE          exp, cosh, sinh of a finite x whose result overflows (OverflowError: math range error)
+ *   PY_DOMAIN         sin, cos of +-inf; fmod(x, 0), fmod(inf, y); sqrt(x < 0) (ValueError: math domain error)
+ *   PY_RANGE          exp, cosh, sinh of a finite x whose result overflows, and a ** x for a finite a > 0
+ *                     (OverflowError: math range error; Python words pow's "Numerical result out of range")
  *   PY_INT_INF        ceil, floor, round of +-inf                       (OverflowError: cannot convert float infinity to integer)
  *   PY_INT_NAN        ceil, floor, round of nan                         (ValueError: cannot convert float NaN to integer)
  *
@@ -69,6 +70,16 @@ static inline double py_overflow(double x, double r, py_error *err)
 static inline double py_exp(double x, py_error *err) { return py_overflow(x, exp(x), err); }
 static inline double py_cosh(double x, py_error *err) { return py_overflow(x, cosh(x), err); }
 static inline double py_sinh(double x, py_error *err) { return py_overflow(x, sinh(x), err); }
+
+/* a ** x for a finite a > 0 (Python's float power: nan, +-inf exponents pass as in C's pow). */
+static inline double py_pow(double a, double x, py_error *err) { return py_overflow(x, pow(a, x), err); }
+
+static inline double py_sqrt(double x, py_error *err)
+{
+    if (x < 0.0)
+        py_raise(err, PY_DOMAIN);
+    return sqrt(x);
+}
 
 static inline double py_fmod(double x, double y, py_error *err)
 {
