@@ -1,5 +1,5 @@
 """The native FMUs' C physics (fmu_src/c) equals the Python functions of fmu_src/ bit for bit, function
-by function, on inputs drawn by hypothesis: the same result, or the same exception where Python raises
+by function (the plant, the rig, the controller, the signals), on inputs drawn by hypothesis: the same result, or the same exception where Python raises
 (ZeroDivisionError, ValueError, OverflowError). The Python stays the readable truth."""
 import ctypes
 import sys
@@ -7,11 +7,14 @@ import sys
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from native_lib import PY_ERRORS, ControllerParams, CylinderParams, History, call, compile_library, history, python, same
+import native_lib
+from native_lib import (PY_ERRORS, ControllerParams, CylinderParams, History, RigParams, call, compile_library, history,
+                        python, same)
 from pneucosim.fmi import build as fmus
 
 sys.path.insert(0, str(fmus.FMU_SRC))
 import cylinder  # noqa: E402
+import rig  # noqa: E402
 import signal_math  # noqa: E402
 import smc  # noqa: E402
 
@@ -246,3 +249,149 @@ def test_quantize_keeps_x_where_x_over_the_quantum_is_not_finite(lib, x, quantum
     the plant's exit from initialisation failed on it (round(inf)), which the misuse fuzzer found."""
     assert same(cylinder.quantize(x, quantum), x)
     agree(python(cylinder.quantize, x, quantum), call(lib.pc_quantize, x, quantum))
+
+
+# The rig (rig.py <-> rig.c): its parameters either anything (for the pieces, errors included) or
+# near the baseline (for whole steps, which must stay in the reals to compare more than an error).
+rig_any = st.builds(rig.RigParams, *([st.one_of(moderate, special)] * 29))
+rig_like = st.builds(rig.RigParams, *(st.floats(0.5 * b, 2.0 * b) for b in rig.BASELINE_RIG[:-1]),
+                     st.sampled_from([0.0, 1.0, 12.0, 52.0]))
+rig_state = st.tuples(*([value] * 9))
+poppet = st.floats(-1.5, 1.5)
+near_rest = st.tuples(st.floats(0.0, 0.3), st.floats(-0.5, 0.5), st.floats(1.2e5, 6.5e5), st.floats(1.2e5, 6.5e5),
+                      st.floats(-1e-4, 1e-4), poppet, st.floats(-50, 50), poppet, st.floats(-50, 50))
+
+
+def rp(p):
+    return ctypes.byref(RigParams(*p))
+
+
+def rd(p):
+    """The C derived quantities of p (rig.derived's, compared in test_rig_pieces)."""
+    return ctypes.byref(call(native_lib.pc_lib.pc_rig_derive, rp(p))[0])
+
+
+def c_state(function, state, *args):
+    """(the state after the C function, its exception class) for a function that updates a state array."""
+    arr, err = (ctypes.c_double * 9)(*state), ctypes.c_int(0)
+    function(arr, *args, ctypes.byref(err))
+    return tuple(arr), PY_ERRORS[err.value]
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _lib_for_helpers(lib):
+    native_lib.pc_lib = lib
+
+
+@EXAMPLES
+@given(p=st.one_of(rig_any, rig_like), u=value, pc=value, p1=value, p2=value, sigma=value, pi_=value, r=value,
+       b=value, v=value, z=value, x=value)
+def test_rig_pieces(lib, p, u, pc, p1, p2, sigma, pi_, r, b, v, z, x):
+    py_d, c_d = python(rig.derived, p), call(lib.pc_rig_derive, rp(p))
+    agree(py_d, (tuple(getattr(c_d[0], f) for f in rig.Derived._fields), c_d[1]))
+    assert same(rig.clip(x, u, pc), lib.pc_rig_clip(x, u, pc))
+    agree(python(rig.dac, pc, p), call(lib.pc_rig_dac, pc, rp(p)))
+    agree(python(rig.flow_function, r, b), call(lib.pc_rig_flow_function, r, b))
+    agree(python(rig.mass_flow, sigma, pi_, p), call(lib.pc_rig_mass_flow, sigma, pi_, rp(p)))
+    agree(python(rig.stribeck, v, p), call(lib.pc_rig_stribeck, v, rp(p)))
+    dz = ctypes.c_double()
+    f, error = call(lib.pc_rig_lugre, v, z, rp(p), ctypes.byref(dz))
+    agree(python(rig.lugre, v, z, p), ((dz.value, f), error))
+    assert same(rig.position_mm(x, u, p), lib.pc_rig_position_mm(x, u, rp(p)))
+    if py_d[1] is None:
+        d = py_d[0]
+        assert same(rig.pneumatic_force(p1, p2, p, d), lib.pc_rig_pneumatic_force(p1, p2, rp(p), rd(p)))
+        c1, c2 = ctypes.c_double(), ctypes.c_double()
+        error = call(lib.pc_rig_commands, u, rp(p), rd(p), ctypes.byref(c1), ctypes.byref(c2))[1]
+        agree(python(rig.commands, u, p, d), ((c1.value, c2.value), error))
+        rest = (ctypes.c_double * 9)()
+        lib.pc_rig_rest_state(rp(p), rd(p), rest)
+        assert all(same(a, c) for a, c in zip(rig.rest_state(p, d), rest))
+
+
+@pytest.mark.parametrize("case, function, args, error", [
+    ("lugre: g = F_c + (F_s - F_c)*shape = 0", "lugre", (0.01, 1e-6, {"F_s": 0.0, "F_c": 0.0}), "ZeroDivisionError"),
+    ("lugre: v_s = 0", "lugre", (0.01, 0.0, {"v_s": 0.0}), "ZeroDivisionError"),
+    ("mass_flow: exhausting a chamber at pi_ = 0", "mass_flow", (-0.5, 0.0, {}), "ZeroDivisionError"),
+    ("mass_flow: p_supply = 0", "mass_flow", (0.5, 2e5, {"p_supply": 0.0}), "ZeroDivisionError"),
+    ("dac: 2.0 ** dac_bits overflows", "dac", (3e5, {"dac_bits": 2000.0}), "OverflowError"),
+    ("dac: 2.0 ** dac_bits - 1 = 0", "dac", (3e5, {"dac_bits": 1e-300}), "ZeroDivisionError"),
+    ("derived: A1 = 0", "derived", ({"bore": 0.0},), "ZeroDivisionError"),
+    ("derivatives: M0 = 0", "derivatives", ({"M0": 0.0},), "ZeroDivisionError"),
+    ("derivatives: dp_band = 0", "derivatives", ({"dp_band": 0.0},), "ZeroDivisionError"),
+])
+def test_rig_errors_are_pythons(lib, case, function, args, error):
+    """The errors Python raises in the rig's functions, raised by the C functions alike."""
+    *head, changes = args
+    p = rig.BASELINE_RIG._replace(**changes)
+    if function == "derived":
+        py, c = python(rig.derived, p), call(lib.pc_rig_derive, rp(p))
+    elif function == "derivatives":
+        state = (0.1, 0.02, 3e5, 2e5, 1e-6, 0.1, 0.0, -0.1, 0.0)
+        py = python(rig.derivatives, state, 4e5, 3e5, p, rig.derived(p))
+        c = c_state(lambda arr, *rest: lib.pc_rig_derivatives(arr, 4e5, 3e5, rp(p), rd(p), arr, *rest), state)
+    else:
+        py = python(getattr(rig, function), *head, p)
+        out = (ctypes.byref(ctypes.c_double()),) if function == "lugre" else ()
+        c = call(getattr(lib, f"pc_rig_{function}"), *head, rp(p), *out)
+    assert py[1] == c[1] == error, case
+
+
+@EXAMPLES
+@given(state=st.one_of(near_rest, rig_state), pc1=value, pc2=value, dt=st.one_of(st.floats(0, 1e-3), special),
+       p=st.one_of(rig_like, rig_any))
+def test_rig_derivatives_rk4_step_and_end_stop(lib, state, pc1, pc2, dt, p):
+    d = python(rig.derived, p)[0]
+    if d is None:
+        return  # A1 = 0: no derived quantities to pass (test_rig_errors_are_pythons)
+    rate = (ctypes.c_double * 9)()
+    error = call(lib.pc_rig_derivatives, (ctypes.c_double * 9)(*state), pc1, pc2, rp(p), rd(p), rate)[1]
+    agree(python(rig.derivatives, state, pc1, pc2, p, d), (tuple(rate), error))
+    agree(python(rig.rk4_step, state, pc1, pc2, dt, p, d), c_state(lib.pc_rig_rk4_step, state, pc1, pc2, dt, rp(p), rd(p)))
+    arr = (ctypes.c_double * 9)(*state)
+    lib.pc_rig_end_stop(arr, rp(p))
+    assert all(same(a, c) for a, c in zip(rig.end_stop(state, p), arr))
+
+
+@EXAMPLES
+@given(state=near_rest, u=st.one_of(st.floats(-1e5, 1e5), special), h=st.floats(1e-5, 2e-3),
+       max_step=st.floats(2e-6, 1e-4), p=rig_like)
+def test_rig_advance_over_a_communication_step(lib, state, u, h, max_step, p):
+    agree(python(rig.advance, state, u, h, max_step, p), c_state(lib.pc_rig_advance, state, u, h, max_step, rp(p)))
+
+
+@EXAMPLES
+@given(start=st.floats(0, 10), h=st.floats(1e-4, 2e-3), inputs=st.lists(st.floats(-1e5, 1e5), min_size=1, max_size=8),
+       tau_steps=st.floats(0.01, 4), max_step=st.floats(2e-5, 1e-3), p=rig_like, state=near_rest)
+def test_rig_advance_delayed(lib, start, h, inputs, tau_steps, max_step, p, state):
+    from collections import deque
+    pairs = delayed_history(start, h, inputs)
+    tau, t = tau_steps * h, pairs[-1][0]
+    kept = list(cylinder.prune_history(deque(pairs), t, tau))
+    agree(python(rig.advance_delayed, t, state, kept, tau, h, max_step, p),
+          c_state(lambda arr, *rest: lib.pc_rig_advance_delayed(t, arr, ctypes.byref(history(kept)), *rest), state,
+                  tau, h, max_step, rp(p)))
+
+
+PIECE = ctypes.CFUNCTYPE(None, ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_void_p,
+                         ctypes.POINTER(ctypes.c_int))
+
+
+@EXAMPLES
+@given(start=st.floats(0, 10), h=st.floats(1e-4, 0.01), inputs=st.lists(st.floats(-1e4, 1e4), min_size=1, max_size=12),
+       tau_steps=st.floats(0.01, 6), max_step=st.floats(1e-4, 0.01))
+def test_held_pieces_are_cylinders(lib, start, h, inputs, tau_steps, max_step):
+    """pc_held_pieces hands out cylinder.held_pieces' pieces (start, length, u), in order: both plants'
+    delayed steps go through them."""
+    from collections import deque
+    pairs = delayed_history(start, h, inputs)
+    tau, t = tau_steps * h, pairs[-1][0]
+    kept = list(cylinder.prune_history(deque(pairs), t, tau))
+    pieces = []
+    collect = PIECE(lambda s, length, u, _plant, _err: pieces.append((s, length, u)))
+    err = ctypes.c_int(0)
+    lib.pc_held_pieces(t, ctypes.byref(history(kept)), tau, h, max_step, ctypes.cast(collect, ctypes.c_void_p), None,
+                       ctypes.byref(err))
+    expected = list(cylinder.held_pieces(t, kept, tau, h, max_step))
+    assert err.value == 0 and len(pieces) == len(expected)
+    assert all(same(a, b) for got, want in zip(pieces, expected) for a, b in zip(got, want))
