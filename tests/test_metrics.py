@@ -177,63 +177,65 @@ def test_ring_aware_count_against_a_direct_computation(S, window):
     assert _ring_aware(S, window)["s_burst_undamped"] == best
 
 
-def _cycle_metrics(S, delta=1.0):
+def _cycle_metrics(S, h=1e-3):
     from pneucosim.cosim.metrics import RING_DECAY
     m = OnlineMetrics(0.0, BURST_STEPS, RING_DECAY)
-    m.update_block(np.arange(len(S)) * 1e-3, np.zeros(len(S)), np.zeros(len(S)), np.asarray(S, float),
-                   np.full(len(S), delta))
+    m.update_block(np.arange(len(S)) * h, np.zeros(len(S)), np.zeros(len(S)), np.asarray(S, float),
+                   np.full(len(S), 1.0))
     return m.result()
 
 
-@pytest.mark.parametrize("period", [2, 6, 40, 400, 4000])
-def test_a_sustained_cycle_of_any_period_through_the_layer_is_chattering(period):
-    """A limit cycle of S that swings through the whole layer (amplitude 2δ), 2 to 4000 steps a period:
-    chattering, whatever the burst rule sees; the same cycle inside the layer (0.5δ) is not."""
+@pytest.mark.parametrize("period", [2, 6, 40, 400])
+@pytest.mark.parametrize("amplitude", [2.0, 0.02])
+def test_a_sustained_cycle_of_any_period_is_chattering_in_or_out_of_the_layer(period, amplitude):
+    """A limit cycle of S, 2 to 400 steps of 1 ms a period, through the layer (2δ) or inside it (0.02δ, the
+    rig's valves saturate before the command does): chattering, whatever the burst rule sees."""
     k = np.arange(4 * period + 8)
-    wave = np.sin(2 * np.pi * k / period + np.pi / 4)  # no sample exactly on zero
-    r = _cycle_metrics(2.0 * wave)
+    r = _cycle_metrics(amplitude * np.sin(2 * np.pi * k / period + np.pi / 4))  # no sample exactly on zero
     assert r["chattering"] and r["s_cycle_changes"] >= 6
-    inside = _cycle_metrics(0.5 * wave)
-    assert inside["s_cycle_changes"] == 0
     if period >= 40:  # far fewer than BURST_CHANGES changes in BURST_STEPS steps: only the cycle rule sees it
-        assert r["s_burst_undamped"] < BURST_CHANGES and not inside["chattering"]
+        assert r["s_burst_undamped"] < BURST_CHANGES
 
 
-def test_a_decaying_slow_ring_and_an_irregular_slow_S_are_not_chattering():
-    """A cycle of 400 steps that keeps 30 % of its amplitude per period, and a slow S through the layer whose
-    zero crossings come at irregular intervals (half-cycles of 50, 400, 60, 900, ... steps)."""
+def test_a_decaying_ring_an_irregular_S_and_a_forced_slow_S_are_not_chattering():
+    """A cycle of 400 steps that keeps 30 % of its amplitude per period; an S whose zero crossings come at
+    irregular intervals (half-cycles of 50, 200, 60, 230, ... steps); and an S that follows a reference of a
+    4 s period over 20 s (ten regular half-cycles of 2 s: the equivalent control's, not a limit cycle)."""
     k = np.arange(4000)
     ring = 5.0 * 0.3 ** (k / 400) * np.sin(2 * np.pi * k / 400 + 0.1)
-    assert _cycle_metrics(ring)["s_cycle_changes"] < 6 and not _cycle_metrics(ring)["chattering"]
-    lengths = [50, 400, 60, 900, 40, 500, 45, 700, 55]
-    S = np.concatenate([(-1.0) ** i * 3.0 * np.sin(np.pi * (np.arange(n) + 0.5) / n) for i, n in enumerate(lengths)])
-    r = _cycle_metrics(S)
-    assert r["s_cycle_changes"] < 6 and not r["chattering"]
+    lengths = [50, 200, 60, 230, 40, 190, 45, 240, 55]
+    irregular = np.concatenate([(-1.0) ** i * 3.0 * np.sin(np.pi * (np.arange(n) + 0.5) / n)
+                                for i, n in enumerate(lengths)])
+    forced = 0.3 * np.sin(2 * np.pi * np.arange(20000) * 1e-3 / 4.0 + 0.1)
+    for S in (ring, irregular, forced):
+        r = _cycle_metrics(S)
+        assert r["s_cycle_changes"] < 6 and not r["chattering"]
 
 
 @settings(max_examples=60, deadline=None)
-@given(S=arrays(float, 120, elements=st.sampled_from([-3.0, -1.5, -0.2, 0.3, 1.2, 2.5])),
-       cuts=st.lists(st.integers(1, 119), max_size=10))
-def test_cycle_count_against_a_direct_computation(S, cuts):
+@given(S=arrays(float, 400, elements=st.sampled_from([-3.0, -1.5, -0.2, 0.3, 1.2, 2.5])),
+       cuts=st.lists(st.integers(1, 399), max_size=10), h=st.sampled_from([1e-3, 2e-3]))
+def test_cycle_count_against_a_direct_computation(S, cuts, h):
     """s_cycle_changes from the half-cycles written out directly, in samples and in blocks."""
-    from pneucosim.cosim.metrics import CYCLE_REGULARITY, RING_DECAY
-    delta = 1.0
+    from pneucosim.cosim.metrics import CYCLE_HALF_MAX, CYCLE_REGULARITY, RING_DECAY
+    S = np.repeat(S, 3)[:400]  # half-cycles of 3 steps and more
     flips = [i for i in range(1, len(S)) if S[i] * S[i - 1] < 0]
     starts = [0] + flips
     peaks = [max(abs(S[a:b])) for a, b in zip(starts, flips)]
-    lengths = [b - a if j else math.inf for j, (a, b) in enumerate(zip(starts, flips))]
+    t = np.arange(len(S)) * h
+    durations = [float(t[b] - t[starts[j]]) if j else math.inf for j, b in enumerate(flips)]
     best = run = 0
     for j in range(len(flips)):
-        ok = (j >= 2 and peaks[j] >= RING_DECAY * peaks[j - 2] and peaks[j] / delta >= 1.0 and j >= 1
-              and lengths[j] <= CYCLE_REGULARITY * lengths[j - 1] and lengths[j - 1] <= CYCLE_REGULARITY * lengths[j])
+        ok = (j >= 2 and peaks[j] >= RING_DECAY * peaks[j - 2] and durations[j] <= CYCLE_HALF_MAX
+              and durations[j] <= CYCLE_REGULARITY * durations[j - 1]
+              and durations[j - 1] <= CYCLE_REGULARITY * durations[j])
         run = run + 1 if ok else 0
         best = max(best, run)
-    t = np.arange(len(S)) * 1e-3
     one, blocks = OnlineMetrics(0.0, BURST_STEPS, RING_DECAY), OnlineMetrics(0.0, BURST_STEPS, RING_DECAY)
     for row in zip(t, S):
-        one.update(row[0], 0.0, 0.0, float(row[1]), delta)
+        one.update(row[0], 0.0, 0.0, float(row[1]), 1.0)
     edges = [0, *sorted(set(cuts)), len(S)]
     for a, b in zip(edges, edges[1:]):
-        blocks.update_block(t[a:b], np.zeros(b - a), np.zeros(b - a), S[a:b], np.full(b - a, delta))
+        blocks.update_block(t[a:b], np.zeros(b - a), np.zeros(b - a), S[a:b], np.full(b - a, 1.0))
     assert one.result()["s_cycle_changes"] == best
     assert blocks.result() == one.result()

@@ -29,13 +29,14 @@ tested, its last.
 
 A sustained cycle of any period is chattering too. The burst rule sees the sampled layer loop's own
 oscillation, a few steps long; a loop whose actuator lags (the rig's valves) oscillates instead with a
-period of tens of milliseconds, thousands of steps. A sign change belongs to a sustained cycle when
-it is undamped by the same-sign comparison above (without the window), the half-cycle it ends leaves
-the layer (its peak |S|/δ >= 1: the command reached its bound on that side) and its length is within
-CYCLE_REGULARITY of the half-cycle's before it. CYCLE_CHANGES = 6 such changes in a row (three
-periods that keep their amplitude, swing through the whole layer and keep their period) are a limit
-cycle. Smooth tracking inside the layer never leaves it, a decaying ring shrinks, and a slowly varying
-S (zero crossings of the equivalent control) has neither the amplitude nor the regular period.
+period of tens of milliseconds, thousands of steps, and inside the layer (the valves saturate long
+before the command does). A sign change belongs to a sustained cycle when it is undamped by the
+same-sign comparison above (without the window), the half-cycle it ends lasts at most CYCLE_HALF_MAX
+= 0.25 s (a period of up to half a second: an actuator's limit cycle, not the zero crossings of a
+slowly varying equivalent control, which follow the reference) and within CYCLE_REGULARITY of the
+half-cycle's before it. CYCLE_CHANGES = 6 such changes in a row (three periods that keep their
+amplitude and their period) are a limit cycle. A decaying ring shrinks, and an S that crosses zero at
+irregular intervals has no period.
 """
 from __future__ import annotations
 
@@ -53,15 +54,16 @@ BURST_CHANGES = 4
 RING_DECAY = 0.5
 CYCLE_CHANGES = 6
 CYCLE_REGULARITY = 3.0
+CYCLE_HALF_MAX = 0.25  # s
 CHATTERING_RULE = (f"chattering = s_burst_undamped >= {BURST_CHANGES} or s_cycle_changes >= {CYCLE_CHANGES}: "
                    f"after the transient, S changes "
                    f"sign at least {BURST_CHANGES} times within some {BURST_STEPS} consecutive steps "
                    f"(ceil({BURST_STEPS}·(2D + 1)/3) steps with a feedback delay of D > 1 steps), and one of "
                    f"those changes is undamped: it ends a half-cycle whose peak |S| is at least {RING_DECAY:g} "
                    f"of the same-sign half-cycle's before it (a decaying ring is not chattering); or a sustained "
-                   f"cycle of any period: {CYCLE_CHANGES} sign changes in a row, each undamped, each ending a "
-                   f"half-cycle that leaves the layer (peak |S|/δ >= 1) and lasts within {CYCLE_REGULARITY:g}x "
-                   f"of the one before it")
+                   f"cycle of a period from 2 steps to {2 * CYCLE_HALF_MAX:g} s: {CYCLE_CHANGES} sign changes in "
+                   f"a row, each undamped, each ending a half-cycle of at most {CYCLE_HALF_MAX:g} s that lasts "
+                   f"within {CYCLE_REGULARITY:g}x of the one before it")
 
 
 def burst_steps(delay_steps: float = 0.0) -> int:
@@ -85,7 +87,7 @@ def chattering(s_burst_sign_changes: int, s_cycle_changes: int = 0) -> bool:
     steps. The rule asks whether such a burst occurs, not for how long: the instability of the layer
     lasts only while M(y) is near its minimum, a few percent of the run near the limit, so a duty-cycle
     rule (the former "rate > 5 %") flagged it only well below the limit (docs/theory.md).
-    A loop whose actuator lags instead keeps a slow limit cycle through the whole layer: s_cycle_changes
+    A loop whose actuator lags instead keeps a slow limit cycle (tens of milliseconds): s_cycle_changes
     counts its sign changes (the module docstring), and CYCLE_CHANGES of them are chattering too.
     """
     return bool(s_burst_sign_changes >= BURST_CHANGES or s_cycle_changes >= CYCLE_CHANGES)
@@ -131,9 +133,8 @@ class OnlineMetrics:
         self.prev = None  # (u, S) of the previous window sample
         self.recent = deque()  # window-pair indices of the sign changes in the last BURST_STEPS pairs
         self.burst = 0
-        self.peak_rel = 0.0  # peak |S|/δ of the current half-cycle
-        self.prev_rel = 0.0  # |S|/δ of the previous window sample
-        self.last_len = math.nan  # length in pairs of the half-cycle before the current one (nan: none)
+        self.last_change = -math.inf  # time of the last sign change
+        self.last_len = math.nan  # duration [s] of the half-cycle before the current one (nan: none)
         self.cycle_run = 0  # sign changes in a row that belong to a sustained cycle, up to the last one
         self.cycle = 0  # the longest such run (s_cycle_changes)
 
@@ -157,29 +158,25 @@ class OnlineMetrics:
             self.tv_u += abs(u - u0)
             if S * S0 < 0.0:
                 self.sign_changes += 1
-                self._cycle(self.pairs)
+                self._cycle(t)
                 self._change(self.pairs, abs(S))
-                self.peak_rel = abs(S) / delta
             else:
                 self.peak = max(self.peak, abs(S))
-                self.peak_rel = max(self.peak_rel, abs(S) / delta)
         else:
             self.peak = abs(S)
-            self.peak_rel = abs(S) / delta
         self.prev = (u, S)
-        self.prev_rel = abs(S) / delta
 
-    def _cycle(self, pair):
+    def _cycle(self, t):
         """Whether the sign change at `pair` continues a sustained cycle (the module docstring); before
         _change, which moves the half-cycle peaks on."""
         if self.ring_decay is None:
             return
-        length = pair - self.last3[2]
+        length = t - self.last_change
         undamped = bool(self.peak >= self.ring_decay * self.peaks[0])
         regular = length <= CYCLE_REGULARITY * self.last_len and self.last_len <= CYCLE_REGULARITY * length
-        self.cycle_run = self.cycle_run + 1 if undamped and self.peak_rel >= 1.0 and regular else 0
+        self.cycle_run = self.cycle_run + 1 if undamped and length <= CYCLE_HALF_MAX and regular else 0
         self.cycle = max(self.cycle, self.cycle_run)
-        self.last_len = length
+        self.last_change, self.last_len = t, length
 
     def _change(self, pair, new_peak):
         """A sign change at window pair `pair`: the half-cycle that ends, the burst windows."""
@@ -220,24 +217,22 @@ class OnlineMetrics:
         self.max_abs_error_after = max(self.max_abs_error_after, float(np.max(np.abs(e))))
         self.max_s_over_delta = max(self.max_s_over_delta, float(np.max(np.abs(S) / delta)))
         self.max_abs_S = max(self.max_abs_S, float(np.max(np.abs(S))))
-        rel = np.abs(S) / delta
+        shift = 0 if self.prev is None else 1  # S[i] is the sample at t[i - shift]
         if self.prev is not None:
             u, S = np.concatenate(([self.prev[0]], u)), np.concatenate(([self.prev[1]], S))
-            rel = np.concatenate(([self.prev_rel], rel))
         first = self.pairs + 1  # the number of the block's first pair (u[0], u[1])
         self.pairs += len(u) - 1
         self.tv_u += float(np.sum(np.abs(np.diff(u))))
         at = np.nonzero(S[1:] * S[:-1] < 0.0)[0] + 1  # sample index (in S) of each sign change
         flips = at - 1 + first  # the pair numbers of the sign changes
         segments = np.maximum.reduceat(np.abs(S), np.concatenate(([0], at)))  # peak of each half-cycle piece
-        segments_rel = np.maximum.reduceat(rel, np.concatenate(([0], at)))  # the same of |S|/δ
         ended = np.concatenate(([max(self.peak, float(segments[0]))], segments[1:-1])) if len(at) else np.zeros(0)
         if len(flips):
             self.sign_changes += len(flips)
             full = np.concatenate((self.peaks, ended))
             pairs = np.concatenate((self.last3, flips))
             if self.ring_decay is not None:
-                self._cycle_block(flips, pairs, full, segments_rel)
+                self._cycle_block(t[at - shift], full)
             short = flips - pairs[:len(flips)] < self.burst_window  # change j − 3 within the window
             undamped = np.ones(len(flips), bool) if self.ring_decay is None else \
                 short & (full[2:] >= self.ring_decay * full[:-2])
@@ -256,28 +251,24 @@ class OnlineMetrics:
             self.recent, self.recent_undamped = deque(known[keep].tolist()), deque(known_undamped[keep].tolist())
             self.peaks = tuple(float(x) for x in full[-2:])
             self.peak = float(segments[-1])
-            self.peak_rel = float(segments_rel[-1])
         else:
             self.peak = max(self.peak, float(segments[-1]))
-            self.peak_rel = max(self.peak_rel, float(segments_rel[-1]))
         self.prev = (float(u[-1]), float(S[-1]))
-        self.prev_rel = float(rel[-1])
 
-    def _cycle_block(self, flips, pairs, full, segments_rel):
-        """_cycle for each sign change of a block: flips (their pairs), pairs (the three changes before
-        them, then flips), full (the two half-cycle peaks before them, then each ended half-cycle's),
-        segments_rel (the peak |S|/δ of each piece between them)."""
-        length = flips - pairs[2:-1]
+    def _cycle_block(self, times, full):
+        """_cycle for each sign change of a block: times (when they happen), full (the two half-cycle peaks
+        before them, then the peak of each half-cycle they end)."""
+        length = times - np.concatenate(([self.last_change], times[:-1]))
         before = np.concatenate(([self.last_len], length[:-1]))
-        ended_rel = np.concatenate(([max(self.peak_rel, float(segments_rel[0]))], segments_rel[1:-1]))
         undamped = full[2:] >= self.ring_decay * full[:-2]
-        ok = undamped & (ended_rel >= 1.0) & (length <= CYCLE_REGULARITY * before) & (before <= CYCLE_REGULARITY * length)
+        ok = undamped & (length <= CYCLE_HALF_MAX) & (length <= CYCLE_REGULARITY * before) & \
+            (before <= CYCLE_REGULARITY * length)
         index = np.arange(len(ok))
         last_break = np.maximum.accumulate(np.where(ok, -1, index))  # the last change that broke the run
         run = np.where(last_break < 0, self.cycle_run + index + 1, index - last_break)
         self.cycle = max(self.cycle, int(run.max()))
         self.cycle_run = int(run[-1])
-        self.last_len = float(length[-1])
+        self.last_change, self.last_len = float(times[-1]), float(length[-1])
 
     def result(self) -> dict:
         duration = (self.t_last - self.t_first) if self.count > 1 else 0.0
