@@ -60,7 +60,8 @@ def schema(kind: str = "scenario") -> dict:
 
 def validate(scenario, *, set=None, fmu_dir=None):  # noqa: A002
     """Check a scenario against its FMUs without running it; returns the fmi.system.Plan. Warns when a
-    sampling-aware law's range of b/b_hat leaves its stable band (analysis.theory.laws.recommend)."""
+    sampling-aware law's range of b/b_hat leaves its stable band (analysis.theory.laws.recommend), and when
+    a rig's boundary layer lies below the rig's δ_min (analysis.theory.rig.layer_warning)."""
     import warnings
 
     from .analysis.theory import laws
@@ -69,7 +70,26 @@ def validate(scenario, *, set=None, fmu_dir=None):  # noqa: A002
     advice = laws.recommend(s) if _is_standard_loop(s) else None
     if advice and "warning" in advice:
         warnings.warn(advice["warning"], stacklevel=2)
+    if _is_rig_loop(s):
+        from .analysis.theory import rig
+        if (warning := rig.layer_warning(s)) is not None:
+            warnings.warn(warning, stacklevel=2)
     return plan
+
+
+def _is_rig_loop(s) -> bool:
+    """Whether the analysis maps the scenario onto the rig and the controller."""
+    from .analysis.theory import loop
+    from .errors import ScenarioError as Unmapped
+    if loop.plant_model(s) != loop.RIG:
+        return False
+    try:
+        loop.loop(s, loop.RIG)
+    except loop.Refused:
+        raise
+    except Unmapped:
+        return False
+    return True
 
 
 def _is_standard_loop(s) -> bool:
@@ -240,6 +260,27 @@ def design(scenario, steps, *, algorithms=ALGORITHMS, dead_times=None, margin=1.
     s = load(scenario, set)
     steps, algorithms = _steps(steps), _algorithms(algorithms)
     return design_mod.design(s, steps, algorithms, _dead_times(dead_times), margin, verify, fmu_dir)
+
+
+def valves(scenarios, steps, *, algorithms=ALGORITHMS, margin=1.1, set=None, out=None, overwrite=False,  # noqa: A002
+           workers=None, fmu_dir=None, progress=False, command="pneucosim.valves(...)") -> list[dict]:
+    """The rig's δ_min(h) for each valve-class scenario beside its linear theory and the idealised plant,
+    and the errors of a run at margin·δ_min (analysis/studies/valves.py): one row per scenario, step and
+    coupling (status failed with the error where a pair fails). out: writes valves.csv, valves.png and
+    report.md (with the crossover h_c) there."""
+    from .analysis.studies import valves as study
+    loaded = [load(s, set) for s in ([scenarios] if isinstance(scenarios, (str, Path, dict)) else scenarios)]
+    steps, algorithms = _steps(steps), _algorithms(algorithms)
+    if not margin >= 1.0:
+        raise ScenarioError(f"margin: the run's δ is margin·δ_min with margin >= 1, got {margin}")
+    if out is not None:
+        check_target(Path(out), overwrite)  # before the study runs, not after
+    rows = [row for s in loaded for row in study.valve_rows(s, steps, algorithms, margin=margin, workers=workers,
+                                                            fmu_dir=fmu_dir, quiet=not progress)]
+    if out is not None:
+        with staged_folder(out, overwrite) as folder:
+            study.write(rows, folder, "the rig: δ_min(h) per valve class beside the idealised plant", command)
+    return rows
 
 
 def reference(scenario, *, set=None, out=None, overwrite=False, interval=None, plot=True, fmu_dir=None):  # noqa: A002

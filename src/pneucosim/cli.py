@@ -82,6 +82,15 @@ def _parser() -> argparse.ArgumentParser:
     _common(des)
     from .analysis.studies import lawstudy  # the laws study's options live beside it
     lawstudy.add_arguments(sub.add_parser("laws", help="compare the control laws over h, couplings and dead times"), _common)
+    vlv = sub.add_parser("valves", help="the rig's delta_min(h) per valve class beside the idealised plant")
+    vlv.add_argument("scenarios", type=Path, nargs="+", help="one scenario per valve class (scenarios/rig_step_*.yaml)")
+    vlv.add_argument("--steps", required=True, help="LO:HI:N log-spaced steps, or a list like 1e-5,1e-3")
+    vlv.add_argument("--algorithm", choices=("gauss-seidel", "jacobi", "both"), default="both")
+    vlv.add_argument("--margin", type=float, default=1.1, help="the error runs' delta = margin * delta_min (default 1.1)")
+    vlv.add_argument("--out", type=Path, default=Path("results") / "valves", help="folder (default results/valves/)")
+    vlv.add_argument("--overwrite", action="store_true", help="replace an existing --out folder whole")
+    vlv.add_argument("--workers", type=_workers, help="worker processes (default: the number of cores)")
+    _common(vlv)
     ref = sub.add_parser("reference", help="solve the loop in continuous time (no sampling) with scipy")
     ref.add_argument("scenario", type=Path)
     ref.add_argument("--out", type=Path, help="folder (default results/<name>-reference/)")
@@ -249,6 +258,18 @@ def cmd_laws(args) -> int:  # the study, its folder and its output: analysis/stu
     return lawstudy.command(args, _scenario(args), _steps(args.steps), api.ALGORITHMS if args.algorithm == "both" else (args.algorithm,))
 
 
+def cmd_valves(args) -> int:
+    algorithms = api.ALGORITHMS if args.algorithm == "both" else (args.algorithm,)
+    sets = dict(overrides.parse_override(item) for item in args.overrides)
+    rows = api.valves(args.scenarios, args.steps, algorithms=algorithms, margin=args.margin, set=sets, out=args.out,
+                      overwrite=args.overwrite, workers=args.workers, fmu_dir=args.fmu_dir, progress=not args.quiet,
+                      command=" ".join(["pneucosim", *sys.argv[1:]]))
+    if not args.quiet:
+        print((args.out / "report.md").read_text())
+    failed = [r for r in rows if r["status"] != "ok"]
+    return _failures(len(failed), len(rows), "pairs", f"see {args.out / 'report.md'}")
+
+
 def cmd_reference(args) -> int:
     s = _scenario(args)
     out = args.out or Path("results") / f"{s.name}-reference"
@@ -281,7 +302,7 @@ def cmd_schema(args) -> int:
 
 COMMANDS = {"schema": cmd_schema, "run": cmd_run, "validate": cmd_validate, "build": cmd_build, "sweep": cmd_sweep,
             "export-ssp": cmd_export_ssp, "boundary": cmd_boundary, "design": cmd_design, "reference": cmd_reference,
-            "convergence": cmd_convergence, "laws": cmd_laws}
+            "convergence": cmd_convergence, "laws": cmd_laws, "valves": cmd_valves}
 
 
 def entry():

@@ -20,8 +20,8 @@ from ...config import scenario as scenario_mod
 from ...cosim import runner
 from ...errors import DivergenceError, ScenarioError, SimulationError, describe
 from ...fmu_src import smc
-from ..theory import band, laws, theory
-from ..theory.loop import loop
+from ..theory import band, laws, rig as rig_theory, theory
+from ..theory.loop import RIG, loop, plant_model
 
 KEYS = ("h", "algorithm", "dead_time", "delta_min", "delta_recommended", "predicted_max_abs_error")
 
@@ -49,8 +49,24 @@ def variant(s, h, algorithm, values):
     return scenario_mod.with_values(s, {**base, **values})
 
 
+def rig_point(s, h: float, algorithm: str, dead_time: float | None, margin: float) -> dict:
+    """One row of a rig scenario: the linear rig loop's δ_min (the valve lag T_a included), the
+    recommendation, and the static error it leaves at a hold (rig_theory.static_error); the rig has no
+    model of the dynamic error (predicted_max_abs_error is nan)."""
+    started = time.perf_counter()
+    th = rig_theory.theory_for(s, h, algorithm, None if dead_time is None else float(dead_time))
+    recommended = margin * th["delta_min"]
+    return {"h": h, "algorithm": algorithm, "dead_time": th["dead_time"], "delta_min": th["delta_min"],
+            "delta_min_frozen": th["delta_min"], "delta_recommended": recommended,
+            "predicted_max_abs_error": float("nan"), "T_a": th["T_a"], "regime": th["regime"],
+            "predicted_static_error": recommended * th["static_error_per_delta"],
+            "design_time_s": time.perf_counter() - started}
+
+
 def design_point(s, h: float, algorithm: str, dead_time: float | None, margin: float) -> dict:
     """One row: the model's δ_min, the recommendation and the predicted error (no co-simulation)."""
+    if plant_model(s) == RIG:
+        return rig_point(s, h, algorithm, dead_time, margin)
     lp = loop(s)
     tau = lp.dead_time if dead_time is None else float(dead_time)
     started = time.perf_counter()
@@ -82,7 +98,7 @@ def _measure(s, fmu_dir):
 
 def verify_point(s, row: dict, fmu_dir=None) -> dict:
     """Co-simulate the recommendation (law sat) and, for a sign-law scenario, the scenario as it is."""
-    lp = loop(s)
+    lp = loop(s, plant_model(s))
     ctl, plant = lp.controller_name, lp.plant_name
     values = {f"{plant}.dead_time": row["dead_time"]}
     m = _measure(variant(s, row["h"], row["algorithm"], {**values, f"{ctl}.law": "sat",
@@ -108,7 +124,7 @@ def design(s, steps, algorithms, dead_times=None, margin=1.2, verify=False, fmu_
                     row = design_point(variant(s, h, algorithm, {}), h, algorithm, tau, margin)
                     row = {**(verify_point(s, row, fmu_dir) if verify else row), "status": "ok", "error": None}
                 except SimulationError as exc:  # this row fails, the others go on
-                    tau = loop(s).dead_time if tau is None else float(tau)
+                    tau = loop(s, plant_model(s)).dead_time if tau is None else float(tau)
                     row = {"h": h, "algorithm": algorithm, "dead_time": tau, "status": "failed", "error": describe(exc)}
                 rows.append(row)
     return Rows(sorted(rows, key=lambda r: (r["algorithm"], r["dead_time"] / r["h"], r["h"])))
@@ -120,9 +136,11 @@ def table(rows) -> list[str]:
               for r in rows if r["status"] == "failed"]
     rows = [r for r in rows if r["status"] == "ok"]
     sign = any("predicted_max_abs_S" in r for r in rows)
+    rig = any("predicted_static_error" in r for r in rows)
     verified = any("chattering" in r for r in rows)
     head = ["h", "algorithm", "tau/h", "delta_min", "delta_rec", "pred max|e|"]
     head += ["pred max|S| (sign)", "simple band"] if sign else []
+    head += ["valve T_a [s]", "static |e|"] if rig else []
     head += ["chatters", "meas max|e|"] + (["meas max|S| (sign)"] if sign else []) if verified else []
     lines = ["  ".join(f"{x:>12s}" for x in head)]
     for r in rows:
@@ -130,6 +148,8 @@ def table(rows) -> list[str]:
                  f"{r['delta_recommended']:.5g}", f"{r['predicted_max_abs_error']:.4g}"]
         if sign:
             cells += [f"{r['predicted_max_abs_S']:.4g}", f"{r['simple_band_S']:.4g}"]
+        if rig:
+            cells += [f"{r['T_a']:.4g}", f"{r['predicted_static_error']:.4g}"]
         if verified:
             cells += [str(r["chattering"]), f"{r['measured_max_abs_error']:.4g}"]
             cells += [f"{r['measured_max_abs_S']:.4g}"] if sign else []

@@ -39,9 +39,9 @@ from ...fmi import build as fmus, kinds, system
 from ...sweeps import executors
 from ...sweeps.store import canonical
 from . import boundary
-from ..theory import theory
+from ..theory import rig as rig_theory, theory
 from ..theory.failures import short_window, window_steps
-from ..theory.loop import loop
+from ..theory.loop import RIG, loop, plant_model
 from ..theory.numerics import BracketSearch
 
 COLUMNS = ("h", "algorithm", "dead_time", "delta_min_observed", "delta_lo", "delta_hi", "delta_min_theory",
@@ -88,7 +88,7 @@ def definition(s) -> dict:
 def pair_scenario(s, pair: dict):
     """The scenario of a pair's trials (the plant's dead_time set when the pair names one)."""
     tau = pair.get("dead_time")
-    extra = () if tau is None else (f"{loop(s).plant_name}.dead_time={tau!r}",)
+    extra = () if tau is None else (f"{loop(s, plant_model(s)).plant_name}.dead_time={tau!r}",)
     return boundary.with_step(s, pair["h"], pair["algorithm"], extra)
 
 
@@ -97,14 +97,16 @@ def window_note(trial) -> str:
     m = trial.master
     transient = trial.metrics.transient if trial.metrics is not None else 0.0
     steps = window_steps(m.start_time, m.stop_time, transient, m.step)
-    return short_window(steps, theory.delay_of(m.algorithm, m.step, loop(trial).dead_time), m.step)
+    return short_window(steps, theory.delay_of(m.algorithm, m.step, loop(trial, plant_model(trial)).dead_time), m.step)
 
 
 def theory_task(raw: dict, base_dir: str, pair: dict) -> dict:
-    """Worker task: the frozen and the model δ_min of a pair (plain data in and out)."""
+    """Worker task: the frozen and the model δ_min of a pair (plain data in and out); for the rig, its
+    linear loop's δ_min (rig_theory.theory_for) as both."""
     started = time.perf_counter()
     try:
-        th = theory.theory_for(pair_scenario(scenario.parse(raw, base_dir=Path(base_dir)), pair), model=True)
+        trial = pair_scenario(scenario.parse(raw, base_dir=Path(base_dir)), pair)
+        th = rig_theory.theory_for(trial) if plant_model(trial) == RIG else theory.theory_for(trial, model=True)
         result = {"delta_min": th["delta_min"], "delta_min_model": th["delta_min_model"],
                   "dead_time": th["dead_time"]}
         error = None

@@ -14,11 +14,12 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from ...errors import ScenarioError
-from ...fmu_src import cylinder, smc
+from ...fmu_src import cylinder, rig, smc
 
-PLANT, CONTROLLER = "PneumaticCylinder", "SlidingModeController"
-INITIAL = {PLANT: ("y0", "v0", "dead_time"), CONTROLLER: ("ym0", "vm0")}
-IGNORED = {PLANT: ("max_step",), CONTROLLER: ()}
+PLANT, CONTROLLER, RIG = "PneumaticCylinder", "SlidingModeController", "PneumaticRig"
+INITIAL = {PLANT: ("y0", "v0", "dead_time"), CONTROLLER: ("ym0", "vm0"), RIG: ("dead_time", "y_offset")}
+IGNORED = {PLANT: ("max_step",), CONTROLLER: (), RIG: ("max_step", "y_quantum", "v_quantum", "v_from_y")}
+DEFAULTS = {PLANT: cylinder.PAPER_CYLINDER, CONTROLLER: smc.PAPER_CONTROLLER, RIG: rig.BASELINE_RIG}
 
 
 class Piece(NamedTuple):
@@ -26,7 +27,7 @@ class Piece(NamedTuple):
 
     start: float
     end: float
-    plant: cylinder.CylinderParams
+    plant: cylinder.CylinderParams  # or rig.RigParams, for a loop of the PneumaticRig
     controller: smc.ControllerParams
 
 
@@ -42,6 +43,7 @@ class Loop:
     t0: float
     t1: float
     dead_time: float = 0.0  # the plant's actuator dead time τ [s]
+    plant_model: str = PLANT  # which built-in plant: PLANT or RIG (its y0 is its y_offset, v0 = 0)
 
 
 def _instance(scenario, fmu):
@@ -87,12 +89,19 @@ def _accepted(c: smc.ControllerParams, where: str) -> smc.ControllerParams:
     return c
 
 
-def loop(scenario) -> Loop:
-    """Map a validated Scenario onto the continuous closed loop (see the module docstring)."""
-    plant_i, ctrl_i = _instance(scenario, PLANT), _instance(scenario, CONTROLLER)
+def plant_model(scenario) -> str:
+    """RIG when the scenario holds a PneumaticRig and no PneumaticCylinder, else PLANT."""
+    fmus = {i.fmu for i in scenario.instances}
+    return RIG if RIG in fmus and PLANT not in fmus else PLANT
+
+
+def loop(scenario, plant: str = PLANT) -> Loop:
+    """Map a validated Scenario onto the continuous closed loop (see the module docstring); plant: which
+    built-in plant it must hold (PLANT, the default, or RIG)."""
+    plant_i, ctrl_i = _instance(scenario, plant), _instance(scenario, CONTROLLER)
     _check_connections(scenario, plant_i.name, ctrl_i.name)
-    values = {plant_i.name: (PLANT, cylinder.PAPER_CYLINDER), ctrl_i.name: (CONTROLLER, smc.PAPER_CONTROLLER)}
-    initial = {"y0": 0.0, "v0": 0.0, "ym0": 0.0, "vm0": 0.0, "dead_time": 0.0}
+    values = {plant_i.name: (plant, DEFAULTS[plant]), ctrl_i.name: (CONTROLLER, DEFAULTS[CONTROLLER])}
+    initial = {"y0": 0.0, "v0": 0.0, "ym0": 0.0, "vm0": 0.0, "dead_time": 0.0, "y_offset": 0.0}
     params = {}
     for inst in (plant_i, ctrl_i):
         fmu, p = values[inst.name]
@@ -115,9 +124,10 @@ def loop(scenario) -> Loop:
             if inst == ctrl_i.name:
                 where = f"events[{k}] (t = {event.time:g} s): the controller's parameters"
     pieces.append(Piece(start, m.stop_time, params[plant_i.name], _accepted(params[ctrl_i.name], where)))
-    x0 = (initial["y0"], initial["v0"], initial["ym0"], initial["vm0"])
+    y0 = initial["y_offset"] if plant == RIG else initial["y0"]
+    x0 = (y0, initial["v0"], initial["ym0"], initial["vm0"])
     return Loop(plant_i.name, ctrl_i.name, x0, r, tuple(pieces), m.start_time, m.stop_time,
-                initial["dead_time"])
+                initial["dead_time"], plant)
 
 
 def breakpoints(scenario, loop_: Loop) -> list:

@@ -31,6 +31,8 @@ import numpy as np
 from scipy.linalg import expm
 
 from ...fmu_src import rig, smc
+from . import theory
+from .loop import RIG, loop
 
 REGIMES = ("sticking", "sliding")
 N_STATE = 9
@@ -55,8 +57,9 @@ def hold_point(p: rig.RigParams, y_hold: float, y_offset: float = 0.0):
 
 
 def linearise(p: rig.RigParams, c: smc.ControllerParams, y_hold: float, regime: str = "sticking",
-              y_offset: float = 0.0) -> Linear:
-    """The rig about a hold at y_hold [mm] in a friction regime (module docstring), with u as input."""
+              y_offset: float = 0.0, K: float | None = None) -> Linear:
+    """The rig about a hold at y_hold [mm] in a friction regime (module docstring), with u as input; K
+    the law's gain w/q1 (default: at rest at the hold with r = ym = y_hold)."""
     if regime not in REGIMES:
         raise ValueError(f"regime must be one of {', '.join(REGIMES)}, got {regime!r}")
     if regime == "sliding":
@@ -82,8 +85,8 @@ def linearise(p: rig.RigParams, c: smc.ControllerParams, y_hold: float, regime: 
     B = Bp @ dpc
     C = np.zeros(N_STATE)
     C[0], C[1] = 1000.0 * c.c1, 1000.0  # S = c1·y + ẏ − (the reference's part), y, ẏ in mm
-    w = smc.bound(y_hold, 0.0, y_hold, y_hold, 0.0, 0.0, c)
-    K = w / c.q1
+    if K is None:
+        K = smc.bound(y_hold, 0.0, y_hold, y_hold, 0.0, 0.0, c) / c.q1
     return Linear(A, B, C, 1000.0 * p.kappa / p.M0 * K, K)
 
 
@@ -165,3 +168,73 @@ def delta_min(lin: Linear, h: float, delay_steps: float = 0.0, rel_tol: float = 
 def equivalent_lag(lin: Linear, h_small: float = 1e-6, delay_steps: float = 0.0) -> float:
     """T_a = δ_min/(b·K) at a step far below the valve's time scale [s]."""
     return delta_min(lin, h_small, delay_steps) / lin.bK
+
+
+def worst_instant(lp, window, grid: float):
+    """(t, ym, piece, K) where b·K is largest over the window, on the reference orbit (y = ym, v = vm,
+    e = 0) sampled every `grid` seconds from the loop's start, the reference advanced exactly (smc)."""
+    ym, vm = lp.x0[2], lp.x0[3]
+    best = (-1.0, None)
+    n = int(math.floor((lp.t1 - lp.t0) / grid + 1e-9))
+    phi_key = phi = None
+    for k in range(n + 1):
+        t = lp.t0 + k * grid
+        piece = next(pc for pc in lp.pieces if pc.start <= t < pc.end or pc is lp.pieces[-1])
+        c, p = piece.controller, piece.plant
+        r = lp.r(t)
+        if t >= window[0] - 1e-12:
+            K = smc.bound(ym, vm, r, ym, vm, 0.0, c) / c.q1
+            bK = 1000.0 * p.kappa / p.M0 * K
+            if bK > best[0]:
+                best = (bK, (t, ym, piece, K))
+        if (c.am1, c.am2) != phi_key:
+            phi_key, phi = (c.am1, c.am2), smc.transition_matrix(c.am1, c.am2, grid)
+        ym, vm = smc.reference_step(ym, vm, r, phi, c.am1, c.bm)
+    return best[1]
+
+
+def theory_for(scenario, h: float | None = None, coupling: str | None = None, dead_time=None) -> dict:
+    """The linear rig loop's δ_min for a validated scenario with a PneumaticRig: at the window's instant of
+    largest b·K, the larger of the two friction regimes' δ_min(h, D) (D: the coupling's delay plus τ/h).
+    The same keys as theory.theory_for, delta_min_model equal to delta_min (there is no time-varying
+    model of the rig), and T_a, the equivalent lag of the binding regime."""
+    m = scenario.master
+    h = m.step if h is None else h
+    coupling = theory.coupling_of(coupling or m.algorithm)
+    lp = loop(scenario, RIG)
+    tau = lp.dead_time if dead_time is None else dead_time
+    transient = scenario.metrics.transient if scenario.metrics is not None else 0.0
+    window = (m.start_time + transient, m.stop_time)
+    t, ym, piece, K = worst_instant(lp, window, min(h, 1e-3))
+    D = theory.delay_of(coupling, h, tau)
+    found = []
+    for regime in REGIMES:
+        lin = linearise(piece.plant, piece.controller, ym, regime, lp.x0[0], K)
+        found.append((delta_min(lin, h, D), regime, lin))
+    delta, regime, lin = max(found, key=lambda f: f[0])
+    p, c = piece.plant, piece.controller
+    return {"delta_min": delta, "delta_min_model": delta, "h": h, "coupling": coupling, "window": window,
+            "dead_time": tau, "t_worst": t, "ym_worst": ym, "bK_worst": lin.bK, "regime": regime,
+            "T_a": equivalent_lag(lin), "static_error_per_delta": static_error(1.0, K, p, c)}
+
+
+def static_error(delta: float, K: float, p: rig.RigParams, c: smc.ControllerParams) -> float:
+    """|e| [mm] at which the layer law's force κ·K·|S|/δ, with S = c1·e at rest, just holds the Coulomb
+    friction F_c: δ·F_c/(κ·K·c1). A held piston settles within it (it sticks once the force is below F_s)."""
+    return delta * p.F_c / (p.kappa * K * c.c1)
+
+
+def layer_warning(scenario) -> str | None:
+    """A warning when the controller's δ lies below the rig's linear δ_min at the scenario's step (the
+    valve's limit, or the sampling's where that is larger): the loop will keep a limit cycle."""
+    th = theory_for(scenario)
+    lp = loop(scenario, RIG)
+    delta = min(pc.controller.delta for pc in lp.pieces)
+    if any(pc.controller.law != smc.LAW_SAT for pc in lp.pieces) or delta >= th["delta_min"]:
+        return None
+    ideal = th["bK_worst"] * th["h"] / theory.critical_gain(0.0, th["coupling"])
+    limit = "the valve's" if th["delta_min"] > 1.5 * ideal else "the sampling's"
+    return (f"delta = {delta:g} lies below the rig's delta_min = {th['delta_min']:.4g} mm/s at h = {th['h']:g} s "
+            f"({limit} limit: valve lag T_a = {1e3 * th['T_a']:.3g} ms, b*K = {th['bK_worst']:.4g} at t = "
+            f"{th['t_worst']:.3g} s; the sampling alone would need {ideal:.4g}): the loop will keep a limit "
+            f"cycle (docs/theory.md, the rig)")
