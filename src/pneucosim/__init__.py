@@ -7,6 +7,7 @@ The public API (api.py), one function per job:
     sweep(sweep_file, *, out=None, workers=None, ...)  a grid of runs -> SweepResult (rows)
     boundary(scenario, steps, *, algorithms=...)       the δ_min(h) study -> BoundaryResult (rows)
     design(scenario, steps, *, dead_times=None, ...)   recommended δ and predicted error per (h, τ) -> rows
+    valves(scenarios, steps, *, algorithms=...)        the rig's δ_min(h) per valve class -> rows
     reference(scenario), convergence(scenario, steps), export_ssp(scenario, out), build(out)
     schema('scenario' | 'sweep')                       the JSON Schema of a file format -> dict
 
@@ -15,8 +16,8 @@ The names are loaded on first use (PEP 562), so `import pneucosim.analysis.theor
 """
 __version__ = "0.1.0"
 
-API = ("run", "validate", "sweep", "boundary", "design", "reference", "convergence", "export_ssp", "build", "load",
-       "schema")
+API = ("run", "validate", "sweep", "boundary", "design", "valves", "reference", "convergence", "export_ssp", "build",
+       "load", "schema")
 __all__ = [*API, "__version__"]
 
 

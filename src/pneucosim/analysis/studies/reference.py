@@ -18,6 +18,11 @@ the piston at v ~ 1e-20 while ym moves away (e reaches ~1 mm); at a velocity rev
 accelerate the same way, the implicit step equation has no solution for a band of step sizes, and the
 solver creeps towards v = 0 without crossing (Stalled). Explicit methods step across, as the plant's
 RK4 does; their cost grows with the layer gain b·K/δ (seconds for δ ~ 0.1 over a few seconds).
+
+The rig (PneumaticRig, fmu_src/rig.py) has no jump: its friction is LuGre's, smooth but stiff (the
+bristles relax at about 1e4 /s, the valves' pressure loops at 1e2-1e3 /s), so its loop, state
+(x, v, p1, p2, z, σ1, σ̇1, σ2, σ̇2, ym, vm), is solved by a stiff method (LSODA by default, which
+switches between Adams and BDF), with the rig's end stops left out (no shipped scenario reaches them).
 """
 from __future__ import annotations
 
@@ -31,8 +36,8 @@ from scipy.integrate import solve_ivp
 
 from ...errors import ScenarioError, SimulationError
 from ...files import atomic_write
-from ...fmu_src import cylinder, smc
-from ..theory.loop import Loop, breakpoints, loop
+from ...fmu_src import cylinder, rig, smc
+from ..theory.loop import RIG, Loop, breakpoints, loop, plant_model
 
 
 @dataclass(frozen=True)
@@ -57,6 +62,16 @@ def rhs(t, x, p, c, r):
     return [v, cylinder.acceleration(t, y, v, u, p), vm, -c.am1 * ym - c.am2 * vm + c.bm * rt]
 
 
+def rig_rhs(t, x, p, c, r):
+    """Right-hand side of the continuous loop of the rig, state (rig state..., ym, vm)."""
+    rt = r(t)
+    y, v = rig.position_mm(x[0], r.y_offset, p), 1000.0 * x[1]
+    u = smc.control(y, v, rt, x[9], x[10], c)[0]
+    pc1, pc2 = rig.commands(u, p, rig.derived(p))
+    return [*rig.derivatives(tuple(x[:9]), pc1, pc2, p, rig.derived(p)), x[10],
+            -c.am1 * x[9] - c.am2 * x[10] + c.bm * rt]
+
+
 def _segments(scenario, lp: Loop):
     """(t_start, t_end, plant, controller) with the pieces further split at the signal's jumps."""
     cuts = breakpoints(scenario, lp)
@@ -71,8 +86,9 @@ class Stalled(SimulationError):
     """The integration stopped advancing (an implicit method at the friction jump, see the module)."""
 
 
-def _counted(limit, span):
-    """rhs wrapped to raise Stalled after `limit` calls during which t advanced by less than span."""
+def _counted(limit, span, fn=rhs):
+    """fn (rhs, or rig_rhs) wrapped to raise Stalled after `limit` calls during which t advanced by less
+    than span."""
     mark = [-np.inf, 0]  # time and call count when t last advanced by span
 
     def f(t, x, p, c, r):
@@ -82,8 +98,9 @@ def _counted(limit, span):
         elif mark[1] > limit:
             raise Stalled(f"reference: no progress after {limit} evaluations at t={t:.9g}, v={x[1]:.3g}: "
                           "an implicit method cannot step across the friction jump at v = 0; use an "
-                          "explicit method (the default DOP853)")
-        return rhs(t, x, p, c, r)
+                          "explicit method (the default DOP853)" if fn is rhs else
+                          f"reference: no progress after {limit} evaluations at t={t:.9g}")
+        return fn(t, x, p, c, r)
     return f
 
 
@@ -94,7 +111,10 @@ def solve(scenario, t_eval, *, method="DOP853", rtol=1e-10, atol=1e-12, max_step
     Raises Stalled when max_calls evaluations of the right-hand side advance t by less than 1e-6 of
     the run.
     """
-    lp = loop(scenario)
+    rig_loop = plant_model(scenario) == RIG
+    lp = loop(scenario, plant_model(scenario))
+    if rig_loop and method == "DOP853":
+        method = "LSODA"
     if any(piece.controller.law == smc.LAW_SIGN for piece in lp.pieces):
         raise ScenarioError("reference: the sign law (Theorem 3.1) has no classical continuous solution "
                             "on S = 0; use law: sat")
@@ -107,11 +127,18 @@ def solve(scenario, t_eval, *, method="DOP853", rtol=1e-10, atol=1e-12, max_step
     t_eval = np.asarray(t_eval, dtype=float)
     if np.any(t_eval < lp.t0 - 1e-12) or np.any(t_eval > lp.t1 + 1e-12) or np.any(np.diff(t_eval) < 0):
         raise ValueError("reference: t_eval must be ascending and inside [start_time, stop_time]")
-    x, states, ctrl = np.array(lp.x0, float), np.empty((len(t_eval), 4)), [None] * len(t_eval)
+    x = np.array(lp.x0, float)
+    r = lp.r
+    if rig_loop:
+        p0 = lp.pieces[0].plant
+        x = np.array([*rig.rest_state(p0, rig.derived(p0)), lp.x0[2], lp.x0[3]])
+        r = _Signal(lp.r, lp.x0[0])
+    states, ctrl = np.empty((len(t_eval), len(x))), [None] * len(t_eval)
     segments = _segments(scenario, lp)
     for n, (ta, tb, p, c) in enumerate(segments):
-        sol = solve_ivp(_counted(max_calls, 1e-6 * (lp.t1 - lp.t0)), (ta, tb), x, method=method, rtol=rtol, atol=atol, dense_output=True,
-                        args=(p, c, lp.r), max_step=max_step)
+        f = _counted(max_calls, 1e-6 * (lp.t1 - lp.t0), rig_rhs if rig_loop else rhs)
+        sol = solve_ivp(f, (ta, tb), x, method=method, rtol=rtol, atol=atol, dense_output=True,
+                        args=(p, c, r), max_step=max_step)
         if not sol.success:
             raise SimulationError(f"reference: solve_ivp failed on [{ta:g}, {tb:g}]: {sol.message}")
         last = n == len(segments) - 1
@@ -121,7 +148,21 @@ def solve(scenario, t_eval, *, method="DOP853", rtol=1e-10, atol=1e-12, max_step
             for i in idx:
                 ctrl[i] = c
         x = sol.y[:, -1]
+    if rig_loop:
+        plants = [next(pc.plant for pc in lp.pieces if pc.controller is c) for c in ctrl]
+        y = np.array([rig.position_mm(x0, lp.x0[0], pl) for x0, pl in zip(states[:, 0], plants)])
+        states = np.column_stack([y, 1000.0 * states[:, 1], states[:, 9], states[:, 10]])
     return _result(t_eval, states, ctrl, lp.r)
+
+
+class _Signal:
+    """r(t) that also carries the rig's y_offset to rig_rhs."""
+
+    def __init__(self, r, y_offset):
+        self.r, self.y_offset = r, y_offset
+
+    def __call__(self, t):
+        return self.r(t)
 
 
 def _result(t, states, ctrl, r) -> ReferenceResult:
@@ -155,7 +196,7 @@ def output_times(scenario, interval=None) -> np.ndarray:
 
 def reference_trace(scenario, path, interval=None, **options) -> ReferenceResult:
     """Solve on output_times(scenario, interval) and write the trace to path."""
-    lp = loop(scenario)
+    lp = loop(scenario, plant_model(scenario))
     result = solve(scenario, output_times(scenario, interval), **options)
     write_trace(path, result, lp.plant_name, lp.controller_name)
     return result
