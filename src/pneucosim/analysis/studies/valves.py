@@ -120,7 +120,7 @@ def figure(rows, path, title):
 
 
 def table(rows) -> list[str]:
-    lines = ["| valve | h [s] | coupling | δ_min observed [mm/s] | linear theory [mm/s] | obs/theory | "
+    lines = ["| valve | h [s] | coupling | δ_min observed [lo, hi] [mm/s] | linear theory [mm/s] | obs/theory | "
              "idealised [mm/s] | max \\|e\\| at run [mm] | static \\|e\\| per hold [mm] |",
              "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -128,7 +128,8 @@ def table(rows) -> list[str]:
             lines.append(f"| {r['valve']} | {r['h']:g} | {r['algorithm']} | failed: {r['error']} |||||")
             continue
         static = ", ".join(f"{x:.3g}" for x in json.loads(r["static_errors"]))
-        lines.append(f"| {r['valve']} | {r['h']:g} | {r['algorithm']} | {r['delta_min_observed']:.4g} | "
+        lines.append(f"| {r['valve']} | {r['h']:g} | {r['algorithm']} | {r['delta_min_observed']:.4g} "
+                     f"[{r['delta_lo']:.4g}, {r['delta_hi']:.4g}] | "
                      f"{r['delta_min_theory']:.4g} | {r['ratio']:.3f} | {r['delta_ideal']:.4g} | "
                      f"{r['max_abs_error']:.3g} | {static} |")
     return lines

@@ -195,7 +195,10 @@ def worst_instant(lp, window, grid: float):
 
 def theory_for(scenario, h: float | None = None, coupling: str | None = None, dead_time=None) -> dict:
     """The linear rig loop's δ_min for a validated scenario with a PneumaticRig: at the window's instant of
-    largest b·K, the larger of the two friction regimes' δ_min(h, D) (D: the coupling's delay plus τ/h).
+    largest b·K, the sliding regime's δ_min(h, D) (D: the coupling's delay plus τ/h). A limit cycle needs
+    the piston to slide: the sticking regime's linearisation at v = 0 drops LuGre's σ0·|v|·z/g, which
+    damps the bristles as soon as they move, so its own limit (delta_min_sticking, given beside) is not
+    what a run observes (docs/rig.md compares both with the measurement).
     The same keys as theory.theory_for, delta_min_model equal to delta_min (there is no time-varying
     model of the rig), and T_a, the equivalent lag of the binding regime."""
     m = scenario.master
@@ -207,15 +210,14 @@ def theory_for(scenario, h: float | None = None, coupling: str | None = None, de
     window = (m.start_time + transient, m.stop_time)
     t, ym, piece, K = worst_instant(lp, window, min(h, 1e-3))
     D = theory.delay_of(coupling, h, tau)
-    found = []
-    for regime in REGIMES:
-        lin = linearise(piece.plant, piece.controller, ym, regime, lp.x0[0], K)
-        found.append((delta_min(lin, h, D), regime, lin))
-    delta, regime, lin = max(found, key=lambda f: f[0])
+    found = {regime: linearise(piece.plant, piece.controller, ym, regime, lp.x0[0], K) for regime in REGIMES}
+    lin = found["sliding"]
+    delta = delta_min(lin, h, D)
     p, c = piece.plant, piece.controller
     return {"delta_min": delta, "delta_min_model": delta, "h": h, "coupling": coupling, "window": window,
-            "dead_time": tau, "t_worst": t, "ym_worst": ym, "bK_worst": lin.bK, "regime": regime,
-            "T_a": equivalent_lag(lin), "static_error_per_delta": static_error(1.0, K, p, c)}
+            "dead_time": tau, "t_worst": t, "ym_worst": ym, "bK_worst": lin.bK, "regime": "sliding",
+            "delta_min_sticking": delta_min(found["sticking"], h, D), "T_a": equivalent_lag(lin),
+            "static_error_per_delta": static_error(1.0, K, p, c)}
 
 
 def static_error(delta: float, K: float, p: rig.RigParams, c: smc.ControllerParams) -> float:
