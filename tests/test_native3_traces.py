@@ -1,10 +1,10 @@
 """Whole co-simulations on the native FMI 3.0 FMUs equal those on the native FMI 2.0 FMUs bit for bit
-(both couplings, dead time, events, both laws, every SignalSource kind, both loops), FMI 3.0 and
-FMI 2.0 FMUs mixed in one system, `fmu:` naming an FMI 3.0 file, and failures at the same step."""
+(both couplings, dead time, events, both laws, every SignalSource kind, both loops, the rig's options),
+FMI 3.0 and FMI 2.0 FMUs mixed in one system, `fmu:` naming an FMI 3.0 file, and failures at the same step."""
 import copy
 
 import pytest
-from test_native_traces import SOURCES, bits, failure, scenario  # failure(folder, other folder, raw)
+from test_native_traces import RIG_CASES, SOURCES, bits, failure, rig_scenario, scenario  # failure(folder, other folder, raw)
 
 import pneucosim
 from pneucosim.errors import FMUDivergenceError
@@ -35,6 +35,15 @@ def test_traces_equal_bit_for_bit(native3_fmu_dir, native_fmu_dir, paper_raw, al
     assert bits(three.trace) == bits(two.trace)
     timeless = lambda metrics: {k: val for k, val in metrics.items() if k != "wall_time_s"}
     assert timeless(three.metrics) == timeless(two.metrics)
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("case", RIG_CASES)
+def test_rig_traces_equal_bit_for_bit(native3_fmu_dir, native_fmu_dir, paper_raw, algorithm, case):
+    three, two = both(native3_fmu_dir, native_fmu_dir, rig_scenario(paper_raw, algorithm, case, stop=1.0))
+    assert len(three.trace) == 1001 and three.trace["plant.y"].max() > 10.0
+    assert {f["fmi_version"] for f in three.manifest["fmus"].values()} == {"3.0"}
+    assert bits(three.trace) == bits(two.trace)
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])

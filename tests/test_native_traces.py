@@ -1,7 +1,8 @@
 """Whole co-simulations on the native FMUs equal those on the pythonfmu FMUs bit for bit: both couplings,
 dead time (none, fractional, whole steps), events, all four laws (with the loop delay filled in or given,
 the estimator's options, a law switched by an event), the plant's quantization, every signal kind (the master's and the
-SignalSource FMU's), a failing step and a diverging plant."""
+SignalSource FMU's), a failing step and a diverging plant; the PneumaticRig under the controller with
+its options (dead time, D/A, sensor, y_offset) and an M0 event, and its failures."""
 import copy
 
 import numpy as np
@@ -136,3 +137,59 @@ def test_a_bad_parameter_fails_alike(native_fmu_dir, fmu_dir, paper_raw):
     native, python = failure(native_fmu_dir, fmu_dir, raw)
     assert (native.function, native.time, native.status) == (python.function, python.time, python.status)
     assert native.log[-1] == python.log[-1] == "ValueError: delta must be > 0, got -1.0"
+
+
+RIG_CASES = {  # plant parameters of the rig's cases beside its baseline
+    "baseline": {},
+    "fractional dead time": {"dead_time": 0.37e-3},
+    "whole-step dead time": {"dead_time": 2e-3},
+    "12-bit D/A": {"dac_bits": 12},
+    "sensor": {"v_from_y": True, "y_quantum": 0.01, "y_offset": 20.0},
+    "quantized v": {"y_quantum": 0.01, "v_quantum": 0.5, "y_offset": -7.5, "dac_bits": 12, "dead_time": 0.37e-3},
+}
+
+
+def rig_scenario(paper_raw, algorithm, case, stop=0.3):
+    """The rig under the sliding mode controller: a 50 mm pulse (up for 0.15 s), M0 = 30 kg, then 100 kg
+    by an event at 0.15 s (a short run: the pythonfmu rig costs about 0.13 ms per RK4 substep)."""
+    raw = paper_raw
+    raw["master"].update(algorithm=algorithm, stop_time=stop)
+    if algorithm == "jacobi":
+        raw["master"].pop("order", None)
+    raw["fmus"]["controller"]["parameters"].update(law="sat", delta=6000.0, p=500.0, c1=2.0, am1=64.0, am2=16.0,
+                                                   bm=64.0)
+    raw["fmus"]["plant"] = {"fmu": "PneumaticRig", "parameters": {"M0": 30.0, **RIG_CASES[case]}}
+    raw["signals"]["controller.r"] = {"type": "pulse", "low": 0.0, "high": 50.0, "width": 0.15, "period": 6.0}
+    raw["events"] = [{"time": 0.15, "set": {"plant.M0": 100.0}}]
+    raw["output"]["variables"] += [f"plant.{n}" for n in ("p1", "p2", "F_p", "F_f", "opening1", "opening2", "M")]
+    raw["metrics"] = {"transient": 0.1}
+    return raw
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("case", RIG_CASES)
+def test_rig_traces_equal_bit_for_bit(native_fmu_dir, fmu_dir, paper_raw, algorithm, case):
+    native, python = both(native_fmu_dir, fmu_dir, rig_scenario(paper_raw, algorithm, case))
+    trace = native.trace
+    assert len(trace) == 301 and trace["plant.y"].max() > 10.0 and np.unique(trace["plant.M"]).tolist() == [30.0, 100.0]
+    assert np.unique(trace["plant.opening1"]).size > 100  # the valves move
+    assert bits(native.trace) == bits(python.trace)
+    timeless = lambda metrics: {k: val for k, val in metrics.items() if k != "wall_time_s"}
+    assert timeless(native.metrics) == timeless(python.metrics)
+
+
+def test_a_rig_without_bore_fails_alike(native_fmu_dir, fmu_dir, paper_raw):
+    """bore = 0 has no rest pressure (A1 = 0): the rig starts with y = nan, which the controller refuses
+    at its first input, in both kinds; alone, the rig's first step reports a diverged state."""
+    raw = rig_scenario(paper_raw, "gauss-seidel", "baseline")
+    raw["fmus"]["plant"]["parameters"]["bore"] = 0.0
+    raw["metrics"] = None
+    native, python = failure(native_fmu_dir, fmu_dir, raw)
+    assert (native.function, native.time, native.status) == (python.function, python.time, python.status)
+    assert str(native) == str(python) and "'y' = nan: only finite values are allowed" in str(native)
+    raw["master"]["order"] = ["plant", "controller"]
+    native, python = failure(native_fmu_dir, fmu_dir, raw)
+    assert type(native) is type(python) is FMUDivergenceError
+    assert (native.function, native.time, native.status) == (python.function, python.time, python.status)
+    assert native.log[-1] == python.log[-1] == "ArithmeticError: rig state diverged in the step from t=0: x=nan, " \
+                                               "v=nan, p1=nan, p2=nan"
