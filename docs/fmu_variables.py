@@ -17,7 +17,7 @@ from pathlib import Path
 from fmpy import read_model_description
 
 OUTPUT = Path(__file__).resolve().parent / "fmu-variables.md"
-FMUS = ("PneumaticCylinder", "SlidingModeController", "SignalSource")
+FMUS = ("PneumaticCylinder", "SlidingModeController", "SignalSource", "PneumaticRig")
 COLUMNS = ("name", "causality", "variability", "type", "unit", "start", "description", "vr")
 
 INTRO = """\
@@ -36,6 +36,9 @@ control law behind them: [model.md](model.md); when each output is valid: [timin
 `vr` is the value reference by which another FMI host (a C host, an SSP tool) addresses a variable.
 
 - `PneumaticCylinder` (`fmu_src/pneumatic_cylinder.py` over `fmu_src/cylinder.py`): the plant.
+- `PneumaticRig` (`fmu_src/pneumatic_rig.py` over `fmu_src/rig.py`): the rig of the paper's Sec. 5
+  (two chambers, two proportional pressure valves, LuGre friction), driven by the same `u`, in SI
+  inside; its C kind is `fmu_src/c/pneumatic_rig.c` over `fmu_src/c/rig.c`.
 - `SlidingModeController` (`fmu_src/sliding_mode_controller.py` over `fmu_src/smc.py`): the control
   law. In a scenario `law` may also be written `sat` or `sign`.
 - `SignalSource` (`fmu_src/signal_source.py`, formulas in `fmu_src/signal_math.py`, the same

@@ -45,6 +45,11 @@ def test_fmpy_validates_the_fmi3_fmu(native3_fmu_dir, name):
     assert md.fmiVersion == "3.0" and md.coSimulation is not None and md.modelExchange is None
 
 
+def start_value(text):
+    """A start attribute as a number: a Boolean's is written true or false (the rig's v_from_y)."""
+    return {"true": 1.0, "false": 0.0}[text] if text in ("true", "false") else float(text)
+
+
 @pytest.mark.parametrize("name", NAMES)
 def test_the_same_variables_as_the_fmi2_fmu(native3_fmu_dir, native_fmu_dir, name):
     """Every FMI 2.0 variable, read by fmpy from the FMI 2.0 FMU, is in the FMI 3.0 FMU with the same
@@ -60,7 +65,7 @@ def test_the_same_variables_as_the_fmi2_fmu(native3_fmu_dir, native_fmu_dir, nam
                (a.valueReference, FMI3_TYPE[a.type], a.causality, a.variability, a.description, a.unit, a.min)
         assert (a.start is None) == (b.start is None)
         if a.start is not None:
-            assert float(a.start) == float(b.start)
+            assert start_value(a.start) == start_value(b.start)
     time = by_name["time"]
     assert (time.causality, time.variability, time.start) == ("independent", "continuous", None)
     assert time.valueReference == len(two.modelVariables)
