@@ -1,6 +1,7 @@
 """FMU states of the native FMUs (fmu_src/c/fmu_state.c), FMI 2.0 and FMI 3.0: a run restored from the
 state stored at t1 continues bit for bit like the uninterrupted run, with the plant's dead time (its
-history of delivered inputs) and the equivalent law (its command buffer, previous S and estimate).
+history of delivered inputs) and the equivalent law (its command buffer, previous S and estimate); the
+same with the PneumaticRig as the plant (its 9 states, its history, the previous measured y of v_from_y).
 
 The loop here is the test's own (fmpy's classes, Gauss-Seidel: source, controller, plant), not the
 master's: the reference is the same loop run without interruption."""
@@ -19,11 +20,14 @@ PARAMETERS = {
     "SlidingModeController": {"law": 3, "M_nominal": 30.0, "gain_nominal": 13.59, "estimator_gain": 0.1,
                               "am1": 4.0, "am2": 4.0, "bm": 4.0, "loop_delay": 4.0},
     "PneumaticCylinder": {"dead_time": 3e-3},
+    "PneumaticRig": {"dead_time": 3e-3, "v_from_y": True, "y_quantum": 0.01, "dac_bits": 12, "y_offset": 5.0},
 }
 OUTPUTS = {"SignalSource": ["y"], "SlidingModeController": ["u", "e", "S", "ym", "vm"],
-           "PneumaticCylinder": ["y", "v", "M", "F", "d"]}
-LINKS = [("SignalSource", "y", "SlidingModeController", "r"), ("PneumaticCylinder", "y", "SlidingModeController", "y"),
-         ("PneumaticCylinder", "v", "SlidingModeController", "v"), ("SlidingModeController", "u", "PneumaticCylinder", "u")]
+           "PneumaticCylinder": ["y", "v", "M", "F", "d"],
+           "PneumaticRig": ["y", "v", "p1", "p2", "F_p", "F_f", "opening1", "opening2", "M"]}
+LINKS = [("SignalSource", "y", "SlidingModeController", "r"), ("plant", "y", "SlidingModeController", "y"),
+         ("plant", "v", "SlidingModeController", "v"), ("SlidingModeController", "u", "plant", "u")]
+PLANTS = ("PneumaticCylinder", "PneumaticRig")
 
 
 class Fmu:
@@ -40,7 +44,9 @@ class Fmu:
 
     def set(self, name, value):
         vr, kind = self.vr[name]
-        if kind in ("Integer", "Int32"):
+        if kind == "Boolean":
+            self.slave.setBoolean([vr], [bool(value)])
+        elif kind in ("Integer", "Int32"):
             (self.slave.setInteger if self.fmi == 2 else self.slave.setInt32)([vr], [int(value)])
         else:
             (self.slave.setReal if self.fmi == 2 else self.slave.setFloat64)([vr], [float(value)])
@@ -52,8 +58,13 @@ class Fmu:
         self.slave.doStep(t, H)
 
 
-def start(folder, fmi, unzipped):
-    fmus = {name: Fmu(folder, fmi, name, unzipped[name]) for name in PARAMETERS}
+def system(plant):
+    """The instances' names in the loop's order: source, controller, plant."""
+    return ("SignalSource", "SlidingModeController", plant)
+
+
+def start(folder, fmi, unzipped, plant="PneumaticCylinder"):
+    fmus = {name: Fmu(folder, fmi, name, unzipped[name]) for name in system(plant)}
     for name, fmu in fmus.items():
         for key, value in PARAMETERS[name].items():
             fmu.set(key, value)
@@ -66,12 +77,13 @@ def start(folder, fmi, unzipped):
 
 def run(fmus, k0, k1):
     """Steps k0 .. k1 - 1 (t = k*H); every output after every step, as exact bit patterns."""
-    trace = []
+    trace, plant = [], list(fmus)[-1]
+    role = lambda name: plant if name == "plant" else name
     for k in range(k0, k1):
-        for name in ("SignalSource", "SlidingModeController", "PneumaticCylinder"):
+        for name in fmus:
             for src, out, dst, inp in LINKS:
-                if dst == name:
-                    fmus[name].set(inp, fmus[src].get([out])[0])
+                if role(dst) == name:
+                    fmus[name].set(inp, fmus[role(src)].get([out])[0])
             fmus[name].step(k * H)
         trace.append(tuple(struct.pack("<d", x) for name in fmus for x in fmus[name].get(OUTPUTS[name])))
     return trace
@@ -84,10 +96,11 @@ def version(request, native_fmu_dir, native3_fmu_dir, tmp_path_factory):
     return request.param, folder, unzipped
 
 
-def test_a_run_restored_from_the_state_at_t1_continues_bit_for_bit(version):
+@pytest.mark.parametrize("plant", PLANTS)
+def test_a_run_restored_from_the_state_at_t1_continues_bit_for_bit(version, plant):
     fmi, folder, unzipped = version
     k1, k2 = round(T1 / H), round(T2 / H)
-    fmus = start(folder, fmi, unzipped)
+    fmus = start(folder, fmi, unzipped, plant)
     run(fmus, 0, k1)
     states = {name: f.slave.getFMUState() for name, f in fmus.items()}
     uninterrupted = run(fmus, k1, k2)
@@ -98,7 +111,7 @@ def test_a_run_restored_from_the_state_at_t1_continues_bit_for_bit(version):
     assert run(fmus, k1, k2) == uninterrupted
     # fresh instances from the serialized bytes (what a worker process would get)
     data = {name: f.slave.serializeFMUState(states[name]) for name, f in fmus.items()}
-    fresh = {name: Fmu(folder, fmi, name, unzipped[name]) for name in PARAMETERS}
+    fresh = {name: Fmu(folder, fmi, name, unzipped[name]) for name in system(plant)}
     for name, f in fresh.items():
         state = f.slave.deserializeFMUState(data[name])
         f.slave.setFMUState(state)
