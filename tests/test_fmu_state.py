@@ -20,7 +20,7 @@ PARAMETERS = {
     "SlidingModeController": {"law": 3, "M_nominal": 30.0, "gain_nominal": 13.59, "estimator_gain": 0.1,
                               "am1": 4.0, "am2": 4.0, "bm": 4.0, "loop_delay": 4.0},
     "PneumaticCylinder": {"dead_time": 3e-3},
-    "PneumaticRig": {"dead_time": 3e-3, "v_from_y": True, "y_quantum": 0.01, "dac_bits": 12, "y_offset": 5.0},
+    "PneumaticRig": {"dead_time": 2.5e-3, "v_from_y": True, "y_quantum": 0.01, "y_offset": 5.0, "kappa": 1e-4},
 }
 OUTPUTS = {"SignalSource": ["y"], "SlidingModeController": ["u", "e", "S", "ym", "vm"],
            "PneumaticCylinder": ["y", "v", "M", "F", "d"],
