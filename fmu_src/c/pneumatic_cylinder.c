@@ -5,10 +5,7 @@
  * state rounded to y_quantum, v_quantum and the applied u is rounded to u_quantum (0: not rounded). */
 #include <stdlib.h>
 
-#include "cylinder.h"
-#include "model.h"
-
-#define PC_MAX_SUBSTEPS 1e7 /* cylinder.MAX_SUBSTEPS */
+#include "plant.h"
 
 typedef struct {
     double time; /* time of the current state, for d(t, y) */
@@ -67,13 +64,8 @@ fmi2Status pc_model_do_step(pc_instance *m, double t, double h)
     double q[3] = {m->value[PC_VR_y_quantum], m->value[PC_VR_v_quantum], m->value[PC_VR_u_quantum]};
     pc_cylinder_params p = params(m);
     py_error err = PY_OK;
-    if (!(max_step > 0.0))
-        return pc_fail_step(m, "ValueError: max_step must be > 0, got %s", pc_repr(max_step, a, sizeof a));
-    if (!(0.0 <= tau && tau < INFINITY))
-        return pc_fail_step(m, "ValueError: dead_time must be >= 0 and finite, got %s", pc_repr(tau, a, sizeof a));
-    if (!(h / max_step <= PC_MAX_SUBSTEPS))
-        return pc_fail_step(m, "ValueError: a step of %g s needs more than %g substeps of max_step = %g s", h,
-                            PC_MAX_SUBSTEPS, max_step);
+    if (pc_check_plant_step(m, max_step, tau, h) != fmi2OK)
+        return fmi2Discard;
     for (int i = 0; i < 3; i++)
         if (!(0.0 <= q[i] && q[i] < INFINITY))
             return pc_fail_step(m, "ValueError: %s must be >= 0 and finite (0: no rounding), got %s", quanta[i],
@@ -137,25 +129,16 @@ void pc_model_save(const void *model, pc_writer *w)
     pc_put_double(w, s->time);
     pc_put_double(w, s->y);
     pc_put_double(w, s->v);
-    pc_put_count(w, s->history.count);
-    for (size_t i = 0; i < s->history.count; i++) {
-        pc_put_double(w, pc_history_t(&s->history, i));
-        pc_put_double(w, pc_history_u(&s->history, i));
-    }
+    pc_history_save(w, &s->history);
 }
 
 int pc_model_restore(void *model, pc_reader *r)
 {
     plant *s = model;
-    size_t n;
     s->time = pc_get_double(r);
     s->y = pc_get_double(r);
     s->v = pc_get_double(r);
-    n = pc_get_count(r, 2 * sizeof(double));
-    for (size_t i = 0; i < n && !r->bad; i++) {
-        double t = pc_get_double(r);
-        if (pc_history_append(&s->history, t, pc_get_double(r)) != 0)
-            return -1;
-    }
+    if (pc_history_restore(r, &s->history) != 0)
+        return -1;
     return r->bad ? -1 : 0;
 }

@@ -5,10 +5,9 @@
  * or, with v_from_y, the backward difference of the measured y over the step. */
 #include <stdlib.h>
 
-#include "model.h"
+#include "plant.h"
 #include "rig.h"
 
-#define PC_MAX_SUBSTEPS 1e7 /* cylinder.MAX_SUBSTEPS */
 #define PC_MAX_DAC_BITS 52.0
 
 typedef struct {
@@ -99,13 +98,8 @@ static fmi2Status refuse(pc_instance *m, double h)
     double max_step = m->value[PC_VR_max_step], tau = m->value[PC_VR_dead_time], bits = m->value[PC_VR_dac_bits];
     double q[2] = {m->value[PC_VR_y_quantum], m->value[PC_VR_v_quantum]};
     char a[40];
-    if (!(max_step > 0.0))
-        return pc_fail_step(m, "ValueError: max_step must be > 0, got %s", pc_repr(max_step, a, sizeof a));
-    if (!(0.0 <= tau && tau < INFINITY))
-        return pc_fail_step(m, "ValueError: dead_time must be >= 0 and finite, got %s", pc_repr(tau, a, sizeof a));
-    if (!(h / max_step <= PC_MAX_SUBSTEPS))
-        return pc_fail_step(m, "ValueError: a step of %g s needs more than %g substeps of max_step = %g s", h,
-                            PC_MAX_SUBSTEPS, max_step);
+    if (pc_check_plant_step(m, max_step, tau, h) != fmi2OK)
+        return fmi2Discard;
     if (!(0.0 <= bits && bits <= PC_MAX_DAC_BITS))
         return pc_fail_step(m, "ValueError: dac_bits must be an integer in [0, 52] (0: no D/A converter), got %.0f",
                             bits);
@@ -163,24 +157,15 @@ void pc_model_save(const void *model, pc_writer *w)
     const rig *s = model;
     for (int i = 0; i < PC_RIG_N; i++)
         pc_put_double(w, s->state[i]);
-    pc_put_count(w, s->history.count);
-    for (size_t i = 0; i < s->history.count; i++) {
-        pc_put_double(w, pc_history_t(&s->history, i));
-        pc_put_double(w, pc_history_u(&s->history, i));
-    }
+    pc_history_save(w, &s->history);
 }
 
 int pc_model_restore(void *model, pc_reader *r)
 {
     rig *s = model;
-    size_t n;
     for (int i = 0; i < PC_RIG_N; i++)
         s->state[i] = pc_get_double(r);
-    n = pc_get_count(r, 2 * sizeof(double));
-    for (size_t i = 0; i < n && !r->bad; i++) {
-        double t = pc_get_double(r);
-        if (pc_history_append(&s->history, t, pc_get_double(r)) != 0)
-            return -1;
-    }
+    if (pc_history_restore(r, &s->history) != 0)
+        return -1;
     return r->bad ? -1 : 0;
 }

@@ -44,10 +44,10 @@ COMMON = {2: ("fmi2_wrapper.c", "fmi2_guard.c", "instance.c", "fmu_state.c", "py
           3: ("fmi3_wrapper.c", "fmi2_guard.c", "instance.c", "fmu_state.c", "pymath.c")}
 HEADERS = ("fmi2_guard.h", "fmu_state.h", "model.h", "pymath.h")
 MODEL_FILES = {  # model -> its own C file, its physics files, the physics' headers
-    "PneumaticCylinder": ("pneumatic_cylinder.c", ("cylinder.c",), ("cylinder.h",)),
+    "PneumaticCylinder": ("pneumatic_cylinder.c", ("cylinder.c",), ("cylinder.h", "plant.h")),
     "SlidingModeController": ("sliding_mode_controller.c", ("smc.c",), ("smc.h",)),
     "SignalSource": ("signal_source.c", ("signal_math.c",), ("signal_math.h",)),
-    "PneumaticRig": ("pneumatic_rig.c", ("rig.c", "cylinder.c"), ("rig.h", "cylinder.h")),  # rig.c uses cylinder.c's
+    "PneumaticRig": ("pneumatic_rig.c", ("rig.c", "cylinder.c"), ("rig.h", "cylinder.h", "plant.h")),  # rig.c uses cylinder.c's
 }
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")  # model.h uses fmi2's status
 FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
