@@ -1,5 +1,6 @@
-/* The FMI 3.0 co-simulation entry points of every native pneucosim FMU, once: the same models (model.h)
- * and the same guard (fmi2_guard.h, with fmi_version = 3) as the FMI 2.0 wrapper, fmi2_wrapper.c.
+/* The FMI 3.0 co-simulation entry points of every native pneucosim FMU, once: the same instance core
+ * (instance.c, model.h) and guard (guard.h, in the FMI 3.0 dialect below) as the FMI 2.0 front end,
+ * fmi2_wrapper.c: each entry point checks, makes one call of the core and maps the status.
  * Compiled together with one model file and the model's generated pc_variables.h and pc_model_id.h.
  *
  * Lifecycle (FMI 3.0, co-simulation without Event Mode, section 4.2):
@@ -21,7 +22,6 @@
  * not have (Event Mode, clocks, derivatives, model exchange, scheduled execution) is
  * refused with fmi3Error and one message naming the function.
  */
-#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -33,26 +33,28 @@
 
 #define PC_VR_TIME PC_N_VARIABLES /* the independent variable of the FMI 3.0 model description */
 
-#define PC_MASK_fmi3SetDebugLogging PC_ANY_BUT_FATAL
-#define PC_MASK_fmi3EnterInitializationMode PC_INSTANTIATED
-#define PC_MASK_fmi3ExitInitializationMode PC_INITIALIZATION
-#define PC_MASK_fmi3Terminate (PC_STEP_COMPLETE | PC_STEP_FAILED)
-#define PC_MASK_fmi3Reset PC_ANY_BUT_FATAL
-
+/* The guard's statuses are FMI 3.0's (guard.h): the mapping is a cast, checked here once. */
+typedef char same_status[(int) fmi3OK == PC_STATUS_OK && (int) fmi3Fatal == PC_STATUS_FATAL ? 1 : -1];
+#define FMI3(status) ((fmi3Status) (status))
 /* The guard of an instance, or return fmi3Error from the calling function (a NULL or foreign instance). */
 #define GUARD(instance, g) pc_guard *g = pc_guard_of(instance); if (!g) return fmi3Error
-/* ... and the call must be allowed in the current state. */
-#define ENTER(instance, g, m, function) GUARD(instance, g); pc_instance *m = (pc_instance *) g; (void) m; \
-    if (!pc_allowed(g, #function, PC_MASK_##function)) return fmi3Error
-#define STATUS(status) ((fmi3Status) (status))
+/* The guard, the state (pc_begin), the core's part of the call (pc_instance_run), its status mapped. */
+#define CALL(instance, function, call) \
+    GUARD(instance, g); \
+    return pc_begin(g, #function, call) ? FMI3(pc_instance_run(g, call)) : fmi3Error
 
 static const char *const NO_CLOCKS = "this FMU has no clocks";
 static const char *const NO_ME = "this is a co-simulation FMU: Model Exchange functions are not provided";
 
-static void emit(const pc_guard *g, fmi2Status status, const char *category, const char *message)
+/* FMI 3.0's logMessage takes the text itself (no format). */
+static void emit(const pc_guard *g, pc_status status, const char *category, const char *message)
 {
-    ((fmi3LogMessageCallback) g->emit_target)(g->environment, STATUS(status), category, message);
+    ((fmi3LogMessageCallback) g->sink)(g->environment, FMI3(status), category, message);
 }
+
+static const pc_dialect FMI3_DIALECT = {
+    {"Instantiated", "InitializationMode", "StepMode", "StepDiscarded", "Terminated", "error", "fatal"},
+    {"Float64", "Int32", "Boolean", "String"}, "fmi3DoStep", sizeof(fmi3Boolean), 1, emit};
 
 const char *fmi3GetVersion(void) { return fmi3Version; }
 
@@ -81,19 +83,12 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
                                          fmi3LogMessageCallback logMessage,
                                          fmi3IntermediateUpdateCallback intermediateUpdate)
 {
-    pc_instance *m = pc_instance_new(instanceName, NULL, loggingOn);
+    pc_instance *m = pc_instance_new(instanceName, &FMI3_DIALECT, (void (*)(void)) logMessage, instanceEnvironment,
+                                     loggingOn);
     (void) resourcePath, (void) visible, (void) earlyReturnAllowed, (void) requiredIntermediateVariables;
     (void) intermediateUpdate;
-    if (!m)
-        return NULL;
-    m->guard.fmi_version = 3;
-    m->guard.environment = instanceEnvironment;
-    if (logMessage) {
-        m->guard.emit = emit;
-        m->guard.emit_target = (void (*)(void)) logMessage;
-    }
-    return pc_instance_finish(m, "fmi3InstantiateCoSimulation", instantiate_problem(instanceName, instantiationToken,
-                              eventModeUsed, nRequiredIntermediateVariables));
+    return m ? pc_instance_finish(m, "fmi3InstantiateCoSimulation", instantiate_problem(instanceName,
+                                  instantiationToken, eventModeUsed, nRequiredIntermediateVariables)) : NULL;
 }
 
 static void refuse_instance(fmi3InstanceEnvironment environment, fmi3LogMessageCallback logMessage,
@@ -128,65 +123,27 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
     return NULL;
 }
 
-void fmi3FreeInstance(fmi3Instance instance)
-{
-    pc_guard *g = pc_guard_of(instance);
-    if (!g)
-        return;
-    pc_instance_free(g);
-}
+void fmi3FreeInstance(fmi3Instance instance) { pc_instance_free(instance); }
 
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
                                const fmi3String categories[])
 {
-    ENTER(instance, g, m, fmi3SetDebugLogging);
-    if (nCategories > 0 && !categories)
-        return pc_refuse(g, "fmi3SetDebugLogging: nCategories = %lu but categories is NULL",
-                         (unsigned long) nCategories), fmi3Error;
-    g->logging_on = loggingOn;
-    return fmi3OK;
+    GUARD(instance, g);
+    return pc_set_debug_logging(g, "fmi3SetDebugLogging", loggingOn, nCategories, categories) ? fmi3OK : fmi3Error;
 }
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
                                        fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime)
 {
-    ENTER(instance, g, m, fmi3EnterInitializationMode);
+    GUARD(instance, g);
     (void) toleranceDefined, (void) tolerance, (void) stopTimeDefined, (void) stopTime;
-    if (!pc_check_start(g, "fmi3EnterInitializationMode", startTime))
-        return fmi3Error;
-    g->start_time = g->next_time = startTime;
-    pc_model_setup(m, startTime);
-    g->state = PC_INITIALIZATION;
-    return fmi3OK;
+    return pc_begin_at(g, "fmi3EnterInitializationMode", PC_CALL_ENTER_INIT_AT, startTime)
+        ? FMI3(pc_instance_run(g, PC_CALL_ENTER_INIT_AT)) : fmi3Error;
 }
 
-fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
-{
-    fmi2Status status;
-    ENTER(instance, g, m, fmi3ExitInitializationMode);
-    status = pc_model_exit_initialization(m);
-    if (status <= fmi2Warning) {
-        g->state = PC_STEP_COMPLETE;
-        g->next_time = g->start_time;
-    }
-    return STATUS(pc_result(g, status));
-}
-
-fmi3Status fmi3Terminate(fmi3Instance instance)
-{
-    ENTER(instance, g, m, fmi3Terminate);
-    g->state = PC_TERMINATED;
-    return fmi3OK;
-}
-
-fmi3Status fmi3Reset(fmi3Instance instance)
-{
-    ENTER(instance, g, m, fmi3Reset);
-    pc_instance_start(m);
-    g->state = PC_INSTANTIATED;
-    g->terminate_requested = 0;
-    return fmi3OK;
-}
+fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) { CALL(instance, fmi3ExitInitializationMode, PC_CALL_EXIT_INIT); }
+fmi3Status fmi3Terminate(fmi3Instance instance) { CALL(instance, fmi3Terminate, PC_CALL_TERMINATE); }
+fmi3Status fmi3Reset(fmi3Instance instance) { CALL(instance, fmi3Reset, PC_CALL_RESET); }
 
 /* Event Mode does not exist here (hasEventMode = false): entering it breaks the state machine. */
 static fmi3Status no_event_mode(fmi3Instance instance, const char *function)
@@ -221,78 +178,44 @@ static fmi3Status get_with_time(pc_guard *g, const fmi3ValueReference vr[], size
     if (!pc_check_access(g, "fmi3GetFloat64", PC_REAL, 0, NULL, 0, NULL))  /* the state */
         return fmi3Error;
     if (!value)
-        return pc_check_access(g, "fmi3GetFloat64", PC_REAL, 0, vr, nvr, value) ? fmi3OK : fmi3Error;
+        return FMI3(pc_instance_access(g, "fmi3GetFloat64", PC_REAL, 0, vr, nvr, value));
     for (size_t i = 0; i < nvr; i++) {
+        pc_status status = PC_STATUS_OK;
         if (vr[i] == PC_VR_TIME)
             value[i] = g->next_time;
-        else if (!pc_check_access(g, "fmi3GetFloat64", PC_REAL, 0, &vr[i], 1, &value[i]))
-            return fmi3Error;
-        else if (pc_model_get_real((pc_instance *) g, vr[i], &value[i]) != fmi2OK)
-            return STATUS(pc_result(g, fmi2Error));
+        else if ((status = pc_instance_access(g, "fmi3GetFloat64", PC_REAL, 0, &vr[i], 1, &value[i])) != PC_STATUS_OK)
+            return FMI3(status);
     }
     return fmi3OK;
 }
 
-fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 value[],
-                          size_t nValues)
-{
-    GUARD(instance, g);
-    if (!scalars(g, "fmi3GetFloat64", nvr, nValues))
-        return fmi3Error;
-    if (names_time(vr, nvr))
-        return get_with_time(g, vr, nvr, value);
-    if (!pc_check_access(g, "fmi3GetFloat64", PC_REAL, 0, vr, nvr, value))
-        return fmi3Error;
-    for (size_t i = 0; i < nvr; i++)
-        if (pc_model_get_real((pc_instance *) g, vr[i], &value[i]) != fmi2OK)
-            return STATUS(pc_result(g, fmi2Error));
-    return fmi3OK;
-}
-
-fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                          const fmi3Float64 value[], size_t nValues)
-{
-    GUARD(instance, g);
-    if (!scalars(g, "fmi3SetFloat64", nvr, nValues))
-        return fmi3Error;
-    if (names_time(vr, nvr))
-        return pc_refuse(g, "fmi3SetFloat64: 'time' is the independent variable: it cannot be set"), fmi3Error;
-    if (!pc_check_access(g, "fmi3SetFloat64", PC_REAL, 1, vr, nvr, value))
-        return fmi3Error;
-    for (size_t i = 0; i < nvr; i++)
-        ((pc_instance *) g)->value[vr[i]] = value[i];
-    return fmi3OK;
-}
-
-/* Int32, Boolean and String: checked by the guard; values live in m->value as doubles. */
-#define GET_SET(Type, ctype, pc_type, to_value, from_value)                                                      \
+/* fmi3Get<Type> and fmi3Set<Type> of the types this FMU has: scalars, `time` (read only), then the core. */
+#define ACCESS(Type, ctype, type)                                                                                \
     fmi3Status fmi3Get##Type(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, ctype value[],      \
                              size_t nValues)                                                                     \
     {                                                                                                            \
         GUARD(instance, g);                                                                                      \
-        if (!scalars(g, "fmi3Get" #Type, nvr, nValues) ||                                                        \
-            !pc_check_access(g, "fmi3Get" #Type, pc_type, 0, vr, nvr, value))                                    \
+        if (!scalars(g, "fmi3Get" #Type, nvr, nValues))                                                          \
             return fmi3Error;                                                                                    \
-        for (size_t i = 0; i < nvr; i++)                                                                         \
-            to_value;                                                                                            \
-        return fmi3OK;                                                                                           \
+        if (type == PC_REAL && names_time(vr, nvr))                                                              \
+            return get_with_time(g, vr, nvr, (fmi3Float64 *) value);                                             \
+        return FMI3(pc_instance_access(g, "fmi3Get" #Type, type, 0, vr, nvr, value));                            \
     }                                                                                                            \
     fmi3Status fmi3Set##Type(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const ctype value[],\
                              size_t nValues)                                                                     \
     {                                                                                                            \
         GUARD(instance, g);                                                                                      \
-        if (!scalars(g, "fmi3Set" #Type, nvr, nValues) || !pc_check_access(g, "fmi3Set" #Type, pc_type, 1, vr, nvr, value)) \
+        if (!scalars(g, "fmi3Set" #Type, nvr, nValues))                                                          \
             return fmi3Error;                                                                                    \
-        for (size_t i = 0; i < nvr; i++)                                                                         \
-            from_value;                                                                                          \
-        return fmi3OK;                                                                                           \
+        if (type == PC_REAL && names_time(vr, nvr))                                                              \
+            return pc_refuse(g, "fmi3SetFloat64: 'time' is the independent variable: it cannot be set"), fmi3Error;\
+        return FMI3(pc_instance_access(g, "fmi3Set" #Type, type, 1, vr, nvr, (void *) value));                   \
     }
 
-GET_SET(Int32, fmi3Int32, PC_INTEGER, value[i] = (fmi3Int32) ((pc_instance *) g)->value[vr[i]],
-        ((pc_instance *) g)->value[vr[i]] = value[i])
-GET_SET(Boolean, fmi3Boolean, PC_BOOLEAN, value[i] = ((pc_instance *) g)->value[vr[i]] != 0.0,
-        ((pc_instance *) g)->value[vr[i]] = value[i])
-GET_SET(String, fmi3String, PC_STRING, (void) value, (void) value)
+ACCESS(Float64, fmi3Float64, PC_REAL)
+ACCESS(Int32, fmi3Int32, PC_INTEGER)
+ACCESS(Boolean, fmi3Boolean, PC_BOOLEAN)
+ACCESS(String, fmi3String, PC_STRING)
 
 /* A type this FMU has no variable of: every value reference is refused, naming its variable's type. */
 static fmi3Status no_such_type(fmi3Instance instance, const char *function, const char *type, int set,
@@ -372,66 +295,65 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                       fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean *eventHandlingNeeded,
                       fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime)
 {
-    fmi2Status status;
+    pc_status status;
     double t = currentCommunicationPoint, h = communicationStepSize;
     GUARD(instance, g);
     (void) noSetFMUStatePriorToCurrentPoint;
-    if (!pc_check_step(g, t, h))
+    if (!pc_begin_step(g, t, h))
         return fmi3Error;
     if (!eventHandlingNeeded || !terminateSimulation || !earlyReturn || !lastSuccessfulTime)
         return pc_refuse(g, "fmi3DoStep: eventHandlingNeeded, terminateSimulation, earlyReturn and "
                          "lastSuccessfulTime must not be NULL"), fmi3Error;
-    status = pc_model_do_step((pc_instance *) g, t, h);
-    pc_after_step(g, t, h, status);
+    status = pc_instance_step(g, t, h);
     *eventHandlingNeeded = fmi3False;
     *earlyReturn = fmi3False;
     *terminateSimulation = g->terminate_requested ? fmi3True : fmi3False;
-    *lastSuccessfulTime = status <= fmi2Warning ? t + h : t;
-    return STATUS(status);
+    *lastSuccessfulTime = status <= PC_STATUS_WARNING ? t + h : t;
+    return FMI3(status);
 }
 
 /* FMU states (fmu_state.h): canGetAndSetFMUState and canSerializeFMUState are true. */
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
 {
     GUARD(instance, g);
-    return STATUS(pc_state_get(g, "fmi3GetFMUState", FMUState));
+    return FMI3(pc_state_get(g, "fmi3GetFMUState", FMUState));
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
 {
     GUARD(instance, g);
-    return STATUS(pc_state_set(g, "fmi3SetFMUState", FMUState));
+    return FMI3(pc_state_set(g, "fmi3SetFMUState", FMUState));
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
 {
     GUARD(instance, g);
-    return STATUS(pc_state_free(g, "fmi3FreeFMUState", FMUState));
+    return FMI3(pc_state_free(g, "fmi3FreeFMUState", FMUState));
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
 {
     GUARD(instance, g);
-    return STATUS(pc_state_size(g, "fmi3SerializedFMUStateSize", FMUState, size));
+    return FMI3(pc_state_size(g, "fmi3SerializedFMUStateSize", FMUState, size));
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                  size_t size)
 {
     GUARD(instance, g);
-    return STATUS(pc_state_serialize(g, "fmi3SerializeFMUState", FMUState, serializedState, size));
+    return FMI3(pc_state_serialize(g, "fmi3SerializeFMUState", FMUState, serializedState, size));
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState *FMUState)
 {
     GUARD(instance, g);
-    return STATUS(pc_state_deserialize(g, "fmi3DeserializeFMUState", serializedState, size, FMUState));
+    return FMI3(pc_state_deserialize(g, "fmi3DeserializeFMUState", serializedState, size, FMUState));
 }
 
 /* A capability these FMUs do not have: one message, fmi3Error, the state stays (a host may probe). */
 #define UNSUPPORTED(function, why, params)                                                                       \
-    fmi3Status function params { return STATUS(pc_unsupported(instance, #function, why)); }
+    fmi3Status function params { return FMI3(pc_unsupported(instance, #function, why)); }
 
 #if defined(__GNUC__)
 #pragma GCC diagnostic ignored "-Wunused-parameter" /* the arguments of a function that only refuses */

@@ -157,69 +157,67 @@ static pc_stored *add(pc_guard *g, const unsigned char *bytes, size_t size)
     return s;
 }
 
-fmi2Status pc_state_get(pc_guard *g, const char *function, void **state)
+pc_status pc_state_get(pc_guard *g, const char *function, void **state)
 {
     pc_instance *m = (pc_instance *) g;
     pc_writer count = {NULL, 0}, w;
     pc_stored *s;
     if (!pc_allowed(g, function, PC_MASK_STATE))
-        return fmi2Error;
+        return PC_STATUS_ERROR;
     if (!state)
-        return pc_refuse(g, "%s: the FMUState pointer is NULL", function), fmi2Error;
+        return pc_refuse(g, "%s: the FMUState pointer is NULL", function), PC_STATUS_ERROR;
     if (*state && !owned(g, function, *state))
-        return fmi2Error;
+        return PC_STATUS_ERROR;
     save(m, &count);
     s = *state;
     if (s && s->size != count.size) {  /* reuse it, with room for this state */
         unsigned char *bytes = realloc(s->bytes, count.size);
         if (!bytes)
-            return pc_log(g, fmi2Error, "%s: out of memory", function), fmi2Error;
+            return pc_log(g, PC_STATUS_ERROR, "%s: out of memory", function), PC_STATUS_ERROR;
         s->bytes = bytes, s->size = count.size;
     } else if (!s && !(s = add(g, NULL, count.size))) {
-        return pc_log(g, fmi2Error, "%s: out of memory", function), fmi2Error;
+        return pc_log(g, PC_STATUS_ERROR, "%s: out of memory", function), PC_STATUS_ERROR;
     }
     w.at = s->bytes, w.size = 0;
     save(m, &w);
     *state = s;
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
-fmi2Status pc_state_set(pc_guard *g, const char *function, void *state)
+pc_status pc_state_set(pc_guard *g, const char *function, void *state)
 {
     pc_instance *m = (pc_instance *) g, scratch;
     pc_stored *s;
     const char *why;
     void *old;
     if (!pc_allowed(g, function, PC_MASK_STATE) || !(s = owned(g, function, state)))
-        return fmi2Error;
+        return PC_STATUS_ERROR;
     memset(&scratch, 0, sizeof scratch);
     why = restore(&scratch, s->bytes, s->size);  /* the bytes were checked when stored: only memory fails */
     if (why) {
         drop(scratch.model);
-        return pc_log(g, fmi2Error, "%s: %s", function, why), fmi2Error;
+        return pc_log(g, PC_STATUS_ERROR, "%s: %s", function, why), PC_STATUS_ERROR;
     }
     old = m->model;
     m->model = scratch.model;
     pc_model_free(old);
     memcpy(m->value, scratch.value, sizeof m->value);
-    g->state = scratch.guard.state;
-    g->start_time = scratch.guard.start_time, g->next_time = scratch.guard.next_time;
-    g->terminate_requested = scratch.guard.terminate_requested;
-    return fmi2OK;
+    pc_restore(g, &scratch.guard);
+    return PC_STATUS_OK;
 }
 
-fmi2Status pc_state_free(pc_guard *g, const char *function, void **state)
+pc_status pc_state_free(pc_guard *g, const char *function, void **state)
 {
     pc_instance *m = (pc_instance *) g;
     pc_stored *s;
     if (!pc_allowed(g, function, PC_MASK_FREE_STATE))
-        return fmi2Error;
+        return PC_STATUS_ERROR;
     if (!state)
-        return pc_refuse(g, "%s: the FMUState pointer is NULL", function), fmi2Error;
+        return pc_refuse(g, "%s: the FMUState pointer is NULL", function), PC_STATUS_ERROR;
     if (!*state)
-        return fmi2OK;  /* FMI: freeing NULL does nothing */
+        return PC_STATUS_OK;  /* FMI: freeing NULL does nothing */
     if (!(s = owned(g, function, *state)))
-        return fmi2Error;
+        return PC_STATUS_ERROR;
     for (pc_stored **at = (pc_stored **) &m->states; *at; at = &(*at)->next) {
         if (*at == s) {
             *at = s->next;
@@ -230,61 +228,61 @@ fmi2Status pc_state_free(pc_guard *g, const char *function, void **state)
     free(s->bytes);
     free(s);
     *state = NULL;
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
-fmi2Status pc_state_size(pc_guard *g, const char *function, void *state, size_t *size)
+pc_status pc_state_size(pc_guard *g, const char *function, void *state, size_t *size)
 {
     pc_stored *s;
     if (!pc_allowed(g, function, PC_MASK_STATE) || !(s = owned(g, function, state)))
-        return fmi2Error;
+        return PC_STATUS_ERROR;
     if (!size)
-        return pc_refuse(g, "%s: the size pointer is NULL", function), fmi2Error;
+        return pc_refuse(g, "%s: the size pointer is NULL", function), PC_STATUS_ERROR;
     *size = s->size;
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
-fmi2Status pc_state_serialize(pc_guard *g, const char *function, void *state, unsigned char *bytes, size_t size)
+pc_status pc_state_serialize(pc_guard *g, const char *function, void *state, unsigned char *bytes, size_t size)
 {
     pc_stored *s;
     if (!pc_allowed(g, function, PC_MASK_STATE) || !(s = owned(g, function, state)))
-        return fmi2Error;
+        return PC_STATUS_ERROR;
     if (!bytes || size != s->size)
         return pc_refuse(g, "%s: %s (the state has %lu bytes)", function, bytes ? "size is not the serialized "
-                         "state's size" : "the byte array is NULL", (unsigned long) s->size), fmi2Error;
+                         "state's size" : "the byte array is NULL", (unsigned long) s->size), PC_STATUS_ERROR;
     memcpy(bytes, s->bytes, size);
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
-fmi2Status pc_state_deserialize(pc_guard *g, const char *function, const unsigned char *bytes, size_t size,
+pc_status pc_state_deserialize(pc_guard *g, const char *function, const unsigned char *bytes, size_t size,
                                 void **state)
 {
     pc_instance scratch;
     const char *why;
     pc_stored *s;
     if (!pc_allowed(g, function, PC_MASK_STATE))
-        return fmi2Error;
+        return PC_STATUS_ERROR;
     if (!bytes || !state)
-        return pc_refuse(g, "%s: the %s is NULL", function, bytes ? "FMUState pointer" : "byte array"), fmi2Error;
+        return pc_refuse(g, "%s: the %s is NULL", function, bytes ? "FMUState pointer" : "byte array"), PC_STATUS_ERROR;
     if (*state && !owned(g, function, *state))
-        return fmi2Error;
+        return PC_STATUS_ERROR;
     memset(&scratch, 0, sizeof scratch);
     why = restore(&scratch, bytes, size);
     drop(scratch.model);
     if (why)
-        return pc_refuse(g, "%s: %s", function, why), fmi2Error;
+        return pc_refuse(g, "%s: %s", function, why), PC_STATUS_ERROR;
     s = *state;
     if (s) {
         unsigned char *copy = realloc(s->bytes, size);
         if (!copy)
-            return pc_log(g, fmi2Error, "%s: out of memory", function), fmi2Error;
+            return pc_log(g, PC_STATUS_ERROR, "%s: out of memory", function), PC_STATUS_ERROR;
         memcpy(copy, bytes, size);
         s->bytes = copy, s->size = size;
     } else if (!(s = add(g, bytes, size))) {
-        return pc_log(g, fmi2Error, "%s: out of memory", function), fmi2Error;
+        return pc_log(g, PC_STATUS_ERROR, "%s: out of memory", function), PC_STATUS_ERROR;
     }
     *state = s;
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
 void pc_state_free_all(pc_guard *g)

@@ -1,5 +1,5 @@
 /* FMU states of the native FMUs, once for both wrappers (fmi2_wrapper.c, fmi3_wrapper.c): get, set,
- * free, serialize and deserialize, each checked by the guard first (fmi2_guard.h).
+ * free, serialize and deserialize, each checked by the guard first (guard.h).
  *
  * A stored state is kept serialized: the byte array that fmi*SerializeFMUState hands out is the
  * state itself, so a deserialized state and a stored one are the same thing and setting one is the
@@ -27,7 +27,7 @@
 
 #include <stddef.h>
 
-#include "fmi2_guard.h"
+#include "guard.h"
 
 #define PC_MASK_STATE (PC_INSTANTIATED | PC_INITIALIZATION | PC_STEP_COMPLETE | PC_STEP_FAILED | PC_TERMINATED)
 #define PC_MASK_FREE_STATE (PC_MASK_STATE | PC_ERROR)
@@ -52,12 +52,12 @@ double pc_get_double(pc_reader *r);
 size_t pc_get_count(pc_reader *r, size_t item_size);
 
 /* The functions behind fmi2/fmi3 Get, Set, Free, SerializedSize, Serialize, DeSerialize. */
-fmi2Status pc_state_get(pc_guard *g, const char *function, void **state);
-fmi2Status pc_state_set(pc_guard *g, const char *function, void *state);
-fmi2Status pc_state_free(pc_guard *g, const char *function, void **state);
-fmi2Status pc_state_size(pc_guard *g, const char *function, void *state, size_t *size);
-fmi2Status pc_state_serialize(pc_guard *g, const char *function, void *state, unsigned char *bytes, size_t size);
-fmi2Status pc_state_deserialize(pc_guard *g, const char *function, const unsigned char *bytes, size_t size,
+pc_status pc_state_get(pc_guard *g, const char *function, void **state);
+pc_status pc_state_set(pc_guard *g, const char *function, void *state);
+pc_status pc_state_free(pc_guard *g, const char *function, void **state);
+pc_status pc_state_size(pc_guard *g, const char *function, void *state, size_t *size);
+pc_status pc_state_serialize(pc_guard *g, const char *function, void *state, unsigned char *bytes, size_t size);
+pc_status pc_state_deserialize(pc_guard *g, const char *function, const unsigned char *bytes, size_t size,
                                 void **state);
 /* On fmi*FreeInstance: the states the host did not free. */
 void pc_state_free_all(pc_guard *g);

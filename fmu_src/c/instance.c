@@ -1,19 +1,31 @@
-/* What both FMI wrappers (fmi2_wrapper.c, fmi3_wrapper.c) do with an instance of model.h the same way:
- * its making, its start values, its end, and a failed step's report. */
+/* The version-neutral instance core of the native FMUs (model.h): what every front end (fmi2_wrapper.c,
+ * fmi3_wrapper.c, and the Model Exchange ones to come) does with an instance the same way: its making,
+ * its start values, each lifecycle call's model part, get/set, its end, and a failed step's report. */
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdlib.h>
 
 #include "fmu_state.h"
 #include "model.h"
 
-pc_instance *pc_instance_new(const char *instance_name, const fmi2CallbackFunctions *functions, int logging_on)
+pc_instance *pc_instance_new(const char *instance_name, const pc_dialect *dialect, void (*sink)(void),
+                             void *environment, int logging_on)
 {
     pc_instance *m = calloc(1, sizeof *m);
-    if (m && pc_guard_init(&m->guard, instance_name, functions, logging_on, pc_variables, PC_N_VARIABLES) != 0) {
+    if (m && pc_guard_init(&m->guard, instance_name, dialect, sink, environment, logging_on, pc_variables,
+                           PC_N_VARIABLES) != 0) {
         free(m);
         return NULL;
     }
     return m;
+}
+
+/* The start values and the model's reset (at instantiation and reset). */
+static void start(pc_instance *m)
+{
+    for (size_t i = 0; i < PC_N_VARIABLES; i++)
+        m->value[i] = pc_variables[i].start;
+    pc_model_reset(m);
 }
 
 pc_instance *pc_instance_finish(pc_instance *m, const char *function, const char *problem)
@@ -21,36 +33,88 @@ pc_instance *pc_instance_finish(pc_instance *m, const char *function, const char
     if (!problem && !(m->model = pc_model_new()))
         problem = "out of memory";
     if (problem) {
-        pc_log(&m->guard, fmi2Error, "%s: %s", function, problem);
+        pc_log(&m->guard, PC_STATUS_ERROR, "%s: %s", function, problem);
         pc_guard_release(&m->guard);
         free(m);
         return NULL;
     }
-    pc_instance_start(m);
+    start(m);
     return m;
 }
 
-void pc_instance_start(pc_instance *m)
+void pc_instance_free(void *instance)
 {
-    for (size_t i = 0; i < PC_N_VARIABLES; i++)
-        m->value[i] = pc_variables[i].start;
-    m->guard.start_time = m->guard.next_time = 0.0;
-    pc_model_reset(m);
-}
-
-void pc_instance_free(pc_guard *g)
-{
+    pc_guard *g = pc_guard_of(instance);
+    if (!g)
+        return;
     pc_state_free_all(g);
     pc_model_free(((pc_instance *) g)->model);
     pc_guard_release(g);
     free(g);
 }
 
-fmi2Status pc_fail_step(pc_instance *m, const char *format, ...)
+pc_status pc_instance_run(pc_guard *g, pc_call call)
+{
+    pc_instance *m = (pc_instance *) g;
+    pc_status status = PC_STATUS_OK;
+    if (call == PC_CALL_SETUP || call == PC_CALL_ENTER_INIT_AT)
+        pc_model_setup(m, g->pending_time);
+    else if (call == PC_CALL_EXIT_INIT)
+        status = pc_model_exit_initialization(m);
+    else if (call == PC_CALL_RESET)
+        start(m);
+    return pc_end(g, call, status);
+}
+
+pc_status pc_instance_step(pc_guard *g, double t, double h)
+{
+    return pc_end(g, PC_CALL_DO_STEP, pc_model_do_step((pc_instance *) g, t, h));
+}
+
+/* Element i of an array of the type's C values, as the double it is kept in, and back. */
+static double read_value(const pc_guard *g, pc_type type, const void *values, size_t i)
+{
+    if (type == PC_REAL)
+        return ((const double *) values)[i];
+    if (type == PC_BOOLEAN && g->dialect->boolean_size == 1)
+        return ((const unsigned char *) values)[i];
+    return ((const int32_t *) values)[i];  /* Integer and FMI 2.0's int Boolean */
+}
+
+static void write_value(const pc_guard *g, pc_type type, void *values, size_t i, double x)
+{
+    if (type == PC_BOOLEAN && g->dialect->boolean_size == 1)
+        ((unsigned char *) values)[i] = x != 0.0;
+    else if (type == PC_BOOLEAN)
+        ((int32_t *) values)[i] = x != 0.0;
+    else
+        ((int32_t *) values)[i] = (int32_t) x;
+}
+
+pc_status pc_instance_access(pc_guard *g, const char *function, pc_type type, int set, const pc_vr vr[], size_t nvr,
+                             void *values)
+{
+    pc_instance *m = (pc_instance *) g;
+    if (!pc_check_access(g, function, type, set, vr, nvr, values))
+        return PC_STATUS_ERROR;
+    if (type == PC_STRING)  /* no String variables: only nvr = 0 gets here */
+        return PC_STATUS_OK;
+    for (size_t i = 0; i < nvr; i++) {
+        if (set)
+            m->value[vr[i]] = read_value(g, type, values, i);
+        else if (type != PC_REAL)
+            write_value(g, type, values, i, m->value[vr[i]]);
+        else if (pc_model_get_real(m, vr[i], &((double *) values)[i]) != PC_STATUS_OK)
+            return pc_end(g, PC_CALL_GET, PC_STATUS_ERROR);
+    }
+    return PC_STATUS_OK;
+}
+
+pc_status pc_fail_step(pc_instance *m, const char *format, ...)
 {
     va_list args;
     va_start(args, format);
-    pc_vlog(&m->guard, fmi2Error, format, args);
+    pc_vlog(&m->guard, PC_STATUS_ERROR, format, args);
     va_end(args);
-    return fmi2Discard;  /* the FMI 3.0 wrapper maps it to fmi3Discard */
+    return PC_STATUS_DISCARD;
 }

@@ -42,7 +42,7 @@ void pc_model_reset(pc_instance *m)
 
 void pc_model_setup(pc_instance *m, double start_time) { ((plant *) m->model)->time = start_time; }
 
-fmi2Status pc_model_exit_initialization(pc_instance *m)
+pc_status pc_model_exit_initialization(pc_instance *m)
 {
     plant *s = m->model;
     py_error err = PY_OK;
@@ -51,13 +51,13 @@ fmi2Status pc_model_exit_initialization(pc_instance *m)
     m->value[PC_VR_v] = pc_quantize(s->v, m->value[PC_VR_v_quantum], &err);
     pc_history_clear(&s->history);
     if (err != PY_OK) {
-        pc_log(&m->guard, fmi2Error, "fmi2ExitInitializationMode: %s", py_error_text(err));
-        return fmi2Error;
+        pc_log(&m->guard, PC_STATUS_ERROR, "fmi2ExitInitializationMode: %s", py_error_text(err));
+        return PC_STATUS_ERROR;
     }
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
-fmi2Status pc_model_do_step(pc_instance *m, double t, double h)
+pc_status pc_model_do_step(pc_instance *m, double t, double h)
 {
     char a[40], b[40];
     plant *s = m->model;
@@ -103,10 +103,10 @@ fmi2Status pc_model_do_step(pc_instance *m, double t, double h)
         return pc_fail_step(m, "%s", py_error_text(err));
     m->value[PC_VR_y] = y, m->value[PC_VR_v] = v;
     s->time = t + h;
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
-fmi2Status pc_model_get_real(pc_instance *m, fmi2ValueReference vr, double *value)
+pc_status pc_model_get_real(pc_instance *m, pc_vr vr, double *value)
 {
     pc_cylinder_params p = params(m);
     plant *s = m->model;
@@ -127,7 +127,7 @@ fmi2Status pc_model_get_real(pc_instance *m, fmi2ValueReference vr, double *valu
     }
     if (err != PY_OK)  /* pneumatic_cylinder._or_nan: undefined where Python raises */
         *value = NAN;
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
 /* The FMU state: time, y, v and the whole dead-time history, oldest first. */

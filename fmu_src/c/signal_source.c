@@ -78,18 +78,18 @@ void pc_model_free(void *model) { free(model); }
 void pc_model_reset(pc_instance *m) { ((source *) m->model)->start = 0.0; }
 void pc_model_setup(pc_instance *m, double start_time) { ((source *) m->model)->start = start_time; }
 
-fmi2Status pc_model_exit_initialization(pc_instance *m)
+pc_status pc_model_exit_initialization(pc_instance *m)
 {
     char why[512];
     double y;
     if (evaluate(m, ((source *) m->model)->start, &y, why, sizeof why))
         m->value[PC_VR_y] = y;
     else
-        pc_log(&m->guard, fmi2Warning, "%s (the first do_step fails)", why);
-    return fmi2OK;
+        pc_log(&m->guard, PC_STATUS_WARNING, "%s (the first do_step fails)", why);
+    return PC_STATUS_OK;
 }
 
-fmi2Status pc_model_do_step(pc_instance *m, double t, double h)
+pc_status pc_model_do_step(pc_instance *m, double t, double h)
 {
     char why[512];
     double y;
@@ -100,13 +100,13 @@ fmi2Status pc_model_do_step(pc_instance *m, double t, double h)
     if (!evaluate(m, at, &y, why, sizeof why))
         return pc_fail_step(m, "%s", why);
     m->value[PC_VR_y] = y;
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
-fmi2Status pc_model_get_real(pc_instance *m, fmi2ValueReference vr, double *value)
+pc_status pc_model_get_real(pc_instance *m, pc_vr vr, double *value)
 {
     *value = m->value[vr];
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
 /* The FMU state: the start time of the grid (the signal is a function of time and the parameters). */

@@ -108,19 +108,19 @@ void pc_model_reset(pc_instance *m)
 
 void pc_model_setup(pc_instance *m, double start_time) { (void) m, (void) start_time; }
 
-fmi2Status pc_model_exit_initialization(pc_instance *m)
+pc_status pc_model_exit_initialization(pc_instance *m)
 {
     controller *s = m->model;
     s->ym = m->value[PC_VR_ym0], s->vm = m->value[PC_VR_vm0];
     if (reset_memory(m) != 0) {
-        pc_log(&m->guard, fmi2Error, "fmi2ExitInitializationMode: the command buffer could not be allocated");
-        return fmi2Error;
+        pc_log(&m->guard, PC_STATUS_ERROR, "fmi2ExitInitializationMode: the command buffer could not be allocated");
+        return PC_STATUS_ERROR;
     }
     null_sample(m);
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
-fmi2Status pc_model_do_step(pc_instance *m, double t, double h)
+pc_status pc_model_do_step(pc_instance *m, double t, double h)
 {
     controller *s = m->model;
     pc_controller_params c = params(m);
@@ -157,13 +157,13 @@ fmi2Status pc_model_do_step(pc_instance *m, double t, double h)
     if (err != PY_OK)
         return pc_fail_step(m, "%s", py_error_text(err));
     s->ym = ym, s->vm = vm;
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
-fmi2Status pc_model_get_real(pc_instance *m, fmi2ValueReference vr, double *value)
+pc_status pc_model_get_real(pc_instance *m, pc_vr vr, double *value)
 {
     *value = m->value[vr];
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
 /* The FMU state: the reference model's state and the law's memory (the commands sent, S_prev, psi). */

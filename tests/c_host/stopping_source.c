@@ -5,9 +5,9 @@
 #include "signal_source.c"
 #undef pc_model_do_step
 
-fmi2Status pc_model_do_step(pc_instance *m, double t, double h)
+pc_status pc_model_do_step(pc_instance *m, double t, double h)
 {
-    fmi2Status status = pc_source_do_step(m, t, h);
+    pc_status status = pc_source_do_step(m, t, h);
     if (t + h >= PC_STOP_AT)
         m->guard.terminate_requested = 1;
     return status;

@@ -7,16 +7,15 @@ time), and Python's extension modules (math, _ctypes, ...) need those global sym
 load FMUs with RTLD_LOCAL. Under a clean environment the embedded interpreter may also guess its home
 wrong and abort the whole host process.
 
-What: binaries/linux64/<id>.so becomes a small C library, the loader (loader/linux64.c, compiled here
-with the system C compiler), that depends on no libpython. In fmi2Instantiate it finds a CPython >= 3.10
-with a shared libpython (the Python already running in the process; PNEUCOSIM_PYTHON or
-resources/python.txt; the interpreter that built the FMU; python3 / python3.X on PATH and in the
-standard folders), checks that its standard library is really there, makes its libpython global,
-then loads pythonfmu's own binary, kept unchanged beside it as <id>.pythonfmu.so, and forwards every
-fmi2 call to it. When no usable Python is found it logs one message and returns NULL: the host never
+What: binaries/linux64/<id>.so becomes a small C library, the loader (loader/core.c with the hooks of
+loader/linux64.c, compiled here with the system C compiler), that depends on no libpython. In
+fmi2Instantiate it finds a CPython >= 3.10 with a shared libpython (in the search order written once in
+loader/loader.h), checks that its standard library is really there, makes its libpython global, then
+loads pythonfmu's own binary, kept unchanged beside it as <id>.pythonfmu.so, and forwards every fmi2
+call to it. When no usable Python is found it logs one message and returns NULL: the host never
 aborts because of the FMU. The same loader for Windows (loader/win64.c) is cross-compiled when the
-mingw-w64 compiler is installed; otherwise pythonfmu's win64 binary is kept, with a warning. The
-resolution order and what was tested are in docs/interop.md.
+mingw-w64 compiler is installed; otherwise pythonfmu's win64 binary is kept, with a warning. Both are
+one portable core (loader/core.c) with platform hooks. What was tested is in docs/interop.md.
 
 In a Python host (fmpy, pneucosim) Python is already running: the loader only loads pythonfmu's
 binary and passes the calls on, so the FMU behaves as a plain pythonfmu FMU there.
@@ -48,8 +47,8 @@ REAL_SUFFIX = ".pythonfmu"           # pythonfmu's binary: <id>.pythonfmu.so / <
 SETTING = "resources/python.txt"      # the user's choice of interpreter (read by the loader)
 BUILD_RECORD = "resources/pneucosim_build_python.txt"  # the build interpreter (resolution step 3)
 MINGW = "x86_64-w64-mingw32-gcc"
-LOADER_SOURCES = ("linux64.c", "win64.c", "fmi2_forward.h", "fmi2_guarded.h")
-GUARD_SOURCES = ("fmi2_guard.c", "fmi2_guard.h")  # shared with the native FMUs, in fmu_src/c
+LOADER_SOURCES = ("core.c", "loader.h", "linux64.c", "win64.c", "fmi2_forward.h", "fmi2_guarded.h")
+GUARD_SOURCES = ("guard.c", "guard.h", "fmi2_front.h")  # shared with the native FMUs, in fmu_src/c
 
 SETTING_TEXT = """\
 # Which Python runs this FMU's model code (read by the FMU's loader binary when it is instantiated).
@@ -197,19 +196,17 @@ def compile_linux_loader(out: Path, model: Path) -> Path:
     """Compile loader/linux64.c with the guard into out (a file path) for the model whose headers are in
     model (model_headers); returns out."""
     run_tool(compiler() + ["-shared", "-fPIC", "-O2", "-Wall", "-s", "-fvisibility=hidden", *_includes(model),
-                       "-o", str(out), str(loader_dir() / "linux64.c"), str(guard_dir() / "fmi2_guard.c"),
+                       "-o", str(out), str(loader_dir() / "linux64.c"), str(loader_dir() / "core.c"), str(guard_dir() / "guard.c"),
                        "-ldl", "-lpthread", "-lm"], "compiling the linux64 loader")
     return out
 
 
 def compile_win_loader(out: Path, cc: str, model: Path) -> Path:
-    """Cross-compile loader/win64.c with the guard with mingw-w64 into out; returns out. The guard is
-    compiled with mingw's own C99 printf (its messages use %zu, which msvcrt.dll's lacks), linked in."""
-    guard = out.with_name(out.stem + ".guard.o")
-    run_tool([cc, "-c", "-O2", "-Wall", "-Wno-format", "-D__USE_MINGW_ANSI_STDIO=1", *_includes(model), "-o", str(guard),
-          str(guard_dir() / "fmi2_guard.c")], "compiling the guard for the win64 loader")
-    run_tool([cc, "-shared", "-O2", "-Wall", "-s", "-static-libgcc", *_includes(model), "-o", str(out),
-          str(loader_dir() / "win64.c"), str(guard), "-ladvapi32"], "compiling the win64 loader")
+    """Cross-compile loader/win64.c with the portable core and the guard with mingw-w64 into out; returns
+    out. Compiled with mingw's own C99 printf (the messages use %zu and %llu, which msvcrt.dll's lacks)."""
+    run_tool([cc, "-shared", "-O2", "-Wall", "-s", "-static-libgcc", "-D__USE_MINGW_ANSI_STDIO=1", *_includes(model),
+              "-o", str(out), str(loader_dir() / "win64.c"), str(loader_dir() / "core.c"), str(guard_dir() / "guard.c"),
+              "-ladvapi32"], "compiling the win64 loader")
     return out
 
 

@@ -1,6 +1,7 @@
 /* The FMI 2.0 functions of pneucosim's FMU loaders (linux64.c, win64.c), once: each call goes through
- * the guard that the native FMUs use too (fmu_src/c/fmi2_guard.h: the FMI 2.0 state machine and the
- * misuse checks), and only a call the guard accepts reaches pythonfmu's binary, unchanged. pythonfmu
+ * the guard that the native FMUs use too (fmu_src/c/guard.h: the state machine and the misuse checks,
+ * in the FMI 2.0 dialect of fmu_src/c/fmi2_front.h, which also holds the entry points shared with the
+ * native FMUs' FMI 2.0 front end), and only a call the guard accepts reaches pythonfmu's binary, unchanged. pythonfmu
  * 0.7.0 crashes the host on many calls that FMI 2.0 forbids (a NULL fmi2Component, fmi2DoStep with
  * h = inf or h < 0, calls out of order, NULL arrays, a wrong resource location, anything after an
  * fmi2Fatal); through the loader they return fmi2Error with one message naming the function, as the
@@ -17,8 +18,8 @@
  *   fmi2FreeInstance       frees pythonfmu's instance, except after its fmi2Fatal (pythonfmu has then
  *                          released its Python objects already: freeing it would release them again)
  *   lifecycle, get/set     the guard's state and access checks, then forwarded; the state follows
- *                          pythonfmu's status (pc_result, pc_after_step)
- *   fmi2Get*Status         answered by the guard (pc_status_query), not forwarded
+ *                          pythonfmu's status (pc_begin* before, pc_end after)
+ *   fmi2Get*Status         answered by the guard (fmi2_front.h), not forwarded
  *   FMU state, derivatives, fmi2CancelStep   refused (pc_unsupported): not forwarded
  *
  * The including loader defines before including this file: the real_<name> pointers of pythonfmu's
@@ -31,13 +32,11 @@
 #ifndef PNEUCOSIM_FMI2_GUARDED_H
 #define PNEUCOSIM_FMI2_GUARDED_H
 
-#include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "fmi2_guard.h"
-#include "pc_model_id.h"
+#include "fmi2_front.h"
 #include "pc_variables.h"
 
 typedef struct {
@@ -46,22 +45,20 @@ typedef struct {
     fmi2CallbackFunctions callbacks; /* the host's, copied: what pythonfmu's instance logs through */
 } pc_loaded;
 
-/* The guard of c, or return fmi2Error from the calling function (a NULL or foreign component). */
-#define GUARD(c, g) pc_guard *g = pc_guard_of(c); if (!g) return fmi2Error
-/* ... and the call must be allowed in the current state (PC_MASK_<function>, fmi2_guard.h). */
-#define ENTER(c, g, function) GUARD(c, g); if (!pc_allowed(g, #function, PC_MASK_##function)) return fmi2Error
-/* pythonfmu's function called with arguments (its instance first); the state follows its status. */
-#define FORWARD(g, name, arguments) \
-    (real_##name ? pc_result(g, real_##name arguments) : pc_missing(g, #name))
 #define REAL(g) (((pc_loaded *) (g))->real)
-#define REFUSE(g, ...) (pc_refuse(g, __VA_ARGS__), fmi2Error)
+/* pythonfmu's function called with arguments (its instance first): its status, as the guard's. */
+#define FORWARD(g, name, arguments) (real_##name ? (pc_status) real_##name arguments : pc_missing(g, #name))
+/* The guard, the state (pc_begin), the forwarded call, the transition by its status (pc_end). */
+#define CALL(c, function, call, arguments) \
+    PC_FMI2_GUARD(c, g); \
+    return pc_begin(g, #function, call) ? PC_FMI2(pc_end(g, call, FORWARD(g, function, arguments))) : fmi2Error
 
 static const char UNSUPPORTED_STATE[] = "canGetAndSetFMUstate is false: no FMU state can be stored";
 
-static fmi2Status pc_missing(pc_guard *g, const char *name)
+static pc_status pc_missing(pc_guard *g, const char *name)
 {
-    pc_log(g, fmi2Error, "%s: pythonfmu's binary has no such function", name);
-    return pc_result(g, fmi2Error);
+    pc_log(g, PC_STATUS_ERROR, "%s: pythonfmu's binary has no such function", name);
+    return PC_STATUS_ERROR;
 }
 
 static void pc_silent(fmi2ComponentEnvironment environment, fmi2String instance, fmi2Status status,
@@ -70,23 +67,15 @@ static void pc_silent(fmi2ComponentEnvironment environment, fmi2String instance,
     (void) environment, (void) instance, (void) status, (void) category, (void) message;
 }
 
-FMI2_Export const char *fmi2GetTypesPlatform(void)
-{
-    return fmi2TypesPlatform;
-}
-
-FMI2_Export const char *fmi2GetVersion(void)
-{
-    return fmi2Version;
-}
-
 FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                                           fmi2String fmuResourceLocation,
                                           const fmi2CallbackFunctions *functions, fmi2Boolean visible,
                                           fmi2Boolean loggingOn)
 {
     pc_loaded *m = calloc(1, sizeof *m);
-    if (!m || pc_guard_init(&m->guard, instanceName, functions, loggingOn, pc_variables, PC_N_VARIABLES) != 0) {
+    const char *problem = pc_fmi2_instantiate_problem(fmuType, fmuGUID);
+    if (!m || pc_guard_init(&m->guard, instanceName, &PC_FMI2_DIALECT, PC_FMI2_SINK(functions),
+                            PC_FMI2_ENVIRONMENT(functions), loggingOn, pc_variables, PC_N_VARIABLES) != 0) {
         free(m);
         return NULL;
     }
@@ -94,11 +83,8 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
         m->callbacks = *functions;
     if (!m->callbacks.logger)
         m->callbacks.logger = pc_silent;
-    if (fmuType != fmi2CoSimulation || !fmuGUID || strcmp(fmuGUID, PC_GUID) != 0)
-        pc_log(&m->guard, fmi2Error, fmuType != fmi2CoSimulation
-               ? "fmi2Instantiate: " PC_MODEL_IDENTIFIER " is a co-simulation FMU (fmuType must be fmi2CoSimulation)"
-               : "fmi2Instantiate: fmuGUID does not match " PC_GUID " of this binary (another build of "
-                 PC_MODEL_IDENTIFIER "?)");
+    if (problem)
+        pc_log(&m->guard, PC_STATUS_ERROR, "fmi2Instantiate: %s", problem);
     else if ((m->real = pc_start_real(m->guard.name, fmuGUID, fmuResourceLocation, &m->callbacks, visible,
                                       loggingOn)))
         return m;
@@ -115,7 +101,7 @@ FMI2_Export void fmi2FreeInstance(fmi2Component c)
     if (g->state != PC_FATAL && real_fmi2FreeInstance)
         real_fmi2FreeInstance(REAL(g));
     else
-        pc_log(g, fmi2Warning, "fmi2FreeInstance: pythonfmu's instance is left allocated: after its fmi2Fatal, "
+        pc_log(g, PC_STATUS_WARNING, "fmi2FreeInstance: pythonfmu's instance is left allocated: after its fmi2Fatal, "
                "freeing it would release its Python objects a second time");
     pc_guard_release(g);
     free(g);
@@ -126,144 +112,82 @@ FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingO
 {
     fmi2String *names = NULL;
     size_t n = 0;
-    fmi2Status status;
-    ENTER(c, g, fmi2SetDebugLogging);
-    if (nCategories > 0 && !categories)
-        return REFUSE(g, "fmi2SetDebugLogging: nCategories = %llu but categories is NULL",
-                      (unsigned long long) nCategories);  /* %llu: also in mingw's check of the format */
+    pc_status status;
+    PC_FMI2_GUARD(c, g);
+    if (!pc_set_debug_logging(g, "fmi2SetDebugLogging", loggingOn, nCategories, categories))
+        return fmi2Error;
     if (nCategories > 0 && (nCategories > SIZE_MAX / sizeof *names || !(names = malloc(nCategories * sizeof *names))))
-        return REFUSE(g, "fmi2SetDebugLogging: out of memory");
+        return pc_refuse(g, "fmi2SetDebugLogging: out of memory"), fmi2Error;
     for (size_t i = 0; i < nCategories; i++)
         if (categories[i])  /* pythonfmu would crash on a NULL category */
             names[n++] = categories[i];
-    g->logging_on = loggingOn != fmi2False;
-    status = FORWARD(g, fmi2SetDebugLogging, (REAL(g), loggingOn, n, names));
+    status = pc_end(g, PC_CALL_SET_DEBUG_LOGGING, FORWARD(g, fmi2SetDebugLogging, (REAL(g), loggingOn, n, names)));
     free(names);
-    return status;
+    return PC_FMI2(status);
 }
 
 FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                            fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
-    fmi2Status status;
-    ENTER(c, g, fmi2SetupExperiment);
-    if (!pc_check_start(g, "fmi2SetupExperiment", startTime))
-        return fmi2Error;
-    status = FORWARD(g, fmi2SetupExperiment, (REAL(g), toleranceDefined, tolerance, startTime, stopTimeDefined,
-                                              stopTime));
-    if (status <= fmi2Warning)
-        g->start_time = g->next_time = startTime;
-    return status;
+    PC_FMI2_GUARD(c, g);
+    return pc_begin_at(g, "fmi2SetupExperiment", PC_CALL_SETUP, startTime)
+        ? PC_FMI2(pc_end(g, PC_CALL_SETUP, FORWARD(g, fmi2SetupExperiment, (REAL(g), toleranceDefined, tolerance,
+                                                                         startTime, stopTimeDefined, stopTime))))
+        : fmi2Error;
 }
 
 FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
-    fmi2Status status;
-    ENTER(c, g, fmi2EnterInitializationMode);
-    if ((status = FORWARD(g, fmi2EnterInitializationMode, (REAL(g)))) <= fmi2Warning)
-        g->state = PC_INITIALIZATION;
-    return status;
+    CALL(c, fmi2EnterInitializationMode, PC_CALL_ENTER_INIT, (REAL(g)));
 }
 
 FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
-    fmi2Status status;
-    ENTER(c, g, fmi2ExitInitializationMode);
-    if ((status = FORWARD(g, fmi2ExitInitializationMode, (REAL(g)))) <= fmi2Warning) {
-        g->state = PC_STEP_COMPLETE;
-        g->next_time = g->start_time;
-    }
-    return status;
+    CALL(c, fmi2ExitInitializationMode, PC_CALL_EXIT_INIT, (REAL(g)));
 }
 
-FMI2_Export fmi2Status fmi2Terminate(fmi2Component c)
+FMI2_Export fmi2Status fmi2Terminate(fmi2Component c) { CALL(c, fmi2Terminate, PC_CALL_TERMINATE, (REAL(g))); }
+FMI2_Export fmi2Status fmi2Reset(fmi2Component c) { CALL(c, fmi2Reset, PC_CALL_RESET, (REAL(g))); }
+
+/* fmi2Get<Type> and fmi2Set<Type> (fmi2_front.h's entry points): the guard's checks, then pythonfmu's. */
+static pc_status pc_fmi2_access(pc_guard *g, const char *function, pc_type type, int set, const pc_vr vr[],
+                                size_t nvr, void *v)
 {
-    fmi2Status status;
-    ENTER(c, g, fmi2Terminate);
-    if ((status = FORWARD(g, fmi2Terminate, (REAL(g)))) <= fmi2Warning)
-        g->state = PC_TERMINATED;
-    return status;
-}
-
-FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
-{
-    fmi2Status status;
-    ENTER(c, g, fmi2Reset);
-    if ((status = FORWARD(g, fmi2Reset, (REAL(g)))) <= fmi2Warning) {  /* as after fmi2Instantiate */
-        g->state = PC_INSTANTIATED;
-        g->start_time = g->next_time = 0.0;
-        g->terminate_requested = 0;
+    pc_call call = set ? PC_CALL_SET : PC_CALL_GET;
+    if (!pc_check_access(g, function, type, set, vr, nvr, v))
+        return PC_STATUS_ERROR;
+    if (nvr == 0)
+        return PC_STATUS_OK;
+    switch (type) {
+    case PC_REAL:
+        return pc_end(g, call, set ? FORWARD(g, fmi2SetReal, (REAL(g), vr, nvr, v)) : FORWARD(g, fmi2GetReal, (REAL(g), vr, nvr, v)));
+    case PC_INTEGER:
+        return pc_end(g, call, set ? FORWARD(g, fmi2SetInteger, (REAL(g), vr, nvr, v)) : FORWARD(g, fmi2GetInteger, (REAL(g), vr, nvr, v)));
+    case PC_BOOLEAN:
+        return pc_end(g, call, set ? FORWARD(g, fmi2SetBoolean, (REAL(g), vr, nvr, v)) : FORWARD(g, fmi2GetBoolean, (REAL(g), vr, nvr, v)));
+    default:
+        return pc_end(g, call, set ? FORWARD(g, fmi2SetString, (REAL(g), vr, nvr, v)) : FORWARD(g, fmi2GetString, (REAL(g), vr, nvr, v)));
     }
-    return status;
 }
-
-/* fmi2Get<Type> and fmi2Set<Type>: the guard's checks of every value reference and value first. */
-#define PC_ACCESS(name, type, set, value_type) \
-    FMI2_Export fmi2Status name(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, value_type value[]) \
-    { \
-        GUARD(c, g); \
-        if (!pc_check_access(g, #name, type, set, vr, nvr, value)) \
-            return fmi2Error; \
-        return nvr ? FORWARD(g, name, (REAL(g), vr, nvr, value)) : fmi2OK; \
-    }
-PC_ACCESS(fmi2GetReal, PC_REAL, 0, fmi2Real)
-PC_ACCESS(fmi2GetInteger, PC_INTEGER, 0, fmi2Integer)
-PC_ACCESS(fmi2GetBoolean, PC_BOOLEAN, 0, fmi2Boolean)
-PC_ACCESS(fmi2GetString, PC_STRING, 0, fmi2String)
-PC_ACCESS(fmi2SetReal, PC_REAL, 1, const fmi2Real)
-PC_ACCESS(fmi2SetInteger, PC_INTEGER, 1, const fmi2Integer)
-PC_ACCESS(fmi2SetBoolean, PC_BOOLEAN, 1, const fmi2Boolean)
-PC_ACCESS(fmi2SetString, PC_STRING, 1, const fmi2String)
 
 FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                                   fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
-    fmi2Status status;
-    GUARD(c, g);
-    if (!pc_check_step(g, currentCommunicationPoint, communicationStepSize))
-        return fmi2Error;
-    if (!real_fmi2DoStep)
-        return pc_missing(g, "fmi2DoStep");
-    status = real_fmi2DoStep(REAL(g), currentCommunicationPoint, communicationStepSize,
-                             noSetFMUStatePriorToCurrentPoint);
-    pc_after_step(g, currentCommunicationPoint, communicationStepSize, status);
-    return status;
+    PC_FMI2_GUARD(c, g);
+    return pc_begin_step(g, currentCommunicationPoint, communicationStepSize)
+        ? PC_FMI2(pc_end(g, PC_CALL_DO_STEP, FORWARD(g, fmi2DoStep, (REAL(g), currentCommunicationPoint,
+                                                     communicationStepSize, noSetFMUStatePriorToCurrentPoint))))
+        : fmi2Error;
 }
 
-/* fmi2Get<Type>Status: the guard knows fmi2Terminated and fmi2LastSuccessfulTime. */
-#define PC_STATUS(name, type, value_type) \
-    FMI2_Export fmi2Status name(fmi2Component c, const fmi2StatusKind s, value_type *value) \
-    { \
-        GUARD(c, g); \
-        return pc_status_query(g, #name, s, type, value); \
-    }
-PC_STATUS(fmi2GetStatus, (pc_type) -1, fmi2Status)
-PC_STATUS(fmi2GetRealStatus, PC_REAL, fmi2Real)
-PC_STATUS(fmi2GetIntegerStatus, PC_INTEGER, fmi2Integer)
-PC_STATUS(fmi2GetBooleanStatus, PC_BOOLEAN, fmi2Boolean)
-PC_STATUS(fmi2GetStringStatus, PC_STRING, fmi2String)
-
-/* What these FMUs cannot do: refused with one message, never forwarded. */
-#define PC_UNSUPPORTED(name, parameters, why) \
-    FMI2_Export fmi2Status name parameters \
-    { \
-        return pc_unsupported(c, #name, why); \
-    }
-PC_UNSUPPORTED(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *state), UNSUPPORTED_STATE)
-PC_UNSUPPORTED(fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate state), UNSUPPORTED_STATE)
-PC_UNSUPPORTED(fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate *state), UNSUPPORTED_STATE)
-PC_UNSUPPORTED(fmi2SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate state, size_t *size), UNSUPPORTED_STATE)
-PC_UNSUPPORTED(fmi2SerializeFMUstate, (fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size),
-               UNSUPPORTED_STATE)
-PC_UNSUPPORTED(fmi2DeSerializeFMUstate, (fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state),
-               UNSUPPORTED_STATE)
-PC_UNSUPPORTED(fmi2GetDirectionalDerivative, (fmi2Component c, const fmi2ValueReference vUnknown_ref[],
-               size_t nUnknown, const fmi2ValueReference vKnown_ref[], size_t nKnown, const fmi2Real dvKnown[],
-               fmi2Real dvUnknown[]), "providesDirectionalDerivative is false")
-PC_UNSUPPORTED(fmi2SetRealInputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-               const fmi2Integer order[], const fmi2Real value[]), "canInterpolateInputs is false: inputs are held")
-PC_UNSUPPORTED(fmi2GetRealOutputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-               const fmi2Integer order[], fmi2Real value[]), "maxOutputDerivativeOrder is 0")
-PC_UNSUPPORTED(fmi2CancelStep, (fmi2Component c), "fmi2DoStep never returns fmi2Pending: there is no step to cancel")
+/* No FMU state in the pythonfmu FMUs: refused with one message, never forwarded. */
+PC_FMI2_UNSUPPORTED(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *state), UNSUPPORTED_STATE)
+PC_FMI2_UNSUPPORTED(fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate state), UNSUPPORTED_STATE)
+PC_FMI2_UNSUPPORTED(fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate *state), UNSUPPORTED_STATE)
+PC_FMI2_UNSUPPORTED(fmi2SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate state, size_t *size), UNSUPPORTED_STATE)
+PC_FMI2_UNSUPPORTED(fmi2SerializeFMUstate, (fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size),
+                    UNSUPPORTED_STATE)
+PC_FMI2_UNSUPPORTED(fmi2DeSerializeFMUstate, (fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state),
+                    UNSUPPORTED_STATE)
 
 #endif
