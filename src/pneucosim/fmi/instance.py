@@ -63,7 +63,7 @@ LAST_SUCCESSFUL_TIME = 2  # fmi2LastSuccessfulTime, the fmi2StatusKind that fmi2
 
 def reached(last: float, t: float, h: float) -> bool:
     """Whether a step (t, h) ended at `last` (an fmi2LastSuccessfulTime): |last - (t + h)| within the
-    tolerance of the guard's step check (fmu_src/c/fmi2_guard.c): 1e-9 of the step and a few ulps of
+    tolerance of the guard's step check (fmu_src/c/guard.c): 1e-9 of the step and a few ulps of
     the times."""
     slack = 1e-9 * h + 16 * sys.float_info.epsilon * (abs(t + h) + abs(t))
     return math.isfinite(last) and abs(last - (t + h)) <= slack

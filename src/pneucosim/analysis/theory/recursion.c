@@ -1,4 +1,4 @@
-/* The time-varying model's recursion (analysis/deadtime.py: recursion) in C, operation for operation:
+/* The time-varying model's recursion (analysis/theory/deadtime.py: recursion) in C, operation for operation:
  * the same products and sums in the same order, compiled without fused multiply-add (cosim/native.py),
  * so that S and e equal the Python loop's to the bit. deadtime.recursion documents the model; this
  * file restates only its loop. Plain C, no Python headers.
