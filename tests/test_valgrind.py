@@ -1,0 +1,67 @@
+"""Valgrind memcheck over instantiate/step/free cycles of every built-in FMU of each kind (marker
+`valgrind`: pytest -m valgrind): the native FMUs, FMI 2.0 and 3.0, 10,000 cycles each, and the pythonfmu
+FMUs through pneucosim's loader. The host (tests/c_host/cycles.c) holds nothing but the FMU's binary,
+so every error and every definitely lost block is the FMU's: none of either is allowed. The pythonfmu
+kind's known items of CPython and of pythonfmu's own binary are suppressed, each with its reason
+(tests/c_host/pythonfmu.supp); it runs PYTHON_CYCLES cycles, since each costs an embedded interpreter's
+work under valgrind (10,000 would take hours here).
+"""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from pneucosim.fmi import native, standalone
+
+CYCLES = 10_000
+PYTHON_CYCLES = 20
+HOST = Path(__file__).parent / "c_host" / "cycles.c"
+SUPPRESSIONS = Path(__file__).parent / "c_host" / "pythonfmu.supp"
+VALGRIND = shutil.which("valgrind")
+pytestmark = [pytest.mark.valgrind,
+              pytest.mark.skipif(VALGRIND is None, reason="needs valgrind (apt-get install valgrind)")]
+
+
+@pytest.fixture(scope="module")
+def host(tmp_path_factory):
+    exe = tmp_path_factory.mktemp("cycles") / "cycles"
+    subprocess.run(standalone.compiler() + ["-O1", "-g", "-Wall", f"-I{standalone.fmi_headers()}", "-o", str(exe),
+                                            str(HOST), "-ldl"], check=True)
+    return exe
+
+
+def memcheck(host, binary: Path, fmi: int, token: str, resources: Path, cycles: int, *options: str, env=None):
+    proc = subprocess.run([VALGRIND, "--error-exitcode=99", "--leak-check=full", "--errors-for-leak-kinds=definite",
+                           *options, str(host), str(binary), str(fmi), token, resources.as_uri(), str(cycles)],
+                          capture_output=True, text=True, timeout=1800, env=env)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    summary = re.search(r"ERROR SUMMARY: (\d+) errors", proc.stderr)
+    assert summary and summary.group(1) == "0", proc.stderr[-3000:]
+    lost = re.search(r"definitely lost: ([\d,]+) bytes", proc.stderr)
+    assert lost is None or lost.group(1) == "0", proc.stderr[-3000:]
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+@pytest.mark.parametrize("name", list(native.MODEL_FILES))
+def test_native_fmus_have_no_error_and_no_definite_leak(host, native_fmu_dir, native3_fmu_dir, tmp_path, fmi, name):
+    zipfile.ZipFile((native_fmu_dir if fmi == 2 else native3_fmu_dir) / f"{name}.fmu").extractall(tmp_path)
+    root = ET.parse(tmp_path / "modelDescription.xml").getroot()
+    token = root.get("guid") if fmi == 2 else root.get("instantiationToken")
+    binary = tmp_path / "binaries" / native.PLATFORMS[fmi][0] / f"{name}.so"
+    memcheck(host, binary, fmi, token, tmp_path / "resources", CYCLES)
+
+
+@pytest.mark.parametrize("name", list(native.MODEL_FILES))
+def test_pythonfmu_fmus_through_the_loader_have_no_error_and_no_definite_leak(host, fmu_dir, tmp_path, name):
+    zipfile.ZipFile(fmu_dir / f"{name}.fmu").extractall(tmp_path)
+    token = ET.parse(tmp_path / "modelDescription.xml").getroot().get("guid")
+    binary = tmp_path / "binaries" / "linux64" / f"{name}.so"
+    memcheck(host, binary, 2, token, tmp_path / "resources", PYTHON_CYCLES, f"--suppressions={SUPPRESSIONS}",
+             env={**os.environ, "PYTHONMALLOC": "malloc"})
