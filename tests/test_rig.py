@@ -99,7 +99,7 @@ def test_ideal_valves_reduce_the_rig_to_eq_3():
 def test_end_stops_hold_the_piston_inside_its_travel():
     p = P._replace(**FRICTIONLESS)
     state = rig.rest_state(p, rig.derived(p))
-    for _ in range(400):  # full force toward the rod end for 0.4 s
+    for _ in range(800):  # full force toward the rod end for 0.8 s (it arrives after about 0.45 s)
         state = rig.advance(state, 1e7, 1e-3, 2e-5, p)
         assert 0.0 <= state[0] <= p.stroke
     assert state[0] == p.stroke and state[1] == 0.0

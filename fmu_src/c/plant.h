@@ -9,9 +9,9 @@
 
 #define PC_MAX_SUBSTEPS 1e7 /* cylinder.MAX_SUBSTEPS */
 
-/* max_step > 0, a finite dead time >= 0, at most PC_MAX_SUBSTEPS substeps in a step of h: fmi2OK, or
- * fmi2Discard after Python's message. */
-static inline fmi2Status pc_check_plant_step(pc_instance *m, double max_step, double tau, double h)
+/* max_step > 0, a finite dead time >= 0, at most PC_MAX_SUBSTEPS substeps in a step of h: PC_STATUS_OK, or
+ * PC_STATUS_DISCARD after Python's message. */
+static inline pc_status pc_check_plant_step(pc_instance *m, double max_step, double tau, double h)
 {
     char a[40];
     if (!(max_step > 0.0))
@@ -21,7 +21,7 @@ static inline fmi2Status pc_check_plant_step(pc_instance *m, double max_step, do
     if (!(h / max_step <= PC_MAX_SUBSTEPS))
         return pc_fail_step(m, "ValueError: a step of %g s needs more than %g substeps of max_step = %g s", h,
                             PC_MAX_SUBSTEPS, max_step);
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
 static inline void pc_history_save(pc_writer *w, const pc_history *hist)

@@ -39,7 +39,7 @@ void pc_model_reset(pc_instance *m)
 
 void pc_model_setup(pc_instance *m, double start_time) { ((plant *) m->model)->time = start_time; }
 
-fmi2Status pc_model_exit_initialization(pc_instance *m)
+pc_status pc_model_exit_initialization(pc_instance *m)
 {
     plant *s = m->model;
     py_error err = PY_OK;
@@ -48,13 +48,13 @@ fmi2Status pc_model_exit_initialization(pc_instance *m)
     m->value[PC_VR_v] = pc_quantize(s->v, m->value[PC_VR_v_quantum], &err);
     pc_history_clear(&s->history);
     if (err != PY_OK) {
-        pc_log(&m->guard, fmi2Error, "fmi2ExitInitializationMode: %s", py_error_text(err));
-        return fmi2Error;
+        pc_log(&m->guard, PC_STATUS_ERROR, "fmi2ExitInitializationMode: %s", py_error_text(err));
+        return PC_STATUS_ERROR;
     }
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
-fmi2Status pc_model_do_step(pc_instance *m, double t, double h)
+pc_status pc_model_do_step(pc_instance *m, double t, double h)
 {
     char a[40], b[40];
     plant *s = m->model;
@@ -64,8 +64,8 @@ fmi2Status pc_model_do_step(pc_instance *m, double t, double h)
     double q[3] = {m->value[PC_VR_y_quantum], m->value[PC_VR_v_quantum], m->value[PC_VR_u_quantum]};
     pc_cylinder_params p = params(m);
     py_error err = PY_OK;
-    if (pc_check_plant_step(m, max_step, tau, h) != fmi2OK)
-        return fmi2Discard;
+    if (pc_check_plant_step(m, max_step, tau, h) != PC_STATUS_OK)
+        return PC_STATUS_DISCARD;
     for (int i = 0; i < 3; i++)
         if (!(0.0 <= q[i] && q[i] < INFINITY))
             return pc_fail_step(m, "ValueError: %s must be >= 0 and finite (0: no rounding), got %s", quanta[i],
@@ -95,10 +95,10 @@ fmi2Status pc_model_do_step(pc_instance *m, double t, double h)
         return pc_fail_step(m, "%s", py_error_text(err));
     m->value[PC_VR_y] = y, m->value[PC_VR_v] = v;
     s->time = t + h;
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
-fmi2Status pc_model_get_real(pc_instance *m, fmi2ValueReference vr, double *value)
+pc_status pc_model_get_real(pc_instance *m, pc_vr vr, double *value)
 {
     pc_cylinder_params p = params(m);
     plant *s = m->model;
@@ -119,7 +119,7 @@ fmi2Status pc_model_get_real(pc_instance *m, fmi2ValueReference vr, double *valu
     }
     if (err != PY_OK)  /* pneumatic_cylinder._or_nan: undefined where Python raises */
         *value = NAN;
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
 /* The FMU state: time, y, v and the whole dead-time history, oldest first. */

@@ -83,23 +83,23 @@ void pc_model_reset(pc_instance *m)
 
 void pc_model_setup(pc_instance *m, double start_time) { (void) m, (void) start_time; }
 
-fmi2Status pc_model_exit_initialization(pc_instance *m)
+pc_status pc_model_exit_initialization(pc_instance *m)
 {
     rest(m);
     pc_history_clear(&((rig *) m->model)->history);
     outputs(m, NULL);
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
-/* do_step's checks of the options, in the Python class's order: fmi2OK, or fmi2Discard after the message. */
-static fmi2Status refuse(pc_instance *m, double h)
+/* do_step's checks of the options, in the Python class's order: PC_STATUS_OK, or PC_STATUS_DISCARD after the message. */
+static pc_status refuse(pc_instance *m, double h)
 {
     static const char *const quanta[] = {"y_quantum", "v_quantum"};
     double max_step = m->value[PC_VR_max_step], tau = m->value[PC_VR_dead_time], bits = m->value[PC_VR_dac_bits];
     double q[2] = {m->value[PC_VR_y_quantum], m->value[PC_VR_v_quantum]};
     char a[40];
-    if (pc_check_plant_step(m, max_step, tau, h) != fmi2OK)
-        return fmi2Discard;
+    if (pc_check_plant_step(m, max_step, tau, h) != PC_STATUS_OK)
+        return PC_STATUS_DISCARD;
     if (!(0.0 <= bits && bits <= PC_MAX_DAC_BITS))
         return pc_fail_step(m, "ValueError: dac_bits must be an integer in [0, 52] (0: no D/A converter), got %.0f",
                             bits);
@@ -107,10 +107,10 @@ static fmi2Status refuse(pc_instance *m, double h)
         if (!(0.0 <= q[i] && q[i] < INFINITY))
             return pc_fail_step(m, "ValueError: %s must be >= 0 and finite (0: no rounding), got %s", quanta[i],
                                 pc_repr(q[i], a, sizeof a));
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
-fmi2Status pc_model_do_step(pc_instance *m, double t, double h)
+pc_status pc_model_do_step(pc_instance *m, double t, double h)
 {
     char x[40], v[40], p1[40], p2[40];
     rig *s = m->model;
@@ -118,8 +118,8 @@ fmi2Status pc_model_do_step(pc_instance *m, double t, double h)
     pc_rig_params p = params(m);
     py_error err = PY_OK;
     int finite = 1;
-    if (refuse(m, h) != fmi2OK)
-        return fmi2Discard;
+    if (refuse(m, h) != PC_STATUS_OK)
+        return PC_STATUS_DISCARD;
     for (int i = 0; i < PC_RIG_N; i++)
         state[i] = s->state[i];
     if (tau == 0.0) {
@@ -141,13 +141,13 @@ fmi2Status pc_model_do_step(pc_instance *m, double t, double h)
                             pc_repr(state[0], x, sizeof x), pc_repr(state[1], v, sizeof v),
                             pc_repr(state[2], p1, sizeof p1), pc_repr(state[3], p2, sizeof p2));
     outputs(m, &h);
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
-fmi2Status pc_model_get_real(pc_instance *m, fmi2ValueReference vr, double *value)
+pc_status pc_model_get_real(pc_instance *m, pc_vr vr, double *value)
 {
     *value = m->value[vr];
-    return fmi2OK;
+    return PC_STATUS_OK;
 }
 
 /* The FMU state: the rig's state and the whole dead-time history, oldest first. The previous measured y
