@@ -1,11 +1,13 @@
 """The sampled-data limit of the boundary layer: hand calculations, Jury vs roots, the bisection."""
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+import pneucosim
 from pneucosim.analysis.theory import theory
 from pneucosim.analysis.theory.numerics import bisect_boundary
 from pneucosim.config import scenario
@@ -242,3 +244,77 @@ def test_compiled_recursion_equals_the_python_loop_to_the_bit(n, seed, D, sign_l
     for python, compiled in zip(runs["python"], runs["c"]):
         assert python.shape == compiled.shape == (n,)
         assert np.array_equal(python, compiled, equal_nan=True)
+
+
+SCENARIOS = sorted(p for p in (Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml")
+                   if not p.stem.startswith("sweep_"))  # the sweeps are specs, not scenarios
+
+
+def _loop_samples(s, h, keep=None, block=True):
+    """theory.samples of a scenario at step h: with the block signal (the C table), or without (the Python loop)."""
+    from pneucosim.analysis.theory.loop import loop
+    lp, m = loop(s), s.master
+    pieces = tuple((p.start, p.plant, p.controller) for p in lp.pieces)
+    return theory.samples(pieces, lp.r, m.start_time, m.stop_time, h, lp.x0[2], lp.x0[3],
+                          lp.r_block if block else None, keep)
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
+def test_compiled_samples_equal_the_python_loop_to_the_bit(path):
+    """cosim/vector.c's table of the perfect-tracking samples (fmu_src/c's formulas, the pieces of the
+    events, the block signal) is the Python loop's, field for field; keep leaves the other fields out."""
+    from dataclasses import fields
+
+    from pneucosim.cosim import vector
+    assert vector.available()[0]
+    s = pneucosim.load(str(path))
+    h = s.master.step * 7.3  # a step that puts the events between samples
+    python, compiled = _loop_samples(s, h, block=False), _loop_samples(s, h)
+    lean = _loop_samples(s, h, keep=theory.THEORY_FIELDS)
+    for f in fields(theory.Samples):
+        assert np.array_equal(getattr(python, f.name), getattr(compiled, f.name)), f.name
+        kept = getattr(lean, f.name)
+        assert (kept is None) == (f.name not in theory.THEORY_FIELDS)
+        assert kept is None or np.array_equal(kept, getattr(python, f.name))
+
+
+def test_compiled_samples_cross_chunks_and_pieces(monkeypatch):
+    """A table longer than a chunk, with parameter events inside chunks and on a chunk's edge, a pulse r."""
+    s = pneucosim.load(str(SCENARIOS[0].with_name("paper_fig6_experiment.yaml")))
+    python = _loop_samples(s, 2e-3, block=False)
+    monkeypatch.setattr(theory, "SAMPLES_CHUNK", 97)
+    compiled = _loop_samples(s, 2e-3)
+    assert len(python.t) > 10 * 97 and len(s.events) >= 1
+    for name in ("t", "ym", "vm", "r", "bK", "c1", "sigma", "w", "q2ff"):
+        assert np.array_equal(getattr(python, name), getattr(compiled, name)), name
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(2, 600), seed=st.integers(0, 2**31), D=st.sampled_from([0.0, 0.25, 1.0, 1.5, 3.75]),
+       delta=st.floats(1e-3, 10.0), w0=st.integers(0, 50), window=st.sampled_from([2, 3, 16, 27]))
+def test_fused_burst_count_equals_the_count_over_the_stored_surface(n, seed, D, delta, w0, window):
+    """recursion_burst (the recursion and the burst count in one C loop, no S kept) counts what
+    burst_sign_changes counts over recursion's S after w0."""
+    from pneucosim.analysis.theory import deadtime
+    from pneucosim.cosim.metrics import burst_sign_changes
+    rng = np.random.default_rng(seed)
+    bK, sigma, c1 = rng.uniform(1e3, 1e7, n), rng.uniform(-2.0, 2.0, n), np.full(n, 2.0)
+    S = deadtime.recursion(bK, sigma, c1, delta, 1e-4, D)[0]
+    assert deadtime.recursion_burst(bK, sigma, c1, delta, 1e-4, D, w0, window) == burst_sign_changes(S[w0:], window)
+
+
+def test_growth_exponent_and_window_limit_do_not_depend_on_the_chunks(monkeypatch):
+    """growth_exponent's chunked spectral radii and delta_min_from's window sum and pick as one array does."""
+    s = _loop_samples(pneucosim.load(str(SCENARIOS[0].with_name("boundary_paper.yaml"))), 1e-5)
+    window = (2.1, 2.6)
+    idx = np.nonzero((s.t >= window[0] - 1e-12) & (s.t <= window[1] + 1e-12))[0]
+    values = s.bK[idx] * 1e-5 / theory.gain_limit(float(s.c1[0]) * 1e-5, "delay", 1e-5)
+    assert theory.delta_min_from(s, 1e-5, "delay", window) == (float(values.max()), int(idx[np.argmax(values)]))
+    d = float(values.max()) * 0.7
+    k0 = int(idx[np.argmax(values)])
+    rho = theory.spectral_radius(s.bK[k0:idx[-1] + 1] * 1e-5 / d, float(s.c1[k0]) * 1e-5, "delay")
+    below = np.nonzero(rho <= 1.0)[0]
+    expected = float(np.log(rho[:below[0] if len(below) else len(rho)]).sum())
+    for chunk in (7, 4096, 10**9):
+        monkeypatch.setattr(theory, "GROWTH_CHUNK", chunk)
+        assert theory.growth_exponent(s, d, 1e-5, "delay", window) == expected

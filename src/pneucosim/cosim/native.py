@@ -1,5 +1,6 @@
 """Small C helpers compiled once per machine and loaded with ctypes: the master's stepping loop
-(kernel.c) and the time-varying model's recursion (analysis/theory/recursion.c).
+(kernel.c), the time-varying model's recursion (analysis/theory/recursion.c) and the whole-array
+loops over fmu_src/c's formulas (vector.c: the block signals and the model's samples).
 
 Each source is compiled with the C compiler of the FMU loaders (fmi.standalone.compiler: $CC, cc or
 gcc) into the cache folder (files.cache_dir(): $PNEUCOSIM_CACHE, else $XDG_CACHE_HOME/pneucosim, else
@@ -38,19 +39,26 @@ def choice() -> str:
     return value
 
 
-def library_path(source: Path) -> Path:
-    """Where the compiled library of this source, flags and platform lives."""
-    key = hashlib.sha256(source.read_bytes() + " ".join(FLAGS + [sys.platform]).encode()).hexdigest()[:16]
+def library_path(source: Path, include: Path | None = None) -> Path:
+    """Where the compiled library of this source, flags and platform lives (with include: every .c and .h
+    of that folder, which the source includes, enters the name too)."""
+    text = source.read_bytes() + b"".join(f.name.encode() + f.read_bytes() for f in _included(include))
+    key = hashlib.sha256(text + " ".join(FLAGS + [sys.platform]).encode()).hexdigest()[:16]
     return cache_dir() / f"{source.stem}-{key}.so"
 
 
-def build(source: Path) -> Path:
-    """Compile source into the cache unless it is there; returns the library's path. Raises BuildError
-    (no compiler), OSError or RuntimeError (the compiler's last line) when it cannot be built."""
+def _included(include: Path | None) -> list[Path]:
+    return [] if include is None else sorted(f for f in include.iterdir() if f.suffix in (".c", ".h"))
+
+
+def build(source: Path, include: Path | None = None) -> Path:
+    """Compile source (with include on the include path) into the cache unless it is there; returns the
+    library's path. Raises BuildError (no compiler), OSError or RuntimeError (the compiler's last line)
+    when it cannot be built."""
     from filelock import FileLock
 
     from ..fmi.standalone import compiler
-    path = library_path(source)
+    path = library_path(source, include)
     if path.exists():
         return path
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -61,7 +69,7 @@ def build(source: Path) -> Path:
         os.close(fd)
         try:
             cc = compiler()
-            proc = subprocess.run(cc + FLAGS + ["-o", tmp, str(source), "-lm"], capture_output=True, text=True)
+            proc = subprocess.run(cc + FLAGS + ([f"-I{include}"] if include else []) + ["-o", tmp, str(source), "-lm"], capture_output=True, text=True)
             if proc.returncode != 0:
                 detail = (proc.stderr.strip().splitlines() or [f"exit status {proc.returncode}"])[-1]
                 raise RuntimeError(f"{Path(cc[0]).name} could not compile {source.name}: {detail}")
@@ -72,13 +80,13 @@ def build(source: Path) -> Path:
 
 
 @functools.cache
-def load(source: Path, loader):
+def load(source: Path, loader, include: Path | None = None):
     """(library, None) or (None, why it is not available); built and loaded once per process.
     loader: ctypes.CDLL (releases the GIL during calls) or ctypes.PyDLL (keeps it)."""
     if sys.platform == "win32":
         return None, "the compiled helpers are built on Linux and macOS only"
     try:
-        return loader(str(build(source))), None
+        return loader(str(build(source, include))), None
     except Exception as exc:  # noqa: BLE001 - any failure means: use the Python path
         return None, f"{type(exc).__name__}: {exc}"
 

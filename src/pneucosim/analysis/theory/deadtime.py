@@ -172,6 +172,22 @@ def recursion(bK, sigma, c1, delta: float, h: float, D: float, sign_law=False, w
     return _recursion_python(bK, sigma, c1, delta, h, q, f, alpha, half, w1, w2, sign_law, w, vm, q2ff)
 
 
+def recursion_burst(bK, sigma, c1, delta: float, h: float, D: float, w0: int, burst_window: int) -> int:
+    """metrics.burst_sign_changes(recursion(...)[0][w0:], burst_window) (the sat law), in C without storing
+    S when the library is built (the same S to the bit, so the same count), else from recursion's S."""
+    q, f = split(D)
+    alpha = 1.0 - f
+    w1, w2 = 0.5 * h * h * (1.0 - alpha * alpha), 0.5 * h * h * alpha * alpha
+    if len(bK) and available()[0]:
+        columns = [np.ascontiguousarray(x, dtype=float) for x in (bK, sigma, c1)]
+        count = _compiled()[0][1](*(x.ctypes.data for x in columns), len(columns[0]), delta, h, q, f, alpha, 0.5 * h * h,
+                               w1, w2, 0, None, None, None, w0, burst_window)
+        if count >= 0:
+            return int(count)
+    from ...cosim.metrics import burst_sign_changes
+    return burst_sign_changes(recursion(bK, sigma, c1, delta, h, D)[0][w0:], burst_window)
+
+
 def available() -> tuple[bool, str | None]:
     """(whether recursion runs in C, why not); PNEUCOSIM_KERNEL=c raises when it cannot."""
     return native.chosen(_compiled, "the compiled recursion")
@@ -186,7 +202,10 @@ def _compiled():
     function.restype = None
     p, d, z = ctypes.c_void_p, ctypes.c_double, ctypes.c_size_t
     function.argtypes = [p, p, p, z, d, d, z, d, d, d, d, d, ctypes.c_int, p, p, p, p, p, p]
-    return function, None
+    burst = lib.pc_recursion_burst
+    burst.restype = ctypes.c_long
+    burst.argtypes = [p, p, p, z, d, d, z, d, d, d, d, d, ctypes.c_int, p, p, p, z, z]
+    return (function, burst), None
 
 
 def _recursion_c(bK, sigma, c1, delta, h, q, f, alpha, half, w1, w2, sign_law, w, vm, q2ff):
@@ -195,7 +214,7 @@ def _recursion_c(bK, sigma, c1, delta, h, q, f, alpha, half, w1, w2, sign_law, w
     n = len(columns[0])
     Ss, es, ds = np.empty(q + 1 + n), np.empty(n), np.empty(q + 1 + n)
     address = lambda x: None if x is None else x.ctypes.data
-    _compiled()[0](*map(address, columns), n, delta, h, q, f, alpha, half, w1, w2, int(bool(sign_law)),
+    _compiled()[0][0](*map(address, columns), n, delta, h, q, f, alpha, half, w1, w2, int(bool(sign_law)),
                    *map(address, extra), Ss.ctypes.data, es.ctypes.data, ds.ctypes.data)
     return Ss[q + 1:], es
 

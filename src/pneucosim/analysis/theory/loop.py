@@ -42,6 +42,7 @@ class Loop:
     t0: float
     t1: float
     dead_time: float = 0.0  # the plant's actuator dead time τ [s]
+    r_block: object = None  # r over an array of times (the same values as r), None: call r at each time
 
 
 def _instance(scenario, fmu):
@@ -116,8 +117,9 @@ def loop(scenario) -> Loop:
                 where = f"events[{k}] (t = {event.time:g} s): the controller's parameters"
     pieces.append(Piece(start, m.stop_time, params[plant_i.name], _accepted(params[ctrl_i.name], where)))
     x0 = (initial["y0"], initial["v0"], initial["ym0"], initial["vm0"])
+    r_block = signal.block_function() if signal else (lambda ts: [0.0] * len(ts))
     return Loop(plant_i.name, ctrl_i.name, x0, r, tuple(pieces), m.start_time, m.stop_time,
-                initial["dead_time"])
+                initial["dead_time"], r_block)
 
 
 def breakpoints(scenario, loop_: Loop) -> list:

@@ -24,11 +24,11 @@ fmu_src.cylinder and fmu_src.smc.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ...cosim.metrics import burst_sign_changes, burst_steps, chattering
+from ...cosim.metrics import burst_steps, chattering
 from ...errors import NoBoundaryError
 from ...fmu_src import cylinder, smc
 from . import deadtime
@@ -38,6 +38,9 @@ from .loop import loop
 from .numerics import bisect_boundary
 
 COUPLINGS = ("none", "delay")
+GROWTH_CHUNK = 4096  # samples per call of spectral_radius in growth_exponent
+SAMPLES_CHUNK = 1 << 16  # rows of t and r at a time in samples' C path
+THEORY_FIELDS = ("t", "ym", "bK", "c1", "sigma")  # what theory_for reads of the samples
 ALGORITHM_COUPLING = {"gauss-seidel": "none", "jacobi": "delay", "plant-first": "none"}
 
 
@@ -104,13 +107,19 @@ class Samples:
     q2ff: np.ndarray     # q2·ff, the bound's weight on |ẏ|
 
 
-def samples(pieces, r, start: float, stop: float, h: float, ym0=0.0, vm0=0.0) -> Samples:
+def samples(pieces, r, start: float, stop: float, h: float, ym0=0.0, vm0=0.0, r_block=None, keep=None) -> Samples:
     """Reference model advanced exactly over each step with r held, as the controller FMU does.
 
     pieces: ((t_from, CylinderParams, ControllerParams), ...) ascending; a piece applies from the first
-    communication point at or after t_from (as the master applies events).
+    communication point at or after t_from (as the master applies events). r_block: r over an array of
+    times (Signal.block_function; the same values as r): with it the table is computed in C
+    (cosim/vector.c, the same values to the bit; tests/test_theory.py), else in this Python loop.
+    keep: the fields to compute with r_block (the others None), default all.
     """
     n = max(1, int(np.ceil((stop - start) / h - 1e-6)))
+    fast = _samples_c(pieces, r_block, start, stop, h, n, ym0, vm0, keep) if r_block is not None else None
+    if fast is not None:
+        return Samples(*fast)
     out = np.empty((n + 1, 9))
     ym, vm, j, phi_key, phi = ym0, vm0, 0, None, None
     for k in range(n + 1):
@@ -126,6 +135,38 @@ def samples(pieces, r, start: float, stop: float, h: float, ym0=0.0, vm0=0.0) ->
             phi_key, phi = (c.am1, c.am2), smc.transition_matrix(c.am1, c.am2, h)
         ym, vm = smc.reference_step(ym, vm, rk, phi, c.am1, c.bm)
     return Samples(*out.T)
+
+
+def _samples_c(pieces, r_block, start, stop, h, n, ym0, vm0, keep):
+    """samples' table computed by cosim/vector.c (fmu_src/c's formulas, the same operations) as one
+    contiguous row per kept field (None for the others), in chunks of SAMPLES_CHUNK rows (t and r of a
+    chunk at a time); None when it is not built or a value would raise (the Python loop then raises it)."""
+    from ...cosim import vector
+    if not vector.available()[0]:
+        return None
+    names = [f.name for f in fields(Samples)]
+    kept = [name for name in names if keep is None or name in keep]
+    dest = [kept.index(name) if name in kept else -1 for name in names]
+    out, state = np.empty((len(kept), n + 1)), [ym0, vm0]
+    chunks = range(0, n + 1, SAMPLES_CHUNK)
+    times = lambda base: np.minimum(start + np.arange(base, min(n + 1, base + SAMPLES_CHUNK)) * h, stop)  # as the loop
+    # the first row of each later piece: t + 1e-6·h >= its start, as the loop's while advances
+    firsts = [n + 1] * (len(pieces) - 1)
+    for base in chunks if len(pieces) > 1 else ():
+        shifted = times(base) + 1e-6 * h
+        at = np.searchsorted(shifted, [piece[0] for piece in pieces[1:]], side="left").tolist()
+        firsts = [f if i == len(shifted) else min(f, base + i) for f, i in zip(firsts, at)]
+    bounds = np.maximum.accumulate([0, *firsts, n + 1]).tolist()
+    for base in chunks:
+        t = times(base)
+        r = np.asarray(r_block(t), dtype=float)
+        for j, (_, p, c) in enumerate(pieces):
+            a, b = max(base, bounds[j]), min(base + len(t), bounds[j + 1])
+            if b > a and not vector.samples_piece(p, c, smc.transition_matrix(c.am1, c.am2, h), t, r, base, a, b,
+                                                  dest, state, out):
+                return None
+    rows = iter(out)
+    return [next(rows) if name in kept else None for name in names]
 
 
 def equivalent_surface(t, ym, vm, r, w, p, c) -> float:
@@ -158,12 +199,24 @@ def delay_of(coupling: str, h: float, dead_time: float = 0.0) -> float:
 
 def delta_min_from(s: Samples, h: float, coupling: str, window, dead_time=0.0) -> tuple[float, int]:
     """(δ_min, index of the worst sample) = max over the window of b·K·h/(g·h)_crit(c1·h)."""
-    idx = np.nonzero(_window(s, window))[0]
-    limits = {c: gain_limit(c * h, coupling, h, dead_time) for c in set(s.c1[idx].tolist())}
-    crit = np.array([limits[c] for c in s.c1[idx].tolist()])
-    values = s.bK[idx] * h / crit
+    idx = _indices(_window(s, window))
+    c1 = s.c1[idx]
+    if len(c1) and (c1 == c1[0]).all():  # one piece: one limit
+        crit = gain_limit(float(c1[0]) * h, coupling, h, dead_time)
+    else:
+        c1s, which = np.unique(c1, return_inverse=True)  # one limit per value of c1 (a few pieces)
+        crit = np.array([gain_limit(c * h, coupling, h, dead_time) for c in c1s.tolist()])[which]
+    values = s.bK[idx] * h
+    values /= crit  # in place: the same quotients, one array fewer
     k = int(np.argmax(values))
-    return float(values[k]), int(idx[k])
+    return float(values[k]), idx.start + k if isinstance(idx, slice) else int(idx[k])
+
+
+def _indices(mask):
+    """The True positions of a mask: a slice when they are one run (a window of increasing times: no copies)."""
+    n = int(np.count_nonzero(mask))
+    first = int(np.argmax(mask)) if n else 0
+    return slice(first, first + n) if n and mask[first:first + n].all() else np.nonzero(mask)[0]
 
 
 def delta_min_theory(h, plant, controller, coupling, r, window, *, start=None, ym0=0.0, vm0=0.0,
@@ -186,11 +239,17 @@ def growth_exponent(s: Samples, delta: float, h: float, coupling: str, window, d
     below the limit; 0 when δ is above the frozen-coefficient limit.
     """
     _, k0 = delta_min_from(s, h, coupling, window, dead_time)
-    end = np.nonzero(_window(s, window))[0][-1]
+    mask = _window(s, window)
+    end = len(mask) - 1 - int(np.argmax(mask[::-1]))  # the window's last sample
     G = s.bK[k0:end + 1] * h / delta
     gamma = float(s.c1[k0]) * h
-    if dead_time == 0.0:
-        rho = spectral_radius(G, gamma, coupling)
+    if dead_time == 0.0:  # in chunks, up to the first that falls back below the limit (each ρ_k on its own)
+        rho = []
+        for i in range(0, len(G), GROWTH_CHUNK):
+            rho.append(spectral_radius(G[i:i + GROWTH_CHUNK], gamma, coupling))
+            if (rho[-1] <= 1.0).any():
+                break
+        rho = np.concatenate(rho) if rho else np.zeros(0)
     else:
         D = delay_of(coupling, h, dead_time)
         rho = []
@@ -223,8 +282,9 @@ def model_run(s: Samples, delta, h, coupling, dead_time=0.0, sign_law=False):
 
 def model_chatters(s: Samples, delta: float, h: float, coupling: str, window, dead_time=0.0) -> bool:
     """The metrics' chattering rule applied to surface_model's S over the window."""
-    S = surface_model(s, delta, h, coupling, dead_time)
-    return chattering(burst_sign_changes(S[s.t >= window[0]], burst_steps(delay_of(coupling, h, dead_time))))
+    D = delay_of(coupling, h, dead_time)
+    w0 = int(np.searchsorted(s.t, window[0], side="left"))  # s.t >= window[0] from here on (t increases)
+    return chattering(deadtime.recursion_burst(s.bK, s.sigma, s.c1, delta, h, D, w0, burst_steps(D)))
 
 
 def delta_min_model(s: Samples, h: float, coupling: str, window, rel_tol=0.005, dead_time=0.0) -> float:
@@ -252,15 +312,15 @@ def delta_min_model(s: Samples, h: float, coupling: str, window, rel_tol=0.005, 
     return bisect_boundary(chatters, lo, hi, rel_tol, check=False).value
 
 
-def scenario_samples(scenario, h: float | None = None):
-    """(Samples, window, loop) of a validated scenario at step h (default master.step)."""
+def scenario_samples(scenario, h: float | None = None, keep=None):
+    """(Samples, window, loop) of a validated scenario at step h (default master.step); keep: as samples'."""
     lp = loop(scenario)
     m = scenario.master
     h = m.step if h is None else h
     transient = scenario.metrics.transient if scenario.metrics is not None else 0.0
     window = (m.start_time + transient, m.stop_time)
     pieces = tuple((piece.start, piece.plant, piece.controller) for piece in lp.pieces)
-    return samples(pieces, lp.r, m.start_time, m.stop_time, h, lp.x0[2], lp.x0[3]), window, lp
+    return samples(pieces, lp.r, m.start_time, m.stop_time, h, lp.x0[2], lp.x0[3], lp.r_block, keep), window, lp
 
 
 def theory_for(scenario, h: float | None = None, coupling: str | None = None, model=False, dead_time=None) -> dict:
@@ -273,7 +333,7 @@ def theory_for(scenario, h: float | None = None, coupling: str | None = None, mo
     """
     h = scenario.master.step if h is None else h
     coupling = coupling_of(coupling or scenario.master.algorithm)
-    s, window, lp = scenario_samples(scenario, h)
+    s, window, lp = scenario_samples(scenario, h, THEORY_FIELDS)  # the fields read here, no more
     tau = lp.dead_time if dead_time is None else dead_time
     delta, k = delta_min_from(s, h, coupling, window, tau)
     extra = {}

@@ -1,0 +1,80 @@
+/* Whole-array loops over the physics and signal formulas of fmu_src/c (the C restatement of
+ * fmu_src/*.py that the native FMUs are built from, equal to the Python bit for bit,
+ * tests/test_native_physics.py): the master-side signals of a block of steps (config/signals.py,
+ * make_block_signal) and the perfect-tracking samples of the time-varying model
+ * (analysis/theory/theory.py, samples). cosim/native.py compiles this file with fmu_src/c on the
+ * include path and -ffp-contract=off. Each function returns 0, or the py_error of the first sample
+ * whose formula Python would raise on; the caller then runs its Python loop, which raises it.
+ * Plain C, no Python headers.
+ */
+#include <stddef.h>
+
+#include "pymath.c"
+#include "cylinder.c"
+#include "smc.c"
+#include "signal_math.c"
+
+/* out[i] = the signal at ts[i]. kind: PC_KIND_*; par: sine (amplitude, omega, phase, offset), step
+ * (time, before, after), pulse (low, high, period, width, start), table (interpolation) with the n_points
+ * times and values. */
+int pc_signal_block(int kind, const double *par, const double *times, const double *values, size_t n_points,
+                    const double *ts, size_t n, double *out)
+{
+    py_error err = PY_OK;
+    size_t i;
+    switch (kind) {
+    case PC_KIND_SINE:
+        for (i = 0; i < n; i++)
+            out[i] = pc_sine(ts[i], par[0], par[1], par[2], par[3], &err);
+        break;
+    case PC_KIND_STEP:
+        for (i = 0; i < n; i++)
+            out[i] = pc_step(ts[i], par[0], par[1], par[2]);
+        break;
+    case PC_KIND_PULSE:
+        for (i = 0; i < n; i++)
+            out[i] = pc_pulse(ts[i], par[0], par[1], par[2], par[3], par[4], &err);
+        break;
+    case PC_KIND_TABLE:
+        for (i = 0; i < n; i++)
+            out[i] = pc_table(ts[i], times, values, n_points, (int) par[0], &err);
+        break;
+    default:
+        return -1;
+    }
+    return (int) err;
+}
+
+/* theory.samples for the rows a .. b - 1 of one parameter piece: plant (the 7 CylinderParams), controller
+ * (the 17 ControllerParams, law as a double), phi its transition matrix for h. t and r: the times and
+ * reference values of rows base, base + 1, ...; column j of a row (t, ym, vm, r, bK, c1, sigma, w, q2ff)
+ * goes to out[dest[j] * stride + k], or nowhere when dest[j] < 0; *ym and *vm: the reference model's
+ * state at row a, advanced to row b. The same operations in the same order as samples and
+ * equivalent_surface. */
+int pc_samples(const double *plant, const double *controller, const double *phi, const double *t, const double *r,
+               size_t base, size_t a, size_t b, const long *dest, size_t stride, double *ym_io, double *vm_io,
+               double *out)
+{
+    pc_cylinder_params p = {plant[0], plant[1], plant[2], plant[3], plant[4], plant[5], plant[6]};
+    const double *x = controller;
+    pc_controller_params c = {x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9], x[10], (int) x[11],
+                              x[12], x[13], x[14], x[15], x[16]};
+    double ym = *ym_io, vm = *vm_io, q2ff = c.q2 * c.ff;
+    py_error err = PY_OK;
+    for (size_t k = a; k < b && err == PY_OK; k++) {
+        double tk = t[k - base], rk = r[k - base];
+        double w = pc_bound(ym, vm, rk, ym, vm, 0.0, &c);
+        double M = pc_mass(ym, &p, &err);
+        double bK = py_div(py_div(p.gain, M, &err) * w, c.q1, &err);
+        double u_eq = py_div(M * (-c.am1 * ym - c.am2 * vm + c.bm * rk) + pc_friction(M, vm, &p, &err), p.gain, &err)
+                      - pc_disturbance(tk, ym, &p, &err);
+        double sigma = py_div(-c.q1 * u_eq, w, &err);
+        double row[9] = {tk, ym, vm, rk, bK, c.c1, sigma, w, q2ff};
+        for (int j = 0; j < 9; j++)
+            if (dest[j] >= 0)
+                out[(size_t) dest[j] * stride + k] = row[j];
+        pc_reference_step(&ym, &vm, rk, phi, c.am1, c.bm, &err);
+    }
+    *ym_io = ym, *vm_io = vm;
+    return (int) err;
+}

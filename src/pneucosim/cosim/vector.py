@@ -1,0 +1,75 @@
+"""vector.c's whole-array loops, loaded with ctypes (native.py): the master-side signals of a block of
+steps and the time-varying model's perfect-tracking samples, computed by fmu_src/c's formulas (the C
+restatement of fmu_src/*.py, equal to it bit for bit) instead of one Python call per value.
+
+Each function returns None when the library is not available (no compiler, PNEUCOSIM_KERNEL=python)
+or when a value would raise in Python (a division by zero, a domain error): the caller then runs its
+Python loop, which gives the same values or raises the same error.
+"""
+from __future__ import annotations
+
+import ctypes
+import functools
+from pathlib import Path
+
+import numpy as np
+
+from ..fmu_src import signal_math as sm
+from . import native
+
+SOURCE = Path(__file__).with_name("vector.c")
+C_DIR = Path(sm.__file__).with_name("c")  # fmu_src/c: the formulas vector.c includes
+
+
+@functools.cache
+def _library():
+    lib, why = native.load(SOURCE, ctypes.CDLL, C_DIR)
+    if lib is None:
+        return None, why
+    p, z = ctypes.c_void_p, ctypes.c_size_t
+    lib.pc_signal_block.restype = lib.pc_samples.restype = ctypes.c_int
+    lib.pc_signal_block.argtypes = [ctypes.c_int, p, p, p, z, p, z, p]
+    lib.pc_samples.argtypes = [p, p, p, p, p, z, z, z, p, z, p, p, p]
+    return lib, None
+
+
+def available() -> tuple[bool, str | None]:
+    """(whether the whole-array loops run in C, why not); PNEUCOSIM_KERNEL=c raises when they cannot."""
+    return native.chosen(_library, "the compiled array loops")
+
+
+def _doubles(values) -> np.ndarray:
+    return np.ascontiguousarray(values, dtype=float)
+
+
+def signal_block(kind: str, params: dict, ts) -> np.ndarray | None:
+    """The signal of a parse_signal (kind, params) at every time of ts, or None (module docstring)."""
+    if kind not in ("sine", "step", "pulse", "table") or not available()[0]:
+        return None
+    ts = _doubles(ts)
+    times = values = np.zeros(1)
+    if kind == "table":
+        times, values = _doubles(params["times"]), _doubles(params["values"])
+        par = [params["interpolation"]]
+    else:
+        par = [params[k] for k in {"sine": ("amplitude", "omega", "phase", "offset"), "step": ("time", "before", "after"),
+                                   "pulse": ("low", "high", "period", "width", "start")}[kind]]
+    par = _doubles(par)
+    out = np.empty(len(ts))
+    code = _library()[0].pc_signal_block(sm.KINDS[kind], par.ctypes.data, times.ctypes.data, values.ctypes.data,
+                                         len(times), ts.ctypes.data, len(ts), out.ctypes.data)
+    return out if code == 0 else None
+
+
+def samples_piece(plant, controller, phi, t, r, base: int, a: int, b: int, dest, state, out) -> bool:
+    """theory.samples' rows a .. b - 1 of one piece: t and r hold the times and reference values of rows
+    base, base + 1, ...; column j (t, ym, vm, r, bK, c1, sigma, w, q2ff) goes to row dest[j] of out (-1:
+    not kept); state: [ym, vm] at row a, advanced to row b. False when Python would raise."""
+    p, c = _doubles(tuple(plant)), _doubles(tuple(float(x) for x in controller))
+    ph, st = _doubles([x for row in phi for x in row]), np.ascontiguousarray(state, dtype=float)
+    t, r, dest = _doubles(t), _doubles(r), np.ascontiguousarray(dest, dtype=np.int64)
+    code = _library()[0].pc_samples(p.ctypes.data, c.ctypes.data, ph.ctypes.data, t.ctypes.data, r.ctypes.data,
+                                    base, a, b, dest.ctypes.data, out.shape[1], st.ctypes.data, st.ctypes.data + 8,
+                                    out.ctypes.data)
+    state[:] = st.tolist()
+    return code == 0
