@@ -19,6 +19,8 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+import numpy as np
+
 from .observer import Observer
 
 
@@ -43,14 +45,29 @@ DTYPES = {"Integer": "int32", "Enumeration": "int32", "Boolean": "bool"}
 
 
 class _Memory:
-    """A csv.writer stand-in for the header; the recorder appends the rows as float tuples (the
-    values the CSV would hold read back, without the text in between)."""
+    """A csv.writer stand-in for the header; the recorder keeps the rows as floats (the values the CSV
+    would hold read back, without the text in between): float tuples from the per-step loop, whole
+    arrays of rows from the compiled loop's blocks, in order."""
 
     def __init__(self):
-        self.header, self.rows = None, []
+        self.header, self.rows, self.blocks = None, [], []
 
     def writerow(self, row):
         self.header = list(row)
+
+    def add_block(self, rows):
+        self._flush()
+        self.blocks.append(rows)
+
+    def _flush(self):
+        if self.rows:
+            self.blocks.append(np.array(self.rows, dtype=float).reshape(len(self.rows), -1))
+            self.rows = []
+
+    def data(self):
+        self._flush()
+        width = len(self.header)
+        return np.concatenate(self.blocks) if self.blocks else np.zeros((0, width))
 
 
 class Recorder(Observer):
@@ -133,23 +150,51 @@ class Recorder(Observer):
             self.held = (k, [t] + [values[i] for values, i in self.slots])
 
     def post_block(self, ex, block):
-        import numpy as np
+        """The block's rows at once: the selected steps' values and the extremes of each row's steps, as
+        arrays (the same values as post_step's row by row); written as one piece of CSV text, or kept."""
         ks = np.arange(block.k0 + 1, block.k1 + 1)  # the step index of each row after it
-        rows = np.flatnonzero((ks % self.every == 0) | (ks == self.n)).tolist()
+        rows = np.flatnonzero((ks % self.every == 0) | (ks == self.n))
         values = np.column_stack([block.post_times] + [block.values(r) for r in self.refs])
         wide = np.column_stack([block.values(r) for r in self.envelope]) if self.envelope else None
-        start = 0
-        for i in rows:
+        end = int(rows[-1]) + 1 if len(rows) else 0  # the steps up to the block's last row
+        if len(rows):
+            table = values[rows]
             if wide is not None:
-                self._extend(wide[start:i + 1])
-            self._row(values[i].tolist())
-            start = i + 1
-        if wide is not None and start < len(ks):
-            self._extend(wide[start:])
-        if rows:
+                table = np.column_stack([table, self._extremes(wide[:end], rows)])
+            self._rows(table)
             self.written = int(ks[rows[-1]])
-        if start < len(ks):
+        if wide is not None and end < len(ks):
+            self._extend(wide[end:])
+        if end < len(ks):
             self.held = (int(ks[-1]), values[-1].tolist())
+
+    def _extremes(self, wide, rows):
+        """(lo, hi) of every envelope variable for each row: over the steps since the row before, the first
+        row's widened by the extremes carried from before the block (min and max as _extend takes them)."""
+        starts = np.concatenate(([0], rows[:-1] + 1))
+        carried = [np.full((len(rows), wide.shape[1]), np.inf), np.full((len(rows), wide.shape[1]), -np.inf)]
+        carried[0][0], carried[1][0] = self.lo, self.hi
+        lo, hi = np.minimum.reduceat(wide, starts, axis=0), np.maximum.reduceat(wide, starts, axis=0)
+        lo = np.where(lo < carried[0], lo, carried[0])  # builtin min(a, b): b only when b < a
+        hi = np.where(hi > carried[1], hi, carried[1])
+        self._reset()
+        return np.stack([lo, hi], axis=2).reshape(len(rows), -1)  # lo, hi of each variable in turn
+
+    def _rows(self, table):
+        """Rows of floats (time, the recorded values, the extremes) into memory or the CSV file."""
+        self.rows += len(table)
+        if self.memory is not None:
+            if not self.real:
+                table = table.copy()
+                for j, f in enumerate(self.numbers[:len(self.refs) + 1]):
+                    if f is not float:
+                        table[:, j] = [f(x) for x in table[:, j].tolist()]
+            self.memory.add_block(table)
+            return
+        formats = None if self.real else self.formats + [repr] * (table.shape[1] - len(self.formats))
+        lines = (",".join(map(repr, row)) for row in table.tolist()) if formats is None else \
+            (",".join([f(x) for f, x in zip(formats, row)]) for row in table.tolist())
+        self.fh.write("".join(line + "\r\n" for line in lines))  # csv.writer's lines: no quoting needed
 
     def post_terminate(self, ex, error):
         stop = getattr(ex, "stopped", None)
@@ -163,9 +208,7 @@ class Recorder(Observer):
         if self.memory is not None:
             if self.memory.header is None:
                 return None
-            import numpy as np
-            data = np.array(self.memory.rows, dtype=float).reshape(-1, len(self.memory.header))
-            return structured(self.memory.header, data, self.dtypes)
+            return structured(self.memory.header, self.memory.data(), self.dtypes)
         return structured(*read_trace(self.path), self.dtypes) if self.path.exists() else None
 
 
