@@ -23,10 +23,11 @@ calls every FMU's doStep(t_k, h) (inputs set first, outputs read after), then co
 connection's output to its input; after initialisation it has already made that exchange once:
 pneucosim's Jacobi coupling. Without libcosimpy the libcosim rows say why they are missing.
 
---breakdown adds where pneucosim.run's CPU time goes, from three interleaved whole calls: the same
+--breakdown adds where pneucosim.run's CPU time goes, from four interleaved whole calls: the same
 run stopped after one step with trace=False (the fixed cost: loading, instantiating, the results and
-the manifest), the whole run with trace=False (plus the stepping) and the run as above (plus the
-recorder).
+the manifest), the whole run with trace=False (plus the stepping), the run as above (plus the
+recorder) and with a trace row every step; and the CPU time spent inside the recorder's hooks in the
+last, per row (the recorder's own cost, without the difference of two noisy calls).
 """
 import argparse
 import math
@@ -130,18 +131,52 @@ def report(best, final, libcosim, args, n):
             print(f"final y: {host} {final[host]!r}, pneucosim (jacobi) {y!r}, difference {abs(final[host] - y):.1e}")
 
 
+class RecorderClock:
+    """Adds up the CPU time spent in the recorder's hooks (Recorder.post_block and post_step) while active."""
+
+    def __init__(self):
+        from pneucosim.cosim.recorder import Recorder
+        self.cls, self.seconds, self.saved = Recorder, 0.0, {}
+
+    def __enter__(self):
+        for name in ("post_block", "post_step", "post_terminate"):
+            hook = self.saved[name] = getattr(self.cls, name)
+
+            def timed(*args, _hook=hook):
+                c = time.process_time()
+                try:
+                    return _hook(*args)
+                finally:
+                    self.seconds += time.process_time() - c
+            setattr(self.cls, name, timed)
+        return self
+
+    def __exit__(self, *exc):
+        for name, hook in self.saved.items():
+            setattr(self.cls, name, hook)
+
+
 def breakdown(scenario_path, settings, fmu_dir, repeat):
-    """Fastest CPU seconds of pneucosim.run stopped after one step, without a trace, and as measured."""
+    """Fastest CPU seconds of pneucosim.run stopped after one step, without a trace, with the scenario's
+    trace and with a trace row every step; the recorder's own hooks timed inside the last."""
     s = pneucosim.load(scenario_path, settings)
+    every = pneucosim.load(scenario_path, {**settings, "output.interval": settings["master.step"]})
     one = pneucosim.load(scenario_path, {**settings, "master.stop_time": settings["master.step"], "metrics.transient": 0.0})
     parts = {"one step": lambda: pneucosim.run(one, fmu_dir=fmu_dir, plot=False, trace=False),
              "no trace": lambda: pneucosim.run(s, fmu_dir=fmu_dir, plot=False, trace=False),
-             "run": lambda: pneucosim.run(s, fmu_dir=fmu_dir, plot=False)}
+             "run": lambda: pneucosim.run(s, fmu_dir=fmu_dir, plot=False),
+             "every": lambda: pneucosim.run(every, fmu_dir=fmu_dir, plot=False)}
     best = {name: math.inf for name in parts}
+    hooks = math.inf
     for _ in range(max(1, repeat)):
         for name, fn in parts.items():
             best[name] = min(best[name], clocked(fn)[1])
-    n, rows = round(s.master.stop_time / s.master.step), len(pneucosim.run(s, fmu_dir=fmu_dir, plot=False).trace)
+        with RecorderClock() as clock:
+            fn()
+        hooks = min(hooks, clock.seconds)
+    n = round(s.master.stop_time / s.master.step)
+    rows = len(pneucosim.run(s, fmu_dir=fmu_dir, plot=False).trace)
+    rows_every = len(pneucosim.run(every, fmu_dir=fmu_dir, plot=False).trace)
     loop, recorder = best["no trace"] - best["one step"], best["run"] - best["no trace"]
     print(f"\nwhere pneucosim.run's CPU time goes (fastest of {repeat} each):")
     print("| part | CPU [ms] | per step or row [µs] | measured as |")
@@ -150,6 +185,11 @@ def breakdown(scenario_path, settings, fmu_dir, repeat):
     print(f"| stepping: kernel, native FMUs, signal, metrics | {loop * 1e3:.1f} | {loop / (n - 1) * 1e6:.2f} | "
           f"trace=False - one step |")
     print(f"| recorder, {rows} rows in memory | {recorder * 1e3:.1f} | {recorder / rows * 1e6:.2f} | run - trace=False |")
+    every_cost = best["every"] - best["no trace"]
+    print(f"| recorder, a row every step ({rows_every} rows) | {every_cost * 1e3:.1f} | {every_cost / rows_every * 1e6:.2f} | "
+          f"trace every step - trace=False |")
+    print(f"| of which the recorder's hooks | {hooks * 1e3:.1f} | **{hooks / rows_every * 1e6:.3f}** | "
+          f"CPU time inside Recorder.post_block |")
     print(f"| pneucosim.run | {best['run'] * 1e3:.1f} | – | |")
 
 

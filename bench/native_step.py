@@ -1,6 +1,6 @@
 """Cost of one co-simulation step through the native FMUs against the same closed loop as one plain C program.
 
-    python bench/native_step.py [--steps N] [--python-steps M] [--repeat R]
+    python bench/native_step.py [--steps N] [--python-steps M] [--repeat R] [--cli]
 
 Two cases: h = 1e-4 with 1 RK4 substep and h = 1e-3 with 10 (the plant's max_step = 1e-4 in both),
 the quickstart scenario (Gauss-Seidel [controller, plant], delta = 25, r = sin(pi/2 t), metrics on,
@@ -9,19 +9,27 @@ no trace). For each case it prints µs per step of
     plain C      one C program this script writes and compiles (gcc -O2 -ffp-contract=off): the
                  loop with the physics C files of fmu_src/c (cylinder.c, smc.c, pymath.c), the
                  controller's sat law and reference model, then the plant's RK4; Phi computed once
-    native       pneucosim's master (the compiled loop) through the native FMUs, as step_cost.py's (b)
-    pythonfmu    the same through the pythonfmu FMUs (M steps: they are about 20x slower)
+    plain C, Phi each step   the same program computing Phi at every step, as the controller FMU does
+                 (fmu_src/c/sliding_mode_controller.c): the physics floor of the FMUs' own step
+    native loop  pneucosim's master (the compiled loop) through the native FMUs, timed from the observers'
+                 post_init to post_terminate, as step_cost.py's (b)
+    pneucosim.run  the whole call a user makes (load, plan, instantiate, the loop, metrics, manifest),
+                 trace=False, plot=False; in CPU time and, on its own line, in wall time
+    pythonfmu    the loop through the pythonfmu FMUs (M steps: they are about 20x slower)
 
-and the ratios native / plain C and native / pythonfmu, measured R times interleaved, the fastest of
-each kept. The clock is CPU time: the C program reads its own (CLOCK_PROCESS_CPUTIME_ID around the
-loop), the master's runs are timed with time.process_time from post_init to post_terminate, as in
-step_cost.py. A sanity line compares the final y of the C program with pneucosim.run's (native FMUs).
+and the ratios to plain C and pythonfmu / native, measured R times interleaved, the fastest of each
+kept. The clock is CPU time: the C program reads its own (CLOCK_PROCESS_CPUTIME_ID around the loop),
+the master's with time.process_time. A sanity line compares the final y of the C program with
+pneucosim.run's (native FMUs). --cli adds the CLI's `pneucosim run` in wall time as a user runs it (a
+new interpreter, the quickstart's own output interval, trace.csv and the figure written) beside
+`python -c "import pneucosim"` and the plain C program as a process.
 """
 import argparse
 import math
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -64,17 +72,19 @@ int main(int argc, char **argv)
     const pc_controller_params c = {%(controller)s};
     double h, stop, max_step, phi[4], y = 0.0, v = 0.0, ym = 0.0, vm = 0.0, start;
     long n;
+    int each; /* 1: Phi computed at every step, as the controller FMU does */
     py_error err = PY_OK;
-    if (argc != 5)
+    if (argc != 6)
         return 2;
     h = strtod(argv[1], NULL), n = strtol(argv[2], NULL, 10), stop = strtod(argv[3], NULL), max_step = strtod(argv[4], NULL);
+    each = atoi(argv[5]);
     pc_transition_matrix(c.am1, c.am2, h, phi, &err);
     start = cpu();
     for (long k = 0; k < n && !err; k++) {
         double t = (double) k * h, step = k < n - 1 ? h : stop - t;  /* the master's grid: t_n = stop */
         double r = sin(%(omega)s * t);
         pc_sample s = pc_control(y, v, r, ym, vm, &c, &err);
-        if (step != h)
+        if (step != h || each)
             pc_transition_matrix(c.am1, c.am2, step, phi, &err);
         pc_reference_step(&ym, &vm, r, phi, c.am1, c.bm, &err);
         pc_advance(t, &y, &v, s.u, step, max_step, &p, &err);
@@ -104,10 +114,10 @@ def build_plain(work: Path) -> Path:
     return exe
 
 
-def plain(exe: Path, h: float, n: int, stop: float) -> tuple[float, float]:
-    """(CPU seconds per step, final y) of one run of the plain C program."""
-    out = subprocess.run([str(exe), repr(h), str(n), repr(stop), repr(MAX_STEP)], capture_output=True, text=True,
-                         check=True).stdout.split()
+def plain(exe: Path, h: float, n: int, stop: float, each: bool = False) -> tuple[float, float]:
+    """(CPU seconds per step, final y) of one run of the plain C program (each: Phi at every step)."""
+    out = subprocess.run([str(exe), repr(h), str(n), repr(stop), repr(MAX_STEP), str(int(each))], capture_output=True,
+                         text=True, check=True).stdout.split()
     assert out[2] == "ok", out
     return float(out[0]), float(out[1])
 
@@ -124,18 +134,44 @@ def final_y(s, fmu_dir: Path) -> tuple[float, str]:
 
 
 def measure(h, n, m, exe, dirs, repeat):
-    """Fastest µs per step of plain C, native and pythonfmu over interleaved repeats, and the final ys."""
+    """Fastest µs per step of plain C (also with Phi at every step), native (the stepping loop, and the
+    whole pneucosim.run call in CPU and wall time) and pythonfmu over interleaved repeats, and the final ys."""
     s_native, s_python = scenario_of(h, n, "native"), scenario_of(h, m, "python")
     stop = s_native.master.stop_time
-    best = {"plain": math.inf, "native": math.inf, "python": math.inf}
+    best = dict.fromkeys(("plain", "plain, Phi each step", "native", "run", "run wall", "python"), math.inf)
     for _ in range(max(1, repeat)):
         seconds, y_plain = plain(exe, h, n, stop)
         best["plain"] = min(best["plain"], seconds)
+        best["plain, Phi each step"] = min(best["plain, Phi each step"], plain(exe, h, n, stop, each=True)[0])
         best["native"] = min(best["native"], cosim(s_native, None, dirs["native"]) / n)
+        w, c = time.perf_counter(), time.process_time()
+        pneucosim.run(s_native, plot=False, trace=False, fmu_dir=dirs["native"])
+        best["run"] = min(best["run"], (time.process_time() - c) / n)
+        best["run wall"] = min(best["run wall"], (time.perf_counter() - w) / n)
         best["python"] = min(best["python"], cosim(s_python, None, dirs["python"]) / m)
     y_cosim, kind = final_y(s_native, dirs["native"])
     assert kind == "native", kind
     return {k: v * 1e6 for k, v in best.items()}, y_plain, y_cosim
+
+
+def cli_wall(h: float, n: int, exe: Path, fmu_dir: Path, repeat: int) -> dict:
+    """Fastest wall seconds of the CLI's `pneucosim run` of the quickstart at h for n steps (native FMUs, its own
+    output interval, the figure drawn: as a user runs it), of `python -c "import pneucosim"` (the interpreter
+    and the imports alone) and of the plain C program as a process."""
+    stop = n * h
+    items = [f"master.step={h!r}", f"master.stop_time={stop!r}", f"metrics.transient={stop / 2!r}",
+             "master.fmu_kind=native", f"fmus.plant.parameters.max_step={MAX_STEP!r}"]
+    best = dict.fromkeys(("cli", "import", "plain"), math.inf)
+    with tempfile.TemporaryDirectory() as tmp:
+        cli = [sys.executable, "-m", "pneucosim", "run", str(ROOT / "scenarios/quickstart.yaml"), "--out", tmp, "--overwrite",
+               "--fmu-dir", str(fmu_dir)] + [x for item in items for x in ("--set", item)]
+        for _ in range(max(1, repeat)):
+            for name, argv in (("cli", cli), ("import", [sys.executable, "-c", "import pneucosim"]),
+                               ("plain", [str(exe), repr(h), str(n), repr(stop), repr(MAX_STEP), "0"])):
+                w = time.perf_counter()
+                subprocess.run(argv, check=True, capture_output=True)
+                best[name] = min(best[name], time.perf_counter() - w)
+    return best
 
 
 def main():
@@ -143,6 +179,7 @@ def main():
     ap.add_argument("--steps", type=int, default=100000, help="steps of the plain C and native runs")
     ap.add_argument("--python-steps", type=int, default=10000, help="steps of the pythonfmu runs")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--cli", action="store_true", help="also time the CLI's `pneucosim run` as a user runs it")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         dirs = {"native": Path(tmp) / "native", "python": Path(tmp) / "python"}
@@ -151,16 +188,30 @@ def main():
         assert {kinds.built_kind(n, dirs["native"]) for n in fmus.BUILTIN} == {"native"}
         exe = build_plain(Path(tmp))
         rows = [(h, sub, *measure(h, args.steps, args.python_steps, exe, dirs, args.repeat)) for h, sub in CASES]
+        if args.cli:
+            for h, _, t, _, _ in rows:
+                t["cli wall"] = cli_wall(h, args.steps, exe, dirs["native"], args.repeat)
     print(f"µs per step, CPU time, fastest of {args.repeat} interleaved ({args.steps} steps; pythonfmu {args.python_steps})")
-    print("| h | substeps | plain C | native | pythonfmu | native / plain C | pythonfmu / native |")
-    print("|---|---|---|---|---|---|---|")
+    print("| h | substeps | plain C | plain C, Phi each step | native loop | pneucosim.run | pythonfmu | "
+          "native loop / plain C | **pneucosim.run / plain C** | pneucosim.run / plain C, Phi each step | pythonfmu / native |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for h, sub, t, _, _ in rows:
-        print(f"| {h:g} | {sub} | {t['plain']:.3f} | {t['native']:.3f} | {t['python']:.2f} | "
-              f"**{t['native'] / t['plain']:.2f}** | {t['python'] / t['native']:.1f} |")
+        print(f"| {h:g} | {sub} | {t['plain']:.3f} | {t['plain, Phi each step']:.3f} | {t['native']:.3f} | "
+              f"{t['run']:.3f} | {t['python']:.2f} | {t['native'] / t['plain']:.2f} | **{t['run'] / t['plain']:.2f}** | "
+              f"{t['run'] / t['plain, Phi each step']:.2f} | {t['python'] / t['native']:.1f} |")
+    print("\npneucosim.run in wall time [µs per step]: " + ", ".join(f"h = {h:g}: {t['run wall']:.3f}" for h, _, t, _, _ in rows))
     for h, _, _, y_plain, y_cosim in rows:
         ok = "ok" if abs(y_plain - y_cosim) <= 1e-9 else "MISMATCH"
         print(f"sanity h = {h:g}: final y plain C {y_plain!r}, pneucosim {y_cosim!r}, difference "
               f"{abs(y_plain - y_cosim):.1e} ({ok}, tolerance 1e-9)")
+    if args.cli:
+        print(f"\nthe CLI as a user runs it, wall time, fastest of {args.repeat} ({args.steps} steps, native FMUs, "
+              "the quickstart's output interval, figure drawn):")
+        print("| h | `pneucosim run` [s] | `python -c 'import pneucosim'` [s] | plain C process [s] | CLI / plain C |")
+        print("|---|---|---|---|---|")
+        for h, _, t, _, _ in rows:
+            w = t["cli wall"]
+            print(f"| {h:g} | {w['cli']:.2f} | {w['import']:.2f} | {w['plain']:.3f} | {w['cli'] / w['plain']:.1f} |")
 
 
 if __name__ == "__main__":

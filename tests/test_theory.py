@@ -300,7 +300,9 @@ def test_fused_burst_count_equals_the_count_over_the_stored_surface(n, seed, D, 
     rng = np.random.default_rng(seed)
     bK, sigma, c1 = rng.uniform(1e3, 1e7, n), rng.uniform(-2.0, 2.0, n), np.full(n, 2.0)
     S = deadtime.recursion(bK, sigma, c1, delta, 1e-4, D)[0]
-    assert deadtime.recursion_burst(bK, sigma, c1, delta, 1e-4, D, w0, window) == burst_sign_changes(S[w0:], window)
+    expected = burst_sign_changes(S[w0:], window)
+    assert deadtime.recursion_burst(bK, sigma, c1, delta, 1e-4, D, w0, window) == expected
+    assert deadtime.recursion_burst(bK, sigma, np.broadcast_to(2.0, n), delta, 1e-4, D, w0, window) == expected
 
 
 def test_growth_exponent_and_window_limit_do_not_depend_on_the_chunks(monkeypatch):

@@ -179,9 +179,12 @@ def recursion_burst(bK, sigma, c1, delta: float, h: float, D: float, w0: int, bu
     alpha = 1.0 - f
     w1, w2 = 0.5 * h * h * (1.0 - alpha * alpha), 0.5 * h * h * alpha * alpha
     if len(bK) and available()[0]:
-        columns = [np.ascontiguousarray(x, dtype=float) for x in (bK, sigma, c1)]
-        count = _compiled()[0][1](*(x.ctypes.data for x in columns), len(columns[0]), delta, h, q, f, alpha, 0.5 * h * h,
-                               w1, w2, 0, None, None, None, w0, burst_window)
+        c1 = np.asarray(c1, dtype=float)
+        step = 0 if c1.ndim == 1 and c1.strides[0] == 0 else 1  # one value at every sample (np.broadcast_to)
+        columns = [np.ascontiguousarray(x, dtype=float) for x in (bK, sigma, c1 if step else c1[:1])]
+        count = _compiled()[0][1](columns[0].ctypes.data, columns[1].ctypes.data, columns[2].ctypes.data, step,
+                                  len(columns[0]), delta, h, q, f, alpha, 0.5 * h * h, w1, w2, 0, None, None, None,
+                                  w0, burst_window)
         if count >= 0:
             return int(count)
     from ...cosim.metrics import burst_sign_changes
@@ -204,7 +207,7 @@ def _compiled():
     function.argtypes = [p, p, p, z, d, d, z, d, d, d, d, d, ctypes.c_int, p, p, p, p, p, p]
     burst = lib.pc_recursion_burst
     burst.restype = ctypes.c_long
-    burst.argtypes = [p, p, p, z, d, d, z, d, d, d, d, d, ctypes.c_int, p, p, p, z, z]
+    burst.argtypes = [p, p, p, z, z, d, d, z, d, d, d, d, d, ctypes.c_int, p, p, p, z, z]
     return (function, burst), None
 
 

@@ -18,19 +18,20 @@ static double law(double x, int sign_law)
     return x > 1.0 ? 1.0 : (x < -1.0 ? -1.0 : x);
 }
 
-static double gain_of(const double *bK, const double *c1, const double *w, const double *vm,
+static double gain_of(const double *bK, double c1, const double *w, const double *vm,
                       const double *q2ff, size_t k, double de_j)
 {
     if (!w)
         return bK[k];
-    return bK[k] * (1.0 + (c1[k] * fabs(de_j) + q2ff[k] * (fabs(vm[k] + de_j) - fabs(vm[k]))) / w[k]);
+    return bK[k] * (1.0 + (c1 * fabs(de_j) + q2ff[k] * (fabs(vm[k] + de_j) - fabs(vm[k]))) / w[k]);
 }
 
 /* The recursion over the n samples. With Ss, es and ds (pad + n, n and pad + n values) it stores every S,
  * e and de there; the lags it reads are kept in two rings of q + 2 values either way. With burst: the
  * most sign changes of S (S_k·S_(k−1) < 0, both k − 1 and k >= w0) within any burst_window consecutive
- * pairs, as metrics.burst_sign_changes counts them over S[w0:] (recent: burst_window values). */
-static size_t run(const double *bK, const double *sigma, const double *c1, size_t n, double delta, double h,
+ * pairs, as metrics.burst_sign_changes counts them over S[w0:] (recent: burst_window values). c1_step:
+ * 1, or 0 for one value of c1 at every sample. */
+static size_t run(const double *bK, const double *sigma, const double *c1, size_t c1_step, size_t n, double delta, double h,
                   size_t q, double f, double alpha, double half, double w1, double w2, int sign_law,
                   const double *w, const double *vm, const double *q2ff, double *Ss, double *es, double *ds,
                   double *rS, double *rd, size_t w0, size_t burst_window, size_t *recent)
@@ -43,7 +44,8 @@ static size_t run(const double *bK, const double *sigma, const double *c1, size_
         for (size_t i = 0; i < pad + n; i++)
             Ss[i] = ds[i] = 0.0;
     for (size_t k = 0; k < n; k++) {
-        double S = c1[k] * e + de;
+        double c = c1[k * c1_step];
+        double S = c * e + de;
         if (Ss) {
             Ss[pad + k] = S;
             es[k] = e;
@@ -62,13 +64,13 @@ static size_t run(const double *bK, const double *sigma, const double *c1, size_
         rS[(pad + k) % R] = S, rd[(pad + k) % R] = de;
         double drift = 0.5 * (sigma[k] + sigma[k + 1]);
         size_t j = pad + k - q;
-        double a2 = -gain_of(bK, c1, w, vm, q2ff, k, rd[j % R]) * law(rS[j % R] / delta, sign_law) + bK[k] * drift;
+        double a2 = -gain_of(bK, c, w, vm, q2ff, k, rd[j % R]) * law(rS[j % R] / delta, sign_law) + bK[k] * drift;
         if (f == 0.0) {
             double e_next = e + h * de + half * a2;
             de = de + h * a2;
             e = e_next;
         } else {
-            double a1 = -gain_of(bK, c1, w, vm, q2ff, k, rd[(j - 1) % R]) * law(rS[(j - 1) % R] / delta, sign_law)
+            double a1 = -gain_of(bK, c, w, vm, q2ff, k, rd[(j - 1) % R]) * law(rS[(j - 1) % R] / delta, sign_law)
                         + bK[k] * drift;
             double e_next = e + h * de + w1 * a1 + w2 * a2;
             de = de + h * (f * a1 + alpha * a2);
@@ -86,14 +88,14 @@ void pc_recursion(const double *bK, const double *sigma, const double *c1, size_
     double *ring = malloc(2 * (q + 2) * sizeof *ring);
     if (!ring)
         return;
-    run(bK, sigma, c1, n, delta, h, q, f, alpha, half, w1, w2, sign_law, w, vm, q2ff, Ss, es, ds, ring,
+    run(bK, sigma, c1, 1, n, delta, h, q, f, alpha, half, w1, w2, sign_law, w, vm, q2ff, Ss, es, ds, ring,
         ring + q + 2, 0, 0, NULL);
     free(ring);
 }
 
 /* metrics.burst_sign_changes of the recursion's S[w0:], without storing S: the model's chattering test
- * (theory.model_chatters). -1 when out of memory. */
-long pc_recursion_burst(const double *bK, const double *sigma, const double *c1, size_t n, double delta,
+ * (theory.model_chatters); c1_step as for run. -1 when out of memory. */
+long pc_recursion_burst(const double *bK, const double *sigma, const double *c1, size_t c1_step, size_t n, double delta,
                         double h, size_t q, double f, double alpha, double half, double w1, double w2,
                         int sign_law, const double *w, const double *vm, const double *q2ff,
                         size_t w0, size_t burst_window)
@@ -102,7 +104,7 @@ long pc_recursion_burst(const double *bK, const double *sigma, const double *c1,
     size_t *recent = malloc((burst_window ? burst_window : 1) * sizeof *recent);
     long best = -1;
     if (ring && recent && burst_window)
-        best = (long) run(bK, sigma, c1, n, delta, h, q, f, alpha, half, w1, w2, sign_law, w, vm, q2ff, NULL, NULL,
+        best = (long) run(bK, sigma, c1, c1_step, n, delta, h, q, f, alpha, half, w1, w2, sign_law, w, vm, q2ff, NULL, NULL,
                           NULL, ring, ring + q + 2, w0, burst_window, recent);
     free(ring);
     free(recent);

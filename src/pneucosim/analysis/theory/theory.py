@@ -114,7 +114,8 @@ def samples(pieces, r, start: float, stop: float, h: float, ym0=0.0, vm0=0.0, r_
     communication point at or after t_from (as the master applies events). r_block: r over an array of
     times (Signal.block_function; the same values as r): with it the table is computed in C
     (cosim/vector.c, the same values to the bit; tests/test_theory.py), else in this Python loop.
-    keep: the fields to compute with r_block (the others None), default all.
+    keep: the fields to compute with r_block (the others None; c1 a read-only broadcast of its one value when
+    every piece has the same), default all.
     """
     n = max(1, int(np.ceil((stop - start) / h - 1e-6)))
     fast = _samples_c(pieces, r_block, start, stop, h, n, ym0, vm0, keep) if r_block is not None else None
@@ -146,6 +147,9 @@ def _samples_c(pieces, r_block, start, stop, h, n, ym0, vm0, keep):
         return None
     names = [f.name for f in fields(Samples)]
     kept = [name for name in names if keep is None or name in keep]
+    c1s = {float(c.c1) for _, _, c in pieces}
+    constant = keep is not None and "c1" in kept and len(c1s) == 1  # one value of c1: a broadcast view, no array
+    kept = [name for name in kept if not (constant and name == "c1")]
     dest = [kept.index(name) if name in kept else -1 for name in names]
     out, state = np.empty((len(kept), n + 1)), [ym0, vm0]
     chunks = range(0, n + 1, SAMPLES_CHUNK)
@@ -166,7 +170,10 @@ def _samples_c(pieces, r_block, start, stop, h, n, ym0, vm0, keep):
                                                   dest, state, out):
                 return None
     rows = iter(out)
-    return [next(rows) if name in kept else None for name in names]
+    table = [next(rows) if name in kept else None for name in names]
+    if constant:
+        table[names.index("c1")] = np.broadcast_to(np.array(sorted(c1s)), (n + 1,))
+    return table
 
 
 def equivalent_surface(t, ym, vm, r, w, p, c) -> float:
