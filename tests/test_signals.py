@@ -6,7 +6,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from pneucosim.config.scenario import Signal
 from pneucosim.config.signals import make_block_signal, make_signal
+from pneucosim.cosim import vector
 from pneucosim.errors import ScenarioError
 
 
@@ -68,3 +70,5 @@ def test_block_signals_equal_the_scalar_ones_to_the_bit(start, h, n):
         got = block(ts)
         assert got.dtype == float and got.shape == (n,)
         assert got.tolist() == [float(scalar(t)) for t in ts.tolist()], spec
+        compiled = vector.block_signal(Signal(("c", "r"), tuple(spec.items())))(ts)  # fmu_src/c's formula over the array (cosim/vector.c)
+        assert compiled.tolist() == got.tolist(), spec

@@ -43,21 +43,17 @@ def make_signal(spec: dict, path: str):
 
 def make_block_signal(spec: dict, path: str):
     """Validate a signal spec and return f(ts) -> values for a numpy array of times: the values of
-    make_signal's f at each time, to the bit: fmu_src/c's restatement of the formula over the whole array
-    (cosim/vector.c), else the formula called at each time."""
+    make_signal's f at each time, to the bit (the same operations in the same order; sin is math.sin)."""
     import numpy as np
 
-    from ..cosim import vector
-
     kind, params = parse_signal(spec, path)
+    if kind == "sine":
+        amplitude, omega, phase, offset = (params[k] for k in ("amplitude", "omega", "phase", "offset"))
+        return lambda ts: offset + amplitude * np.fromiter(map(math.sin, (omega * ts + phase).tolist()), float, len(ts))
     if kind == "constant":
         return lambda ts: np.full(len(ts), params["value"], dtype=float)
     scalar = functools.partial(FORMULAS[kind], **params)
-
-    def block(ts):
-        fast = vector.signal_block(kind, params, ts)  # fmu_src/c's formula over the array (None: not built)
-        return np.fromiter(map(scalar, ts.tolist()), float, len(ts)) if fast is None else fast
-    return block
+    return lambda ts: np.fromiter(map(scalar, ts.tolist()), float, len(ts))
 
 
 def parse_signal(spec: dict, path: str) -> tuple[str, dict]:

@@ -18,15 +18,16 @@ from .observer import Observer
 
 class SignalDriver(Observer):
     """Writes every signal's value at t_k into its input buffer before step k (and at t0); in block
-    mode the values of a whole block at once (Signal.block_function: the same values to the bit)."""
+    mode the values of a whole block at once (vector.block_signal: the same values to the bit)."""
 
     def drives(self, plan):
         return [sig.target for sig in plan.scenario.signals]
 
     def post_init(self, ex, t):
+        from . import vector
         signals = ex.plan.scenario.signals
         self.slots = [(ex.buffer(sig.target), sig.function()) for sig in signals]
-        self.blocks = [(sig.target, sig.block_function()) for sig in signals]
+        self.blocks = [(sig.target, vector.block_signal(sig)) for sig in signals]  # C formulas over the block
         self.pre_step(ex, 0, t)
 
     def pre_step(self, ex, k, t):

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config.signals import parse_signal
 from ..fmu_src import signal_math as sm
 from . import native
 
@@ -40,6 +41,18 @@ def available() -> tuple[bool, str | None]:
 
 def _doubles(values) -> np.ndarray:
     return np.ascontiguousarray(values, dtype=float)
+
+
+def block_signal(signal):
+    """f(ts) -> values of a scenario Signal over an array of times: signal_block's C loop when it can, else
+    the signal's own block_function (config/signals.make_block_signal); the same values to the bit."""
+    kind, params = parse_signal(dict(signal.spec), "signals")
+    python = signal.block_function()
+
+    def block(ts):
+        fast = signal_block(kind, params, ts)
+        return python(ts) if fast is None else fast
+    return block
 
 
 def signal_block(kind: str, params: dict, ts) -> np.ndarray | None:

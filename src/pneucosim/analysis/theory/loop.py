@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from ...cosim import vector
 from ...errors import ScenarioError
 from ...fmu_src import cylinder, smc
 
@@ -117,7 +118,7 @@ def loop(scenario) -> Loop:
                 where = f"events[{k}] (t = {event.time:g} s): the controller's parameters"
     pieces.append(Piece(start, m.stop_time, params[plant_i.name], _accepted(params[ctrl_i.name], where)))
     x0 = (initial["y0"], initial["v0"], initial["ym0"], initial["vm0"])
-    r_block = signal.block_function() if signal else (lambda ts: [0.0] * len(ts))
+    r_block = vector.block_signal(signal) if signal else (lambda ts: [0.0] * len(ts))
     return Loop(plant_i.name, ctrl_i.name, x0, r, tuple(pieces), m.start_time, m.stop_time,
                 initial["dead_time"], r_block)
 
