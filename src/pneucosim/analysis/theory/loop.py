@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from ...cosim import vector
 from ...errors import ScenarioError
 from ...fmu_src import cylinder, rig, smc
 
@@ -44,6 +45,7 @@ class Loop:
     t1: float
     dead_time: float = 0.0  # the plant's actuator dead time τ [s]
     plant_model: str = PLANT  # which built-in plant: PLANT or RIG (its y0 is its y_offset, v0 = 0)
+    r_block: object = None  # r over an array of times (the same values as r), None: call r at each time
 
 
 def _instance(scenario, fmu):
@@ -126,8 +128,9 @@ def loop(scenario, plant: str = PLANT) -> Loop:
     pieces.append(Piece(start, m.stop_time, params[plant_i.name], _accepted(params[ctrl_i.name], where)))
     y0 = initial["y_offset"] if plant == RIG else initial["y0"]
     x0 = (y0, initial["v0"], initial["ym0"], initial["vm0"])
+    r_block = vector.block_signal(signal) if signal else (lambda ts: [0.0] * len(ts))
     return Loop(plant_i.name, ctrl_i.name, x0, r, tuple(pieces), m.start_time, m.stop_time,
-                initial["dead_time"], plant)
+                initial["dead_time"], plant, r_block)
 
 
 def breakpoints(scenario, loop_: Loop) -> list:
