@@ -20,6 +20,23 @@ class FMUNotFoundError(ScenarioError, FileNotFoundError):
     """An `fmu:` entry names neither a built-in model nor an existing file."""
 
 
+class OutputExistsError(ScenarioError):
+    """The output of a job exists already and the job was not asked to replace it. One policy for
+    every job: refused unless overwrite (then replaced whole), or resume for a study or sweep that can
+    continue. str() says it in the Python API's words (out, overwrite=True, resume=True); cli_message()
+    in the command line's (--out, --overwrite, --resume). template holds {out}, {overwrite}, {resume}."""
+
+    WORDS = {"api": {"out": "out", "overwrite": "overwrite=True", "resume": "resume=True"},
+             "cli": {"out": "--out", "overwrite": "--overwrite", "resume": "--resume"}}
+
+    def __init__(self, template: str):
+        self.template = template
+        super().__init__(template.format(**self.WORDS["api"]))
+
+    def cli_message(self) -> str:
+        return self.template.format(**self.WORDS["cli"])
+
+
 class BuildError(PneucosimError, RuntimeError):
     """Building or post-processing an FMU failed."""
 

@@ -9,8 +9,10 @@ folder never mixes two runs.
     write_text(path, text)                  the same for a whole text
     with staged_folder(target, overwrite) as folder: ...
         the job writes into a temporary sibling folder, which is renamed into place when the block
-        ends, whatever the outcome (a failed or interrupted run keeps its partial results); an existing
-        target is refused unless overwrite, and then replaced whole.
+        ends: on success; after a failure or an interrupt with its partial results and failed.txt (the
+        error, on one line), so a folder is never half-made without saying so; after bad input found
+        late (ScenarioError) not at all, so the corrected rerun finds no folder in its way. An
+        existing target is refused unless overwrite, and then replaced whole (errors.OutputExistsError).
 """
 from __future__ import annotations
 
@@ -20,7 +22,9 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-from .errors import ScenarioError
+from .errors import OutputExistsError, ScenarioError, describe
+
+FAILED = "failed.txt"  # in a results folder whose job failed after it started: the error, one line
 
 
 def cache_dir() -> Path:
@@ -53,27 +57,46 @@ def write_text(path: Path, text: str) -> Path:
     return Path(path)
 
 
-def check_target(target: Path, overwrite: bool = False, what: str = "--out") -> None:
-    """ScenarioError unless target can become a results folder (absent, or a folder and overwrite)."""
+def check_target(target: Path, overwrite: bool = False, folder: bool = True) -> None:
+    """OutputExistsError unless target can become a job's output: absent, or overwrite (and then a folder
+    for a results folder, a file for folder=False)."""
     target = Path(target)
+    what = "folder" if folder else "file"
     if target.exists() and not overwrite:
-        raise ScenarioError(f"{what}: {target} exists already; pass --overwrite (overwrite=True) to replace "
-                            f"it, or choose another folder")
-    if target.exists() and not target.is_dir():
-        raise ScenarioError(f"{what}: {target} is a file, not a folder")
+        raise OutputExistsError(f"{{out}}: {quoted(target)} exists already; pass {{overwrite}} to replace it, "
+                                f"or choose another {what}")
+    if target.exists() and target.is_dir() != folder:
+        raise ScenarioError(f"{target} is a {'file' if folder else 'folder'}, not a {what}")
+
+
+def quoted(path: Path) -> str:
+    """A path inside an OutputExistsError template (its braces doubled)."""
+    return str(path).replace("{", "{{").replace("}", "}}")
 
 
 @contextmanager
-def staged_folder(target: Path, overwrite: bool = False, what: str = "--out"):
-    """Yield a fresh temporary folder beside target; rename it to target when the block ends."""
+def staged_folder(target: Path, overwrite: bool = False):
+    """Yield a fresh temporary folder beside target; rename it to target when the block ends (see above)."""
     target = Path(target)
-    check_target(target, overwrite, what)
+    check_target(target, overwrite)
     target.parent.mkdir(parents=True, exist_ok=True)
     staged = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent))
     try:
         yield staged
-    finally:
+    except ScenarioError:  # bad input found late: nothing is left, the corrected rerun just works
+        shutil.rmtree(staged, ignore_errors=True)
+        raise
+    except BaseException as exc:  # also KeyboardInterrupt: the partial results, marked failed
+        mark_failed(staged, exc)
         _put_in_place(staged, target)
+        raise
+    _put_in_place(staged, target)
+
+
+def mark_failed(folder: Path, exc: BaseException) -> None:
+    """Write failed.txt into a results folder whose job stopped with exc."""
+    why = "interrupted" if isinstance(exc, KeyboardInterrupt) else describe(exc)
+    write_text(Path(folder) / FAILED, f"failed: {why}\n")
 
 
 def _put_in_place(staged: Path, target: Path) -> None:
