@@ -29,6 +29,7 @@ from .. import fmu_src
 from ..errors import BuildError
 from ..files import cache_dir, write_text
 from . import standalone as standalone_binary
+from .stamps import read_stamp
 
 FMU_SRC = Path(fmu_src.__file__).resolve().parent
 RECIPE_VERSION = "5"  # bump when the recipe changes (3: the loader binaries, 4: MINIMA, 5: needsExecutionTool)
@@ -196,10 +197,10 @@ def ensure_built(name: str, out_dir: Path | None = None, standalone: bool | None
     out_dir = Path(out_dir or default_fmu_dir())
     out_dir.mkdir(parents=True, exist_ok=True)
     with FileLock(str(out_dir / ".lock")):
-        fmu, stamp = out_dir / f"{name}.fmu", out_dir / f"{name}.fmu.json"
+        fmu = out_dir / f"{name}.fmu"
         try:
-            current = is_current(json.loads(stamp.read_text()), BUILTIN[name], standalone)
-        except (OSError, ValueError, KeyError, AttributeError):
+            current = is_current(read_stamp(out_dir, name), BUILTIN[name], standalone)
+        except (KeyError, AttributeError):
             current = False
         return fmu if current and fmu.exists() else _build_on_demand(name, out_dir, standalone)
 

@@ -10,7 +10,8 @@ A scenario chooses with master.fmu_kind (the whole run) or fmus.<name>.kind (one
     auto     a current build of either kind in the FMU folder, else native where this machine can build
              it (Linux with a C compiler), else python. The default: a folder that the user filled
              (`pneucosim build --out DIR`, then --fmu-dir DIR) is used as it is, and a fresh machine gets
-             the faster kind.
+             the faster kind. In the user cache (no --fmu-dir, no $PNEUCOSIM_FMU_DIR) auto is always the
+             preferred kind: a slower build found there is never taken for it.
     native, python
              that kind: the folder's own build if it is of that kind and current, else the build in
              the folder's subfolder native/ or python/ (made on demand), so two kinds never overwrite
@@ -25,11 +26,11 @@ and the FMI version with master.fmi_version or fmus.<name>.fmi_version:
 """
 from __future__ import annotations
 
-import json
+import os
 from pathlib import Path
 
 from ..errors import BuildError, FMUNotFoundError
-from . import build, native
+from . import build, native, stamps
 
 KINDS = ("auto", "native", "python")
 FMI_VERSIONS = ("auto", 2, 3)
@@ -47,9 +48,9 @@ def preferred() -> str:
 def built(name: str, folder: Path) -> tuple[str, int] | None:
     """(kind, FMI version) of the current build of a built-in model in folder, or None (missing or stale)."""
     try:
-        stamp = json.loads((Path(folder) / f"{name}.fmu.json").read_text())
         if not (Path(folder) / f"{name}.fmu").is_file():
             return None
+        stamp = stamps.read_stamp(folder, name)
         if stamp.get("kind") == "native":
             fmi = stamp.get("fmi", 2)
             return ("native", fmi) if native.is_current(stamp, name, fmi) else None
@@ -72,6 +73,8 @@ def builtin(name: str, fmu_dir: Path | None = None, kind: str = "auto", fmi="aut
         raise BuildError("fmi_version 3 needs kind native or auto; the pythonfmu FMUs are FMI 2.0 only")
     folder = Path(fmu_dir or build.default_fmu_dir())
     found = built(name, folder)
+    if found is not None and kind == "auto" and _in_cache(fmu_dir) and found[0] != preferred():
+        found = None  # the user cache's auto is the faster kind, whatever an earlier build left there
     if found is not None and kind in ("auto", found[0]) and fmi in ("auto", found[1]):
         return folder / f"{name}.fmu"
     kind = "native" if kind == "auto" and fmi == 3 else kind
@@ -82,6 +85,11 @@ def builtin(name: str, fmu_dir: Path | None = None, kind: str = "auto", fmi="aut
         label = "native-fmi3" if fmi == 3 else kind
         target = folder if found is None and built(name, folder / label) is None else folder / label
     return native.ensure_built(name, target, fmi) if kind == "native" else build.ensure_built(name, target)
+
+
+def _in_cache(fmu_dir) -> bool:
+    """Whether builds go to the user cache, not a folder that the user named."""
+    return fmu_dir is None and not os.environ.get("PNEUCOSIM_FMU_DIR")
 
 
 def resolve(ref: str, base_dir: Path | None = None, fmu_dir: Path | None = None, kind: str = "auto",
@@ -104,14 +112,27 @@ def prepare(scenario, fmu_dir: Path | None = None) -> None:
         resolve(instance.fmu, scenario.base_dir, fmu_dir, instance.kind, instance.fmi_version)
 
 
-def build_all(out=None, *, kind="python", force=False, standalone=True, fmi=2) -> list[Path]:
+def build_kind(kind: str = "auto", fmi: int = 2) -> str:
+    """The kind that `pneucosim build` makes: kind, where auto is native for FMI 3.0, else preferred()."""
+    if kind not in KINDS:
+        raise BuildError(f"kind: expected one of {', '.join(KINDS)}, got {kind!r}")
+    return kind if kind != "auto" else "native" if fmi == 3 else preferred()
+
+
+def build_all(out=None, *, kind="auto", force=False, standalone=True, fmi=2) -> list[Path]:
     """pneucosim build: every built-in model as native FMUs (fmi/native.py, FMI 2 or 3) or as pythonfmu
-    FMUs (fmi/build.py, FMI 2.0 only; standalone: with the loaders) into out (default build.default_fmu_dir())."""
+    FMUs (fmi/build.py, FMI 2.0 only; standalone: with the loaders) into out. kind auto: build_kind().
+    Without out the builds go where the runs look for that kind (builtin()): the preferred kind of FMI
+    2.0 in the FMU folder itself, any other in its subfolder python/ or native-fmi3/, so an explicit
+    build never changes what kind auto runs on."""
     if fmi not in (2, 3):
         raise BuildError(f"fmi: the FMI version is 2 or 3, got {fmi!r}")
+    kind = build_kind(kind, fmi)
     if fmi == 3 and kind != "native":
-        raise BuildError("fmi 3: only the native FMUs are built as FMI 3.0 (pneucosim build --native --fmi 3)")
+        raise BuildError("fmi 3: only the native FMUs are built as FMI 3.0 (pneucosim build --fmi 3, without --pythonfmu)")
     folder = Path(out) if out is not None else build.default_fmu_dir()
+    if out is None and (fmi == 3 or kind != preferred()):
+        folder = folder / ("native-fmi3" if fmi == 3 else kind)
     if kind == "native":
         return native.build_all(folder, force=force, fmi=fmi)
     return build.build_all(folder, force=force, standalone=standalone)

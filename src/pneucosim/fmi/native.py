@@ -36,6 +36,7 @@ from ..errors import BuildError
 from ..files import write_text
 from . import ctable, description3, standalone
 from .build import BUILTIN, FMU_SRC, complete_model_description
+from .stamps import read_stamp
 
 C_DIR = FMU_SRC / "c"
 RECIPE = "native-1"  # bump when the packing below changes
@@ -199,8 +200,8 @@ def ensure_built(name: str, out_dir: Path, fmi: int = 2) -> Path:
     with FileLock(str(out_dir / ".lock")):
         fmu = out_dir / f"{name}.fmu"
         try:
-            current = is_current(json.loads((out_dir / f"{name}.fmu.json").read_text()), name, fmi)
-        except (OSError, ValueError, AttributeError):
+            current = is_current(read_stamp(out_dir, name), name, fmi)
+        except AttributeError:
             current = False
         return fmu if current and fmu.exists() else build(name, out_dir, fmi)
 
