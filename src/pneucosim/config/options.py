@@ -4,10 +4,20 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
+
+# a value that starts like a negative number ('-1e-4', '-.5', '-1e-4:1e-3:3') is a value, not an option:
+# argparse's own pattern misses the exponent forms, so '--steps -1e-4' said 'expected one argument'
+NEGATIVE_NUMBER = re.compile(r"^-\.?\d")
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse with its errors on one line ('pneucosim: error: ...'), exit 2, without the usage block."""
+    """argparse with its errors on one line ('pneucosim: error: ...'), exit 2, without the usage block;
+    negative numbers in every notation are values (NEGATIVE_NUMBER), so their own checks word the error."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message):
         message = " ".join(message.split())

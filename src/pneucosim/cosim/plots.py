@@ -5,21 +5,25 @@ from pathlib import Path
 
 from ..figures import save, subplots
 from .recorder import read_trace
+from .results import NO_UNIT, unit_of
 
 
-def run_figure(trace: Path, out: Path, delta: float | None, title: str = "") -> Path | None:
-    """y and ym, e, u and S/δ against time from a trace (panels whose columns are missing are skipped)."""
+def run_figure(trace: Path, out: Path, delta: float | None, title: str = "", units: dict | None = None) -> Path | None:
+    """y and ym, e, u and S/δ against time from a trace (panels whose columns are missing are skipped).
+    units: 'instance.variable' -> unit (results.units_of), written on each axis as [unit]."""
     names, data = read_trace(trace)
     col = {n.split(".", 1)[-1]: data[:, i] for i, n in enumerate(names)}
+    unit = {n.split(".", 1)[-1]: unit_of(units or {}, n) for n in names}
     if delta:
         for side in ("min", "max"):
             if f"S:{side}" in col:
                 col[f"S/δ:{side}"] = col[f"S:{side}"] / delta
     t = data[:, 0]
-    panels = [(("y", "ym"), "position"), (("e",), "error e"), (("u",), "command u")]
+    panels = [(("y", "ym"), f"position [{unit.get('y', NO_UNIT)}]"), (("e",), f"error e [{unit.get('e', NO_UNIT)}]"),
+              (("u",), f"command u [{unit.get('u', NO_UNIT)}]")]
     if delta:
         col["S/δ"] = col["S"] / delta if "S" in col else None
-        panels.append((("S/δ",), "S/δ"))
+        panels.append((("S/δ",), f"S/δ [{NO_UNIT}]"))
     panels = [(keys, label) for keys, label in panels if any(col.get(k) is not None for k in keys)]
     if not panels or len(t) < 2:
         return None

@@ -64,7 +64,9 @@ def manifest(plan, started: datetime, execution, error: str | None, status: str 
         "end_time": grid.time(execution.k),
         "last_step": grid.step(grid.n - 1),
         "output_interval": decimation(plan.scenario.output.interval, grid.h) * grid.h,
-        "filled_parameters": plan.filled or {},  # e.g. controller.loop_delay from the coupling and dead time
+        "filled_parameters": plan.filled or {},
+        "units": trace_units(plan),  # trace.csv's column -> unit (as the FMUs declare them; "1": none)
+        "metric_units": metric_units(plan),  # metrics.json's key -> unit  # e.g. controller.loop_delay from the coupling and dead time
         "fmus": {name: {"path": str(info.path), "kind": info.kind, "fmi_version": info.fmi_version,
                         "sha256": file_hash(info.path), "guid": info.guid} for name, info in plan.infos.items()},
         "versions": versions(),
@@ -72,6 +74,45 @@ def manifest(plan, started: datetime, execution, error: str | None, status: str 
         "command": sys.argv,
         "git_commit": git_commit(),
     }
+
+
+NO_UNIT = "1"  # a variable whose FMU declares no unit (u, w, F, d: in command units, docs/model.md)
+
+
+def units_of(plan) -> dict:
+    """'instance.variable' -> its unit as its FMU's model description declares it (NO_UNIT where it
+    declares none), and 'time' -> 's'; a trace's 'name:min' and 'name:max' take name's (unit_of)."""
+    out = {"time": "s"}
+    for inst, info in plan.infos.items():
+        out.update({f"{inst}.{name}": var.unit or NO_UNIT for name, var in info.variables.items()})
+    return out
+
+
+def unit_of(units: dict, column: str) -> str:
+    """The unit of a trace column (an envelope's ':min'/':max' has its variable's), NO_UNIT if unknown."""
+    return units.get(column.split(":", 1)[0], NO_UNIT)
+
+
+def trace_units(plan) -> dict:
+    """Each column of the run's trace.csv (time, the recorded variables, the envelopes) -> its unit."""
+    s, units = plan.scenario, units_of(plan)
+    names = ["time", *(".".join(r) for r in plan.recorded),
+             *(f"{'.'.join(r)}:{side}" for r in s.output.envelope for side in ("min", "max"))]
+    return {n: unit_of(units, n) for n in names}
+
+
+def metric_units(plan) -> dict:
+    """metrics.json's numbers -> their units, from the units of the error, command and surface signals
+    (chattering and the other flags are true/false and have none)."""
+    out = {"steps": NO_UNIT, "wall_time_s": "s"}
+    m = plan.scenario.metrics
+    if m is None:
+        return out
+    units = units_of(plan)
+    e, u, S = (units.get(".".join(ref), NO_UNIT) for ref in (m.error, m.command, m.surface))
+    return {"max_abs_error": e, "max_abs_error_after_transient": e, "rms_error_after_transient": e,
+            "tv_u_per_s": "1/s" if u == NO_UNIT else f"{u}/s", "s_sign_change_rate": "1/step",
+            "max_abs_S_over_delta": NO_UNIT, "max_abs_S": S, "s_burst_sign_changes": NO_UNIT, **out}
 
 
 def write_resolved(path: Path, plan) -> None:

@@ -25,7 +25,7 @@ from .master import Execution
 from .metrics import MetricsObserver
 from .observer import Observer
 from .recorder import Recorder, decimation, read_trace, structured
-from .results import manifest, write_json, write_resolved
+from .results import manifest, units_of, write_json, write_resolved
 
 
 @dataclass
@@ -57,12 +57,12 @@ class RunResult:
 
 
 class Progress(Observer):
-    """A tqdm bar over the steps that appears only when a run takes more than 2 s."""
+    """A bar over the steps that appears only when a run takes more than 2 s, on a terminal (progress.bar)."""
 
     def post_init(self, ex, t):
-        from tqdm import tqdm
+        from ..progress import bar
         self.every = max(1, ex.grid.n // 200)
-        self.bar = tqdm(total=ex.grid.n, unit="step", delay=2.0, leave=False, mininterval=0.5)
+        self.bar = bar(ex.grid.n, "step")
 
     def post_step(self, ex, k, t):
         if k % self.every == 0:
@@ -76,10 +76,11 @@ class Progress(Observer):
             self.bar.close()
 
 
-def run(scenario, out_dir: Path | None, *, trace=True, plot=True, quiet=True, fmu_dir=None) -> RunResult:
+def run(scenario, out_dir: Path | None, *, trace=True, plot=True, quiet=True, fmu_dir=None, plan=None) -> RunResult:
     """Run a validated scenario. With out_dir None nothing is written: the metrics (and, with trace, the
-    trace kept in memory) are returned."""
-    plan = make_plan(scenario, fmu_dir)
+    trace kept in memory) are returned. plan: the scenario's fmi.system.Plan when the caller made it
+    already (to check the input before it created out_dir)."""
+    plan = plan or make_plan(scenario, fmu_dir)
     if out_dir is not None:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -126,4 +127,5 @@ def _figure(plan, out_dir):
         ref = s.metrics.boundary
         delta = dict(plan.parameters[ref[0]]).get(ref[1], plan.infos[ref[0]].variables[ref[1]].start)
         delta = float(delta) if delta is not None else None
-    run_figure(out_dir / "trace.csv", out_dir / "figure.png", delta, f"{s.name}: {s.master.algorithm}, h = {s.master.step:g}")
+    run_figure(out_dir / "trace.csv", out_dir / "figure.png", delta, f"{s.name}: {s.master.algorithm}, h = {s.master.step:g} s",
+               units_of(plan))

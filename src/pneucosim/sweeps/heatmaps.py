@@ -82,12 +82,18 @@ def _slug(value) -> str:
     return re.sub(r"[^A-Za-z0-9.+-]+", "-", str(value)).strip("-")
 
 
-def sweep_heatmaps(sweep, rows, out_dir: Path, overlay: Overlay | None = None) -> list[Path]:
+def _with_unit(name: str, units: dict) -> str:
+    return f"{name} [{units[name]}]" if units.get(name) else name
+
+
+def sweep_heatmaps(sweep, rows, out_dir: Path, overlay: Overlay | None = None, units: dict | None = None) -> list[Path]:
     """One heatmap of sweep.metric per combination of the non-axis grid values; -> PNG paths.
 
     overlay(sweep, point) gives the curve drawn over the map of the group holding `point`, and its
     label, or None (the boundary study's theory line: analysis.studies.overlay.theory_line).
+    units: grid key or metric -> unit (spec.key_units), written on the axes and the colour bar.
     """
+    units = units or {}
     if sweep.heatmap is None or not rows:
         return []
     x, y = sweep.heatmap
@@ -104,7 +110,8 @@ def sweep_heatmaps(sweep, rows, out_dir: Path, overlay: Overlay | None = None) -
         cells = [(r["point"][x], r["point"][y], r["status"], r["metrics"].get(sweep.metric)) for r in group]
         label = ", ".join(f"{k} = {value}" for k, value in fixed.items())
         out.append(heatmap(axes[x], axes[y], cells, Path(out_dir) / f"heatmap_{sweep.metric}{suffix}.png",
-                           x_label=x, y_label=y, metric=sweep.metric,
+                           x_label=_with_unit(x, units), y_label=_with_unit(y, units),
+                           metric=_with_unit(sweep.metric, units),
                            title=f"{sweep.name}: {sweep.metric}" + (f"\n{label}" if label else ""),
                            boundary=theory[0] if theory else None,
                            boundary_label=theory[1] if theory else ""))

@@ -30,15 +30,19 @@ class Outcome:
 
 
 def run(sweep: Sweep, out_dir: Path, *, resume=False, workers=None, scheduler=None, quiet=False,
-        fmu_dir=None, overlay=None, figures=True) -> Outcome:
+        fmu_dir=None, overlay=None, figures=True, before_writing=None) -> Outcome:
     """Check every point, then run the missing ones; sweep.db, sweep.csv and heatmaps in out_dir.
 
     overlay: the curve drawn over each heatmap (see heatmaps.sweep_heatmaps), e.g. the theory line.
     figures: False draws no heatmaps (matplotlib takes seconds, serially after the points).
+    before_writing: called once every point and option is checked, before anything is written (the
+    API's overwrite removes the old folder there).
     """
     started = time.perf_counter()
     points = check(sweep, fmu_dir)
     executors.validate(scheduler, workers)
+    if before_writing is not None:
+        before_writing()
     out_dir = Path(out_dir)
     db = out_dir / "sweep.db"
     created = not (resume and db.exists())
@@ -64,19 +68,20 @@ def run(sweep: Sweep, out_dir: Path, *, resume=False, workers=None, scheduler=No
     drawn = ()
     if figures:
         from .heatmaps import sweep_heatmaps
-        drawn = sweep_heatmaps(sweep, rows, out_dir, overlay)
+        from .spec import key_units
+        drawn = sweep_heatmaps(sweep, rows, out_dir, overlay, key_units(sweep, fmu_dir) if sweep.heatmap else None)
     return Outcome(out_dir, len(points), len(todo), counts, time.perf_counter() - started, tuple(drawn),
                    rows)
 
 
 def _dispatch(sweep, todo, store, total, scheduler, workers, quiet, fmu_dir):
     """Submit every point, store each result as it completes; Ctrl-C stops the workers at once."""
-    from tqdm import tqdm
+    from ..progress import bar as progress_bar
     fmu_dir = Path(fmu_dir or fmus.default_fmu_dir()).resolve()
     # in the parent, before any worker needs them (points of another FMU kind build on demand)
     kinds.prepare(scenario.parse(sweep.scenario_raw(todo[0].point), base_dir=sweep.base_dir), fmu_dir)
     executor = executors.make(scheduler, workers, len(todo))
-    bar = tqdm(total=total, initial=total - len(todo), unit="point", disable=quiet, smoothing=0.1)
+    bar = progress_bar(total, "point", show=not quiet, initial=total - len(todo), smoothing=0.1)
     counts, cancel = store.counts(), True
     try:
         base_dir = str(sweep.base_dir.resolve())

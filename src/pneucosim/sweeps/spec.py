@@ -137,8 +137,57 @@ def parse(raw, path: Path) -> Sweep:
     total = math.prod(len(values) for _, values in axes)
     if total > MAX_POINTS:
         raise ScenarioError(f"grid: {total} points; at most {MAX_POINTS} in one sweep")
-    return Sweep(Path(path), name, model.description, base_path.parent, base, axes,
-                 v.string(model.metric, "metric", METRICS), _heatmap(model, axes))
+    metric = v.string(model.metric, "metric", METRICS)
+    try:
+        heatmap = _heatmap(model, axes)
+    except ScenarioError:
+        _grid_keys_first(Sweep(Path(path), name, model.description, base_path.parent, base, axes, metric, None), model)
+        raise
+    return Sweep(Path(path), name, model.description, base_path.parent, base, axes, metric, heatmap)
+
+
+def _grid_keys_first(sweep: Sweep, model) -> None:
+    """Before a heatmap axis that names a key close to a grid key ('controller.delta' beside the grid's
+    'controller.deltaa'), the grid key is checked against the FMUs: a typo there is reported as its
+    own, so that the user does not copy it into the heatmap."""
+    heatmap = model.heatmap
+    names = [getattr(heatmap, axis, None) for axis in ("x", "y")] if heatmap is not None else []
+    if not any(n not in sweep.keys and v.suggest(n, sweep.keys) for n in names if isinstance(n, str)):
+        return
+    point = sweep.points()[0]
+    _checked(sweep, point, sweep.scenario_raw(point),
+             lambda raw: system.plan(scenario.parse(raw, default_name=sweep.name, base_dir=sweep.base_dir)))
+
+
+TIME_KEYS = ("master.step", "master.start_time", "master.stop_time", "output.interval", "metrics.transient")
+
+
+def key_units(sweep: Sweep, fmu_dir: Path | None = None) -> dict:
+    """Each grid key and the metric -> its unit: seconds for the times, an FMU variable's unit as its
+    model description declares it ('1': none), None for a key without one (master.algorithm)."""
+    from ..cosim.results import NO_UNIT, metric_units, units_of
+    plan = system.plan(scenario.parse(sweep.scenario_raw(sweep.points()[0]), default_name=sweep.name,
+                                      base_dir=sweep.base_dir), fmu_dir)
+    variables = units_of(plan)
+    out = {sweep.metric: metric_units(plan).get(sweep.metric)}
+    for key in sweep.keys:
+        parts = key.split(".")
+        if key in TIME_KEYS:
+            out[key] = "s"
+        elif len(parts) == 4 and parts[0] == "fmus" and parts[2] == "parameters":
+            out[key] = variables.get(f"{parts[1]}.{parts[3]}", NO_UNIT)
+        else:
+            out[key] = variables.get(key)
+    return out
+
+
+def is_sweep_file(path) -> bool:
+    """Whether path holds a sweep file's mapping (base and grid) rather than a scenario."""
+    try:
+        raw = load(Path(path))
+    except ScenarioError:
+        return False
+    return isinstance(raw, dict) and {"base", "grid"} <= set(raw)
 
 
 def _set(raw, key, value, where):

@@ -55,23 +55,29 @@ def cosim_y(s, h, interval, fmu_dir=None):
     return trace["time"], trace[f"{plant}.y"]
 
 
-def convergence(s, steps, *, interval=None, png=None, fmu_dir=None, **reference_options) -> Convergence:
+def convergence(s, steps, *, interval=None, png=None, fmu_dir=None, progress=False,
+                **reference_options) -> Convergence:
     """Co-simulate s at every h in steps, compare plant.y with the continuous reference, fit the order.
 
     interval: the common output grid (default the largest step; every step must divide it).
-    png: where to draw the log-log figure (nothing drawn when None).
+    png: where to draw the log-log figure (nothing drawn when None). progress: a bar over the steps.
     """
+    from ...progress import bar
     steps, interval = check_steps(steps, interval)
     errors, failed = [], []
-    for h in steps:
-        try:
-            t, y = cosim_y(s, h, interval, fmu_dir)
-        except SimulationError as exc:  # this step fails, the others go on
-            errors.append(float("nan"))
-            failed.append((h, describe(exc)))
-            continue
-        ref = reference.solve(s, t, **reference_options)
-        errors.append(float(np.max(np.abs(y - ref.y))))
+    with bar(len(steps), "step", show=progress) as shown:
+        for h in steps:
+            shown.set_postfix_str(f"h = {h:g} s", refresh=False)
+            try:
+                t, y = cosim_y(s, h, interval, fmu_dir)
+            except SimulationError as exc:  # this step fails, the others go on
+                errors.append(float("nan"))
+                failed.append((h, describe(exc)))
+                continue
+            finally:
+                shown.update(1)
+            ref = reference.solve(s, t, **reference_options)
+            errors.append(float(np.max(np.abs(y - ref.y))))
     order = fit_order(steps, errors)
     figure = plot(steps, errors, order, png, s.name) if png else None
     return Convergence(steps, tuple(errors), order, figure, tuple(failed))

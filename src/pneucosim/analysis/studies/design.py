@@ -95,36 +95,45 @@ def verify_point(s, row: dict, fmu_dir=None) -> dict:
     return {**row, **out}
 
 
-def design(s, steps, algorithms, dead_times=None, margin=1.2, verify=False, fmu_dir=None) -> list[dict]:
-    """All rows, by algorithm, dead time, then h. dead_times: a function h -> [τ] or None (the scenario's)."""
+def design(s, steps, algorithms, dead_times=None, margin=1.2, verify=False, fmu_dir=None,
+           progress=False) -> list[dict]:
+    """All rows, by algorithm, dead time, then h. dead_times: a function h -> [τ] or None (the scenario's).
+    progress: a bar over the rows (progress.bar)."""
+    from ...progress import bar
     margin = check_margin(margin)
     if s.metrics is None:
         raise ScenarioError("design: the scenario needs a metrics section (its transient sets the window)")
+    cells = [(algorithm, h, tau) for algorithm in algorithms for h in steps
+             for tau in (dead_times(h) if dead_times else [None])]
     rows = []
-    for algorithm in algorithms:
-        for h in steps:
-            for tau in (dead_times(h) if dead_times else [None]):
-                try:
-                    row = design_point(variant(s, h, algorithm, {}), h, algorithm, tau, margin)
-                    row = {**(verify_point(s, row, fmu_dir) if verify else row), "status": "ok", "error": None}
-                except SimulationError as exc:  # this row fails, the others go on
-                    tau = loop(s).dead_time if tau is None else float(tau)
-                    row = {"h": h, "algorithm": algorithm, "dead_time": tau, "status": "failed", "error": describe(exc)}
-                rows.append(row)
+    with bar(len(cells), "row", show=progress) as shown:
+        for algorithm, h, tau in cells:
+            try:
+                row = design_point(variant(s, h, algorithm, {}), h, algorithm, tau, margin)
+                row = {**(verify_point(s, row, fmu_dir) if verify else row), "status": "ok", "error": None}
+            except SimulationError as exc:  # this row fails, the others go on
+                tau = loop(s).dead_time if tau is None else float(tau)
+                row = {"h": h, "algorithm": algorithm, "dead_time": tau, "status": "failed", "error": describe(exc)}
+            rows.append(row)
+            shown.update(1)
     return Rows(sorted(rows, key=lambda r: (r["algorithm"], r["dead_time"] / r["h"], r["h"])))
 
 
-def table(rows) -> list[str]:
-    """A plain-text table of the rows (the CLI's output without --json); failed rows listed below it."""
+def table(rows, units=None) -> list[str]:
+    """A plain-text table of the rows (the CLI's output without --json); failed rows listed below it.
+    units: {"delta", "e", "S"} -> unit, as the controller FMU declares them (default mm/s, mm, mm/s)."""
+    u = {"delta": "mm/s", "e": "mm", "S": "mm/s", **(units or {})}
     failed = [f"failed: h = {r['h']:.3g}, {r['algorithm']}, tau/h = {r['dead_time'] / r['h']:.4g}: {r['error']}"
               for r in rows if r["status"] == "failed"]
     rows = [r for r in rows if r["status"] == "ok"]
     sign = any("predicted_max_abs_S" in r for r in rows)
     verified = any("chattering" in r for r in rows)
-    head = ["h", "algorithm", "tau/h", "delta_min", "delta_rec", "pred max|e|"]
-    head += ["pred max|S| (sign)", "simple band"] if sign else []
-    head += ["chatters", "meas max|e|"] + (["meas max|S| (sign)"] if sign else []) if verified else []
-    lines = ["  ".join(f"{x:>12s}" for x in head)]
+    head = ["h [s]", "algorithm", "tau/h", f"delta_min [{u['delta']}]", f"delta_rec [{u['delta']}]",
+            f"pred max|e| [{u['e']}]"]
+    head += [f"pred max|S| (sign) [{u['S']}]", f"simple band [{u['S']}]"] if sign else []
+    head += ["chatters", f"meas max|e| [{u['e']}]"] + ([f"meas max|S| (sign) [{u['S']}]"] if sign else []) if verified else []
+    widths = [max(12, len(x)) for x in head]
+    lines = ["  ".join(f"{x:>{w}s}" for x, w in zip(head, widths))]
     for r in rows:
         cells = [f"{r['h']:.3g}", r["algorithm"], f"{r['dead_time'] / r['h']:.4g}", f"{r['delta_min']:.5g}",
                  f"{r['delta_recommended']:.5g}", f"{r['predicted_max_abs_error']:.4g}"]
@@ -133,7 +142,7 @@ def table(rows) -> list[str]:
         if verified:
             cells += [str(r["chattering"]), f"{r['measured_max_abs_error']:.4g}"]
             cells += [f"{r['measured_max_abs_S']:.4g}"] if sign else []
-        lines.append("  ".join(f"{x:>12s}" for x in cells))
+        lines.append("  ".join(f"{x:>{w}s}" for x, w in zip(cells, widths)))
     return lines + [law_line(r) for r in rows if "loop_delay_recommended" in r] + failed
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 from ...cosim import runner
 from ...config import scenario as scenario_mod
 from ...errors import DivergenceError
-from ...files import check_target, staged_folder, write_text
+from ...files import write_text
 from . import boundary
 from ..theory import laws
 from ..theory.loop import loop
@@ -29,7 +29,7 @@ KEYS = ("max_abs_error_after_transient", "chattering", "tv_u_per_s", "max_abs_S"
 
 
 def add_arguments(p, common) -> None:
-    """The command's options; common adds cli.py's --set, --fmu-dir and --quiet."""
+    """The command's options; common adds cli/parser.py's --set, --fmu-dir and --quiet."""
     p.add_argument("scenario", type=Path)
     p.add_argument("--steps", required=True, help="LO:HI:N log-spaced steps, or a list like 1e-4,1e-3")
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi", "both"), default="both")
@@ -74,14 +74,15 @@ def cell(s, h, algorithm, tau, fmu_dir=None) -> list[dict]:
     return rows
 
 
-def study(s, steps, algorithms, dead_times, fmu_dir=None, progress=None) -> list[dict]:
+def study(s, steps, algorithms, dead_times, fmu_dir=None, progress=False) -> list[dict]:
+    """Every cell's four rows, by algorithm, h, τ; progress: a bar over the cells (progress.bar)."""
+    from ...progress import bar
+    cells = [(algorithm, h, tau) for algorithm in algorithms for h in steps for tau in dead_times(h)]
     rows = []
-    for algorithm in algorithms:
-        for h in steps:
-            for tau in dead_times(h):
-                rows += cell(s, h, algorithm, tau, fmu_dir)
-                if progress:
-                    progress(rows[-4:])
+    with bar(len(cells), "cell", show=progress) as shown:
+        for algorithm, h, tau in cells:
+            rows += cell(s, h, algorithm, tau, fmu_dir)
+            shown.update(1)
     return rows
 
 
@@ -140,28 +141,6 @@ def figure(rows, path, title):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=6, ncol=2)
     return save(fig, path, dpi=120)
-
-
-def command(args, s, steps, algorithms) -> int:
-    """The CLI command on a loaded scenario: the study, its folder, the table (or --json) on stdout."""
-    import sys
-
-    from . import deadtime_report
-    if s.metrics is None:
-        from ...errors import ScenarioError
-        raise ScenarioError("laws: the scenario needs a metrics section (its transient sets the window)")
-    taus = deadtime_report.parse_dead_times(args.dead_times)
-    out = args.out or Path("results") / f"{s.name}-laws"
-    check_target(out, args.overwrite)  # before the study, so that a taken folder costs nothing
-    rows = study(s, steps, algorithms, taus, fmu_dir=args.fmu_dir)
-    fitted = orders(rows)
-    with staged_folder(out, args.overwrite) as staged:
-        write(rows, fitted, staged, f"{s.name}: the control laws against h", " ".join(["pneucosim", *sys.argv[1:]]))
-    if args.json:
-        print(json.dumps({"rows": rows, "orders": fitted}, indent=1))
-    elif not args.quiet:
-        print("\n".join(table(rows, fitted)) + f"\n-> {out}/")
-    return 0
 
 
 def write(rows, fitted, out: Path, title: str, command: str) -> None:

@@ -71,14 +71,17 @@ class Stalled(SimulationError):
     """The integration stopped advancing (an implicit method at the friction jump, see the module)."""
 
 
-def _counted(limit, span):
-    """rhs wrapped to raise Stalled after `limit` calls during which t advanced by less than span."""
+def _counted(limit, span, tick=None):
+    """rhs wrapped to raise Stalled after `limit` calls during which t advanced by less than span;
+    tick(t) is told each time t advanced by span (the progress bar)."""
     mark = [-np.inf, 0]  # time and call count when t last advanced by span
 
     def f(t, x, p, c, r):
         mark[1] += 1
         if t > mark[0] + span:
             mark[0], mark[1] = t, 0
+            if tick is not None:
+                tick(t)
         elif mark[1] > limit:
             raise Stalled(f"reference: no progress after {limit} evaluations at t={t:.9g}, v={x[1]:.3g}: "
                           "an implicit method cannot step across the friction jump at v = 0; use an "
@@ -88,12 +91,13 @@ def _counted(limit, span):
 
 
 def solve(scenario, t_eval, *, method="DOP853", rtol=1e-10, atol=1e-12, max_step=np.inf,
-          max_calls=200_000) -> ReferenceResult:
+          max_calls=200_000, progress=False) -> ReferenceResult:
     """Integrate the continuous loop of a scenario and sample it at the times t_eval (ascending).
 
     Raises Stalled when max_calls evaluations of the right-hand side advance t by less than 1e-6 of
-    the run.
+    the run. progress: a bar over the simulated time (progress.bar).
     """
+    from ...progress import bar
     lp = loop(scenario)
     if any(piece.controller.law == smc.LAW_SIGN for piece in lp.pieces):
         raise ScenarioError("reference: the sign law (Theorem 3.1) has no classical continuous solution "
@@ -107,11 +111,24 @@ def solve(scenario, t_eval, *, method="DOP853", rtol=1e-10, atol=1e-12, max_step
     t_eval = np.asarray(t_eval, dtype=float)
     if np.any(t_eval < lp.t0 - 1e-12) or np.any(t_eval > lp.t1 + 1e-12) or np.any(np.diff(t_eval) < 0):
         raise ValueError("reference: t_eval must be ascending and inside [start_time, stop_time]")
-    x, states, ctrl = np.array(lp.x0, float), np.empty((len(t_eval), 4)), [None] * len(t_eval)
+    x = np.array(lp.x0, float)
     segments = _segments(scenario, lp)
+    with bar(lp.t1 - lp.t0, "s", show=progress, bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s [{elapsed}<{remaining}]") \
+            as shown:
+        states, ctrl = _integrate(segments, x, t_eval, lp, (method, rtol, atol, max_step, max_calls), shown)
+    return _result(t_eval, states, ctrl, lp.r)
+
+
+def _integrate(segments, x, t_eval, lp, options, shown):
+    """The states at t_eval and the controller parameters in force there, segment by segment."""
+    method, rtol, atol, max_step, max_calls = options
+    states, ctrl = np.empty((len(t_eval), 4)), [None] * len(t_eval)
+    span = 1e-6 * (lp.t1 - lp.t0)
+    tick = None if shown.disable else (lambda t: shown.update(t - lp.t0 - shown.n)
+                                       if t - lp.t0 - shown.n > 1e-3 * (lp.t1 - lp.t0) else None)
     for n, (ta, tb, p, c) in enumerate(segments):
-        sol = solve_ivp(_counted(max_calls, 1e-6 * (lp.t1 - lp.t0)), (ta, tb), x, method=method, rtol=rtol, atol=atol, dense_output=True,
-                        args=(p, c, lp.r), max_step=max_step)
+        sol = solve_ivp(_counted(max_calls, span, tick), (ta, tb), x, method=method, rtol=rtol, atol=atol,
+                        dense_output=True, args=(p, c, lp.r), max_step=max_step)
         if not sol.success:
             raise SimulationError(f"reference: solve_ivp failed on [{ta:g}, {tb:g}]: {sol.message}")
         last = n == len(segments) - 1
@@ -121,7 +138,7 @@ def solve(scenario, t_eval, *, method="DOP853", rtol=1e-10, atol=1e-12, max_step
             for i in idx:
                 ctrl[i] = c
         x = sol.y[:, -1]
-    return _result(t_eval, states, ctrl, lp.r)
+    return states, ctrl
 
 
 def _result(t, states, ctrl, r) -> ReferenceResult:
@@ -153,7 +170,7 @@ def output_times(scenario, interval=None) -> np.ndarray:
     return np.minimum(m.start_time + interval * np.arange(n + 1), m.stop_time)
 
 
-def reference_trace(scenario, path, interval=None, **options) -> ReferenceResult:
+def reference_trace(scenario, path, interval=None, **options) -> ReferenceResult:  # options: solve()'s
     """Solve on output_times(scenario, interval) and write the trace to path."""
     lp = loop(scenario)
     result = solve(scenario, output_times(scenario, interval), **options)

@@ -48,8 +48,21 @@ def _failed(rows) -> list[str]:
            [f"- h = {r['h']:.3g}, {r['algorithm']}: {r['error']}" for r in failed]
 
 
-def figure(rows, path: Path, title: str) -> Path:
-    """Observed δ_min (points) and both theories (lines) against h, log-log, one colour per algorithm."""
+DEFAULT_UNITS = {"delta": "mm/s", "e": "mm"}  # the controller FMU's delta and e, as its table declares them
+
+
+def controller_units(plan) -> dict:
+    """{"delta", "e", "S"} -> the unit of the loop's controller variable, as its FMU declares it."""
+    from ...cosim.results import NO_UNIT, units_of
+    from ..theory.loop import loop
+    units, ctl = units_of(plan), loop(plan.scenario).controller_name
+    return {name: units.get(f"{ctl}.{name}", NO_UNIT) for name in ("delta", "e", "S")}
+
+
+def figure(rows, path: Path, title: str, units: dict | None = None) -> Path:
+    """Observed δ_min (points) and both theories (lines) against h, log-log, one colour per algorithm.
+    units: {"delta": ..., "e": ...} as the controller FMU declares them (default DEFAULT_UNITS)."""
+    units = {**DEFAULT_UNITS, **(units or {})}
     from ...figures import save, subplots
     fig, ax = subplots(figsize=(6.5, 4.6))
     rows = [r for r in rows if r.get("status", "ok") == "ok"]
@@ -62,14 +75,16 @@ def figure(rows, path: Path, title: str) -> Path:
                   label=f"{algorithm}: theory, time-varying model")
         ax.loglog(h, [r["delta_min_observed"] for r in mine], "o", color=color, label=f"{algorithm}: observed")
     ax.set_xlabel("communication step h [s]")
-    ax.set_ylabel("smallest chatter-free δ")
+    ax.set_ylabel(f"smallest chatter-free δ [{units['delta']}]")
     ax.set_title(title, fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     if ax.get_legend_handles_labels()[0]:  # none when every pair failed
         ax.legend(fontsize=7)
     return save(fig, path, dpi=120)
 
-def write(rows, path: Path, scenario_name: str, wall_time_s: float) -> Path:
+def write(rows, path: Path, scenario_name: str, wall_time_s: float, units: dict | None = None) -> Path:
+    """report.md; units as for figure()."""
+    units = {**DEFAULT_UNITS, **(units or {})}
     failed = _failed(rows)
     rows = [r for r in rows if r.get("status", "ok") == "ok"]
     lines = [f"# δ_min(h) for {scenario_name}", "",
@@ -77,7 +92,9 @@ def write(rows, path: Path, scenario_name: str, wall_time_s: float) -> Path:
              "2 %; the observed value is the geometric mean of the bracket (runs: co-simulations of the pair).",
              "'frozen' is the instantaneous sampled stability limit along the",
              "reference trajectory (the design bound); 'model' is the time-varying recursion along it that a",
-             "finite run can observe (docs/theory.md).", ""] + _table(rows) + failed + _ratios(rows) \
+             "finite run can observe (docs/theory.md).",
+             f"Units: h in s, δ in {units['delta']}, |e| and rms e in {units['e']} (as the FMUs declare them).", ""] \
+        + _table(rows) + failed + _ratios(rows) \
         + dead_time_table(rows) + [""]
     lines.append("| algorithm | slope of log δ_min vs log h (observed) | (frozen theory) | slope of best max \\|e\\| vs h |")
     lines.append("|---|---|---|---|")

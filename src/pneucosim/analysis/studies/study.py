@@ -60,7 +60,7 @@ def parse_steps(text: str, limit: int | None = None) -> list[float]:
         if ":" in text:
             lo, hi, n = text.split(":")
             lo, hi, n = float(lo), float(hi), int(n)
-            steps = list(np.logspace(math.log10(lo), math.log10(hi), n)) if n > 1 else [lo]
+            steps = list(np.logspace(math.log10(lo), math.log10(hi), n)) if n > 1 and min(lo, hi) > 0 else [lo, hi][:max(n, 1)]
         else:
             steps = [float(x) for x in text.split(",")]
     except ValueError:
@@ -183,7 +183,7 @@ def run_study(s, steps, algorithms, *, workers=None, scheduler=None, fmu_dir=Non
     before any worker starts. store: a study_store.StudyStore to resume from and write to (None keeps
     nothing). dead_times: a function h -> list of τ [s] (deadtime_report.parse_dead_times), None: the
     scenario's own."""
-    from tqdm import tqdm
+    from ...progress import bar as progress_bar
 
     system.plan(s, fmu_dir)
     executors.validate(scheduler, workers)
@@ -197,7 +197,7 @@ def run_study(s, steps, algorithms, *, workers=None, scheduler=None, fmu_dir=Non
     todo.sort(key=lambda p: p.pair["h"])  # the longest runs first
     if todo:
         executor = executors.make(scheduler, workers, len(todo), inline=True)
-        bar = tqdm(total=len(pairs), initial=len(pairs) - len(todo), disable=quiet, unit="pair")
+        bar = progress_bar(len(pairs), "pair", show=not quiet, initial=len(pairs) - len(todo))
         cancel = True
         try:
             _drive(todo, executor, (s.raw, str(Path(s.base_dir).resolve()), str(fmu_dir)), store, bar,

@@ -60,7 +60,9 @@ def _apply(params, initial, fmu, name, value, where):
             raise ScenarioError(f"{where}: dead_time must be a number of seconds >= 0, got {value}")
         return params, {**initial, name: float(value)}
     if name not in params._fields:
-        raise ScenarioError(f"{where}: reference cannot map '{name}' of {fmu}")
+        from ...config.checks import suggest
+        raise ScenarioError(f"{where}: reference cannot map '{name}' of {fmu}"
+                            f"{suggest(name, [*params._fields, *INITIAL[fmu], *IGNORED[fmu]])}")
     if name == "law":
         value = smc.LAWS[value] if isinstance(value, str) else int(value)
     else:

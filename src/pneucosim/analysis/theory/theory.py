@@ -145,10 +145,22 @@ def _window(s: Samples, window):
 
 
 def gain_limit(gamma: float, coupling: str, h: float, dead_time: float = 0.0) -> float:
-    """(g·h)_crit for the coupling plus an actuator dead time τ (deadtime.py; closed forms for τ = 0)."""
-    if dead_time == 0.0:
-        return critical_gain(gamma, coupling)
-    return deadtime.critical_gain(gamma, delay_of(coupling, h, dead_time))
+    """(g·h)_crit for the coupling plus an actuator dead time τ (deadtime.py; closed forms for τ = 0).
+
+    NoBoundaryError when no gain g > 0 is stable: the step is too long for the surface slope (with one
+    step of delay and no dead time, γ = c1·h >= 2/3, where (1 − 3γ/2)/(1 − γ/2)² is <= 0 or undefined).
+    """
+    D = delay_of(coupling, h, dead_time)
+    try:
+        limit = critical_gain(gamma, coupling) if dead_time == 0.0 else deadtime.critical_gain(gamma, D)
+    except (ZeroDivisionError, ValueError):  # unstable already at the smallest gain
+        limit = 0.0
+    if not limit > 0:
+        longest = f" (h < {2.0 / 3.0 * h / gamma:.3g} s here)" if dead_time == 0.0 and D == 1 and gamma > 0 else ""
+        raise NoBoundaryError(f"h = {h:g} s is too long for the loop: c1·h = {gamma:.3g} with {D:g} step(s) of "
+                              f"feedback delay leaves no stable gain, so no boundary layer δ > 0 stops the "
+                              f"chattering; use a shorter step{longest}")
+    return limit
 
 
 def delay_of(coupling: str, h: float, dead_time: float = 0.0) -> float:
