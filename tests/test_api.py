@@ -62,7 +62,7 @@ def test_an_existing_folder_is_refused_and_overwrite_replaces_it_whole(tmp_path,
     out = tmp_path / "out"
     pneucosim.run(paper_raw, set=SHORT, out=out, plot=False)
     (out / "stale.txt").write_text("from an older run")
-    with pytest.raises(ScenarioError, match="exists already; pass --overwrite"):
+    with pytest.raises(ScenarioError, match="exists already; pass overwrite=True"):
         pneucosim.run(paper_raw, set=SHORT, out=out, plot=False)
     assert (out / "stale.txt").exists()  # refused: nothing touched
     pneucosim.run(paper_raw, set=SHORT, out=out, plot=False, overwrite=True)

@@ -102,7 +102,7 @@ def test_divergence_exits_1(scenario_file, tmp_path, capsys):
 
 def test_validate_and_build(scenario_file, tmp_path, capsys):
     assert main(["validate", str(scenario_file)]) == 0
-    assert "ok (2 instances, 3 connections, 1 events, order controller -> plant)" in capsys.readouterr().out
+    assert "ok (2 instances, 3 connections, 1 event, order controller -> plant)" in capsys.readouterr().out
     assert main(["build", "--out", str(tmp_path / "fmus"), "--quiet"]) == 0
     assert {p.name for p in (tmp_path / "fmus").glob("*.fmu")} == {f"{n}.fmu" for n in fmus.BUILTIN}
 

@@ -138,5 +138,5 @@ def test_build_fmi3_from_the_cli_and_the_api(tmp_path, capsys):
     assert main(["build", "--native", "--fmi", "3", "--out", str(tmp_path), "--quiet"]) == 0
     assert all(read_model_description(str(tmp_path / f"{n}.fmu")).fmiVersion == "3.0" for n in NAMES)
     assert pneucosim.build(tmp_path, native=True, fmi=3) == [tmp_path / f"{n}.fmu" for n in NAMES]
-    assert main(["build", "--fmi", "3", "--out", str(tmp_path / "py")]) == 1
+    assert main(["build", "--pythonfmu", "--fmi", "3", "--out", str(tmp_path / "py")]) == 1
     assert "only the native FMUs are built as FMI 3.0" in capsys.readouterr().err
