@@ -27,7 +27,7 @@ INTRO = """\
      tests/test_docs.py fails when this file is stale. -->
 
 The built-in FMUs are FMI 2.0 co-simulation FMUs of two kinds, native (C) and pythonfmu, with the
-variables below in both ([interop.md](interop.md#two-kinds-of-fmu)). Both pass `fmpy.validate_fmu`
+variables below in both ([interop.md](interop.md#two-kinds-of-fmu)). Both pass `fmpy.validation.validate_fmu`
 with no problems; the build completes what pythonfmu 0.7.0 leaves out of modelDescription.xml
 (ModelStructure/InitialUnknowns, output dependencies, unit definitions, a GUID derived from the
 sources). After `pneucosim build --native --out build/fmus`, `fmpy info build/fmus/PneumaticCylinder.fmu`
@@ -54,7 +54,7 @@ loader that finds a CPython >= 3.10 on the target by itself (the host's own, `PN
 `resources/python.txt`, the build interpreter, then `python3`/`python3.X` on PATH), makes its symbols
 global and forwards every fmi2 call to pythonfmu's binary; without a usable Python,
 `fmi2Instantiate` returns NULL with one logged message instead of aborting the host.
-`pneucosim build --no-standalone` gives plain pythonfmu FMUs. A C FMI host in `tests/c_host/` runs
+`pneucosim build --pythonfmu --no-standalone` gives plain pythonfmu FMUs. A C FMI host in `tests/c_host/` runs
 the coupled loop under `env -i` in the tests. How to import them into OpenModelica, Simulink,
 Dymola and SSP tools, and what was and was not tested: [interop.md](interop.md).
 """
