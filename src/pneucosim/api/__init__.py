@@ -135,9 +135,7 @@ def export_ssp(scenario, out, *, set=None, overwrite=False, fmu_dir=None) -> Pat
     """Write the scenario's system as an SSP 1.0 archive at `out` (an existing file is refused unless
     overwrite); returns its path (docs/ssp.md)."""
     from ..fmi import ssp
-    s = load(scenario, set)
-    check_target(out, overwrite, folder=False)
-    return ssp.export(s, Path(out), fmu_dir)
+    return ssp.export(load(scenario, set), Path(out), fmu_dir, overwrite=overwrite)
 
 
 def build(out=None, *, kind="auto", force=False, standalone=True, native=False, fmi=2) -> list[Path]:

@@ -31,6 +31,7 @@ from ..config import checks
 from ..config.scenario import Scenario
 from ..config.signals import source_parameters
 from ..errors import BuildError, ScenarioError
+from ..files import check_target
 from . import kinds
 from .model import model_info
 from .system import plan as make_plan
@@ -51,12 +52,13 @@ def _q(prefix: str, tag: str) -> str:
     return f"{{{NS[prefix]}}}{tag}"
 
 
-def export(scenario: Scenario, out: Path, fmu_dir: Path | None = None) -> Path:
+def export(scenario: Scenario, out: Path, fmu_dir: Path | None = None, overwrite: bool = True) -> Path:
     """Write the scenario's system as an SSP 1.0 archive at `out` (atomically); returns the path.
 
     Raises ScenarioError for what SSP cannot express (events) or what the scenario gets wrong
-    (checked against the FMUs as `pneucosim validate` does), BuildError if the result does not
-    validate against the SSP 1.0 schemas (a bug).
+    (checked against the FMUs as `pneucosim validate` does), then, unless overwrite, for an existing
+    out (errors.OutputExistsError); BuildError if the result does not validate against the SSP 1.0
+    schemas (a bug).
     """
     if scenario.events:
         raise ScenarioError(f"events: SSP 1.0 has no timed events, so a scenario with events "
@@ -66,6 +68,7 @@ def export(scenario: Scenario, out: Path, fmu_dir: Path | None = None) -> Path:
     resources = _resources(components)
     ssd = _ssd(plan, components, resources)
     out = Path(out)
+    check_target(out, overwrite, folder=False)  # after the input's checks: bad input is said first
     out.parent.mkdir(parents=True, exist_ok=True)
     staged = out.with_name(f".{out.name}.tmp")
     try:
