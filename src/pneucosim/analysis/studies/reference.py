@@ -86,15 +86,17 @@ class Stalled(SimulationError):
     """The integration stopped advancing (an implicit method at the friction jump, see the module)."""
 
 
-def _counted(limit, span, fn=rhs):
+def _counted(limit, span, tick=None, fn=rhs):
     """fn (rhs, or rig_rhs) wrapped to raise Stalled after `limit` calls during which t advanced by less
-    than span."""
+    than span; tick(t) is told each time t advanced by span (the progress bar)."""
     mark = [-np.inf, 0]  # time and call count when t last advanced by span
 
     def f(t, x, p, c, r):
         mark[1] += 1
         if t > mark[0] + span:
             mark[0], mark[1] = t, 0
+            if tick is not None:
+                tick(t)
         elif mark[1] > limit:
             raise Stalled(f"reference: no progress after {limit} evaluations at t={t:.9g}, v={x[1]:.3g}: "
                           "an implicit method cannot step across the friction jump at v = 0; use an "
@@ -105,12 +107,13 @@ def _counted(limit, span, fn=rhs):
 
 
 def solve(scenario, t_eval, *, method="DOP853", rtol=1e-10, atol=1e-12, max_step=np.inf,
-          max_calls=200_000) -> ReferenceResult:
+          max_calls=200_000, progress=False) -> ReferenceResult:
     """Integrate the continuous loop of a scenario and sample it at the times t_eval (ascending).
 
     Raises Stalled when max_calls evaluations of the right-hand side advance t by less than 1e-6 of
-    the run.
+    the run. progress: a bar over the simulated time (progress.bar).
     """
+    from ...progress import bar
     rig_loop = plant_model(scenario) == RIG
     lp = loop(scenario, plant_model(scenario))
     if rig_loop and method == "DOP853":
@@ -133,12 +136,30 @@ def solve(scenario, t_eval, *, method="DOP853", rtol=1e-10, atol=1e-12, max_step
         p0 = lp.pieces[0].plant
         x = np.array([*rig.rest_state(p0, rig.derived(p0)), lp.x0[2], lp.x0[3]])
         r = _Signal(lp.r, lp.x0[0])
-    states, ctrl = np.empty((len(t_eval), len(x))), [None] * len(t_eval)
     segments = _segments(scenario, lp)
+    with bar(lp.t1 - lp.t0, "s", show=progress, bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s [{elapsed}<{remaining}]") \
+            as shown:
+        states, ctrl = _integrate(segments, (x, r, rig_loop), t_eval, lp, (method, rtol, atol, max_step, max_calls),
+                                  shown)
+    if rig_loop:  # the rig's states -> y [mm], v [mm/s] from its piston position [m] and velocity [m/s]
+        plants = [next(pc.plant for pc in lp.pieces if pc.controller is c) for c in ctrl]
+        y = np.array([rig.position_mm(x0, lp.x0[0], pl) for x0, pl in zip(states[:, 0], plants)])
+        states = np.column_stack([y, 1000.0 * states[:, 1], states[:, 9], states[:, 10]])
+    return _result(t_eval, states, ctrl, lp.r)
+
+
+def _integrate(segments, start, t_eval, lp, options, shown):
+    """The states at t_eval and the controller parameters in force there, segment by segment, from
+    start = (the initial state, r, whether the loop is the rig's)."""
+    x, r, rig_loop = start
+    method, rtol, atol, max_step, max_calls = options
+    states, ctrl = np.empty((len(t_eval), len(x))), [None] * len(t_eval)
+    span = 1e-6 * (lp.t1 - lp.t0)
+    tick = None if shown.disable else (lambda t: shown.update(t - lp.t0 - shown.n)
+                                       if t - lp.t0 - shown.n > 1e-3 * (lp.t1 - lp.t0) else None)
     for n, (ta, tb, p, c) in enumerate(segments):
-        f = _counted(max_calls, 1e-6 * (lp.t1 - lp.t0), rig_rhs if rig_loop else rhs)
-        sol = solve_ivp(f, (ta, tb), x, method=method, rtol=rtol, atol=atol, dense_output=True,
-                        args=(p, c, r), max_step=max_step)
+        sol = solve_ivp(_counted(max_calls, span, tick, rig_rhs if rig_loop else rhs), (ta, tb), x, method=method,
+                        rtol=rtol, atol=atol, dense_output=True, args=(p, c, r), max_step=max_step)
         if not sol.success:
             raise SimulationError(f"reference: solve_ivp failed on [{ta:g}, {tb:g}]: {sol.message}")
         last = n == len(segments) - 1
@@ -148,11 +169,7 @@ def solve(scenario, t_eval, *, method="DOP853", rtol=1e-10, atol=1e-12, max_step
             for i in idx:
                 ctrl[i] = c
         x = sol.y[:, -1]
-    if rig_loop:
-        plants = [next(pc.plant for pc in lp.pieces if pc.controller is c) for c in ctrl]
-        y = np.array([rig.position_mm(x0, lp.x0[0], pl) for x0, pl in zip(states[:, 0], plants)])
-        states = np.column_stack([y, 1000.0 * states[:, 1], states[:, 9], states[:, 10]])
-    return _result(t_eval, states, ctrl, lp.r)
+    return states, ctrl
 
 
 class _Signal:
@@ -194,7 +211,7 @@ def output_times(scenario, interval=None) -> np.ndarray:
     return np.minimum(m.start_time + interval * np.arange(n + 1), m.stop_time)
 
 
-def reference_trace(scenario, path, interval=None, **options) -> ReferenceResult:
+def reference_trace(scenario, path, interval=None, **options) -> ReferenceResult:  # options: solve()'s
     """Solve on output_times(scenario, interval) and write the trace to path."""
     lp = loop(scenario, plant_model(scenario))
     result = solve(scenario, output_times(scenario, interval), **options)
