@@ -247,7 +247,8 @@ def test_compiled_recursion_equals_the_python_loop_to_the_bit(n, seed, D, sign_l
 
 
 SCENARIOS = sorted(p for p in (Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml")
-                   if not p.stem.startswith("sweep_"))  # the sweeps are specs, not scenarios
+                   if not p.stem.startswith("sweep_")  # the sweeps are specs, not scenarios
+                   and "fmu: PneumaticRig" not in p.read_text())  # the rig's theory linearises (theory/rig.py)
 
 
 def _loop_samples(s, h, keep=None, block=True):
