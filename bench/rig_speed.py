@@ -9,8 +9,10 @@ the rig's default max_step = 2e-5 (50 RK4 substeps a step), a trace of 6 outputs
 metrics. Each kind's FMUs are built first (not timed) into a temporary folder. The clock is the wall
 clock around pneucosim.run (time.perf_counter), what a user waits for:
 
-    native     the first run in this process (it loads the FMUs and the compiled loop once), then the
-               fastest of R more
+    native     the first run in this process (it imports the package and loads the FMUs and the compiled
+               loop once), then the fastest of R more
+    CLI        `pneucosim run` of the same scenario as a YAML file (a new process: the interpreter, the
+               imports, the checks, the run and its results folder without the figure), the fastest of 3
     pythonfmu  one run (about 0.13 ms per RK4 substep: some 40 s)
 
 and the ratio pythonfmu / native (fastest). A sanity line says whether both traces are equal bit for
@@ -18,11 +20,15 @@ bit. Another process on the machine's two cores shows in these figures: run it o
 """
 import argparse
 import copy
+import shutil
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 import pneucosim
 from pneucosim.fmi import build as fmus
@@ -53,6 +59,21 @@ def timed(folder: Path):
     return time.perf_counter() - start, result
 
 
+def cli_wall(folder: Path, work: Path) -> float:
+    """The fastest of 3 wall times of `pneucosim run` on the scenario as a file, FMUs from folder."""
+    path = work / "rig_speed.yaml"
+    path.write_text(yaml.safe_dump(SCENARIO, sort_keys=False))
+    command = [sys.executable, "-m", "pneucosim.cli", "run", str(path), "--out", str(work / "out"), "--overwrite",
+               "--no-plot", "--quiet", "--fmu-dir", str(folder)]
+    walls = []
+    for _ in range(3):
+        start = time.perf_counter()
+        subprocess.run(command, check=True)
+        walls.append(time.perf_counter() - start)
+    shutil.rmtree(work / "out")
+    return min(walls)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5, help="native runs after the first (default 5)")
@@ -71,6 +92,7 @@ def main() -> None:
         print(f"native FMI {args.fmi} ({', '.join(sorted(kinds))}, loop {result.manifest['loop']}): "
               f"first run {first:.3f} s, fastest of {args.repeat} more {best:.3f} s wall "
               f"(target <= 0.3 s: {'met' if best <= 0.3 else 'NOT met'})")
+        print(f"CLI (pneucosim run, a new process): {cli_wall(native_dir, Path(tmp)):.3f} s wall")
         print(f"  max |e| after 0.5 s: {np.abs(result.trace['controller.e'][500:]).max():.3f} mm, "
               f"y(3 s) = {result.trace['plant.y'][3000]:.3f} mm")
         if args.no_python:

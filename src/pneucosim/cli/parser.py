@@ -86,8 +86,16 @@ def _studies(sub):
     des.add_argument("--verify", action="store_true", help="co-simulate each recommendation and report the measured error")
     des.add_argument("--json", action="store_true", help="print a JSON array, one object per row")
     common(des)
-    from ..analysis.studies import lawstudy  # the laws study's options live beside it
-    lawstudy.add_arguments(sub.add_parser("laws", help="compare the control laws over h, couplings and dead times"), common)
+    laws = sub.add_parser("laws", help="compare the control laws over h, couplings and dead times")
+    laws.add_argument("scenario", type=Path)
+    laws.add_argument("--steps", required=True, metavar="STEPS", help="LO:HI:N log-spaced steps, or a list like 1e-4,1e-3")
+    laws.add_argument("--algorithm", choices=("gauss-seidel", "jacobi", "both"), default="both")
+    laws.add_argument("--dead-times", metavar="LIST", default="0,0.5h",
+                      help="plant dead times, seconds or multiples of h (default 0,0.5h)")
+    laws.add_argument("--out", type=Path, metavar="DIR", help="folder (default results/<name>-laws/)")
+    laws.add_argument("--overwrite", action="store_true", help="replace an existing --out folder whole")
+    laws.add_argument("--json", action="store_true", help="print the rows and the fitted orders as JSON")
+    common(laws)
     vlv = sub.add_parser("valves", help="the rig's delta_min(h) per valve class beside the idealised plant")
     vlv.add_argument("scenarios", type=Path, nargs="+", metavar="SCENARIO", help="one scenario per valve class (scenarios/rig_step_*.yaml)")
     vlv.add_argument("--steps", required=True, metavar="STEPS", help="LO:HI:N log-spaced steps, or a list like 1e-5,1e-3")

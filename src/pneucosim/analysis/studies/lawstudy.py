@@ -28,18 +28,6 @@ KEYS = ("max_abs_error_after_transient", "chattering", "tv_u_per_s", "max_abs_S"
         "s_burst_undamped")
 
 
-def add_arguments(p, common) -> None:
-    """The command's options; common adds cli/parser.py's --set, --fmu-dir and --quiet."""
-    p.add_argument("scenario", type=Path)
-    p.add_argument("--steps", required=True, metavar="STEPS", help="LO:HI:N log-spaced steps, or a list like 1e-4,1e-3")
-    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi", "both"), default="both")
-    p.add_argument("--dead-times", metavar="LIST", default="0,0.5h", help="plant dead times, seconds or multiples of h (default 0,0.5h)")
-    p.add_argument("--out", type=Path, metavar="DIR", help="folder (default results/<name>-laws/)")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing --out folder whole")
-    p.add_argument("--json", action="store_true", help="print the rows and the fitted orders as JSON")
-    common(p)
-
-
 def _metrics(s, values, fmu_dir):
     try:
         m = runner.run(scenario_mod.with_values(s, values), None, trace=False, plot=False, fmu_dir=fmu_dir).metrics
