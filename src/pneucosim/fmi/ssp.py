@@ -3,6 +3,7 @@
     SystemStructure.ssd        one System: a Component per FMU instance and per signal with its
                                Connectors (connected inputs, every output, the bound parameters)
                                and a ParameterBinding to its parameter set; Connections;
+                               OMSimulator's annotation of the system (its type and step, _oms_system);
                                DefaultExperiment (start, stop) with the master settings (algorithm,
                                step) as an annotation
     resources/<Model>.fmu      each FMU file once (instances of the same FMU share it)
@@ -41,8 +42,10 @@ NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "pc": "urn:pneucosim:ssp:1",
+    "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
 }
 MASTER_ANNOTATION = "org.pneucosim.master"
+OMS_ANNOTATION = "org.openmodelica"  # OMSimulator's vendor annotation (_oms_system)
 SOURCE_MODEL = "SignalSource"
 ZIP_DATE = (2000, 1, 1, 0, 0, 0)  # fixed entry dates: the same scenario gives the same archive
 PORT_TYPES = ("Real", "Integer", "Boolean")
@@ -169,8 +172,23 @@ def _ssd(plan, components, resources):
                              endElement=name, endConnector=variable)
     if not len(connections):
         system.remove(connections)
+    _oms_system(system, plan.scenario.master.step)
     _default_experiment(root, plan)
     return root
+
+
+def _oms_system(system, step: float) -> None:
+    """OMSimulator's annotation of a weakly coupled system, as OMSimulator 3.0 exports one: its SSP import
+    takes a root system's type from it (Model::getSystemType: the first ssc:Annotation of the system's
+    ssd:Annotations, of type org.openmodelica, holding oms:Annotations/oms:SimulationInformation; a
+    FixedStepMaster makes it a co-simulation (WC) system) and fails without it ('[NewSystem] internal
+    error'). Other importers skip a vendor annotation they do not know (SSP 1.0, 1.5.4)."""
+    notes = etree.SubElement(system, _q("ssd", "Annotations"))
+    note = etree.SubElement(notes, _q("ssc", "Annotation"), type=OMS_ANNOTATION)
+    oms = etree.SubElement(note, _q("oms", "Annotations"), nsmap={"oms": NS["oms"]})
+    info = etree.SubElement(oms, _q("oms", "SimulationInformation"))
+    etree.SubElement(info, _q("oms", "FixedStepMaster"), description="oms-ma", stepSize=repr(step),
+                     absoluteTolerance="0.0001", relativeTolerance="0.0001")
 
 
 def _default_experiment(root, plan):
