@@ -2,21 +2,32 @@
 
     python docs/rig_tables.py changes   which changes reach the rig's reported errors (h = 1 ms, Gauss-Seidel)
     python docs/rig_tables.py laws      the sampling-aware laws on the rig against the layer law
+    python docs/rig_tables.py friction  the linear δ_min with the friction's describing function added
 
 `changes` measures δ_min and the errors at 1.1·δ_min (pneucosim.valves) of the baseline step
 experiment and of variants: the fast valve, the surface slope c1, the scaling of u (κ), the friction.
 `laws` runs the implicit and equivalent laws with the loop delay of the coupling, and with the valve's
 equivalent lag T_a/h added to it, beside the layer law at 1.2·δ_min of the linear theory (design's
-recommendation). Each prints a markdown table; native FMUs.
+recommendation). `friction` adds to the sliding regime's linearisation (analysis/theory/rig.py) the
+equivalent damping of LuGre's steady Coulomb and Stribeck force (its describing function, from
+fmu_src/rig.lugre at the bristles' steady state) for a cycle at the layer's edge, |S| = δ at the
+critical mode's frequency, and gives δ_min with and without it (no co-simulation). Each prints a
+markdown table; native FMUs.
 """
 import argparse
 import json
+import math
 from pathlib import Path
+
+import numpy as np
 
 import pneucosim
 from pneucosim import api
 from pneucosim.analysis.studies import valves
 from pneucosim.analysis.theory import rig as rig_theory
+from pneucosim.analysis.theory import theory
+from pneucosim.analysis.theory.loop import RIG, loop
+from pneucosim.fmu_src import rig
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = ROOT / "scenarios" / "rig_step_baseline.yaml"
@@ -68,7 +79,53 @@ def laws():
                       f"{m['max_abs_error_after_transient']:.3g} | {', '.join(f'{x:.3g}' for x in static)} |")
 
 
+def friction_damping(p, V, n=400):
+    """The describing function [N·s/m] of LuGre's steady force less its viscous σ2·v for v = V·sin θ."""
+    theta = (np.arange(n) + 0.5) * 2.0 * math.pi / n
+    force = [rig.lugre(v, math.copysign(p.F_c + (p.F_s - p.F_c) * rig.stribeck(v, p), v) / p.sigma0, p)[1]
+             - p.sigma2 * v for v in V * np.sin(theta)]
+    return 2.0 * float(np.mean(np.array(force) * np.sin(theta))) / V
+
+
+def _stable_with_friction(lin, p, c1, h, D, delta):
+    """Whether the sampled loop with the friction's damping at |S| = δ is stable (a fixed point on ω)."""
+    omega = 2.0 * math.pi * 10.0
+    for _ in range(6):
+        V = delta / (1000.0 * math.hypot(1.0, c1 / omega))  # m/s: |S| = 1000·|jω + c1|·|x| = δ
+        A = lin.A.copy()
+        A[1, 1] -= friction_damping(p, V) / p.M0
+        lam = np.linalg.eigvals(rig_theory.SampledLoop(rig_theory.Linear(A, lin.B, lin.C, lin.bK, lin.K), h, D)
+                                .step_map(delta))
+        lam = lam[np.abs(lam - 1.0) > 1e-9]
+        i = int(np.argmax(np.abs(lam)))
+        if abs(np.angle(lam[i])) < 1e-9:
+            break
+        omega = abs(np.angle(lam[i])) / h
+    return abs(lam[i]) < 1.0
+
+
+def friction():
+    print("| valve | h [s] | coupling | δ_min linear [mm/s] | with the friction's describing function | change |")
+    print("|---|---|---|---|---|---|")
+    for name in ("rig_step_fast", "rig_step_baseline", "rig_step_slow"):
+        s = api.load(ROOT / "scenarios" / f"{name}.yaml")
+        for h in (1e-5, 1e-3, 1e-2):
+            for algorithm in ("gauss-seidel", "jacobi"):
+                th = rig_theory.theory_for(s, h, algorithm)
+                lp = loop(s, RIG)
+                _, ym, piece, K = rig_theory.worst_instant(lp, th["window"], min(h, 1e-3))
+                lin = rig_theory.linearise(piece.plant, piece.controller, ym, "sliding", lp.x0[0], K)
+                D = theory.delay_of(theory.coupling_of(algorithm), h, 0.0)
+                hi, lo = th["delta_min"] * 1.5, th["delta_min"] / 1.5
+                while hi / lo > 1.001:  # bisection between a stable and an unstable δ
+                    mid = math.sqrt(hi * lo)
+                    hi, lo = (mid, lo) if _stable_with_friction(lin, piece.plant, piece.controller.c1, h, D, mid) \
+                        else (hi, mid)
+                print(f"| {name.removeprefix('rig_step_')} | {h:g} | {algorithm} | {th['delta_min']:.5g} | {hi:.5g} | "
+                      f"{hi / th['delta_min'] - 1:+.2%} |")
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("table", choices=("changes", "laws"))
-    {"changes": changes, "laws": laws}[ap.parse_args().table]()
+    ap.add_argument("table", choices=("changes", "laws", "friction"))
+    {"changes": changes, "laws": laws, "friction": friction}[ap.parse_args().table]()
