@@ -4,10 +4,10 @@ once per block (observer.py, block mode).
 A block runs from a start (0, an observer's stop such as an event's step, or the step after the last
 block) for at most BLOCK_STEPS steps; the grid's last step always runs alone, with its own step size.
 The step that leaves a watched value not finite and the steps before it reach the observers as two
-blocks; a failed fmi2 call raises the instance's error after the observers have seen every step
-before it. An FMI 2.0 FMU that asks to stop after doing the whole step (cosim/stops.py) has the step
-completed here in Python, its tapped values written into its row (CompiledLoop.capture) and shown to
-the observers as a block of one step. Execution.k follows the Python loop's meaning (the step being
+blocks; a failed FMI call raises the instance's error after the observers have seen every step
+before it. An FMU that asks to stop after doing the whole step (cosim/stops.py; every FMI 3.0
+request) has the step completed here in Python, its tapped values written into its row
+(CompiledLoop.capture) and shown to the observers as a block of one step. Execution.k follows the Python loop's meaning (the step being
 run, n after the last).
 """
 from __future__ import annotations
@@ -58,14 +58,11 @@ def run_blocks(ex, units):
             _post(ex, post, block.rows(done - 1, done))
         else:
             _post(ex, post, block.rows(0, done))
-        if isinstance(outcome, tuple) and outcome[0] == kernel.TERMINATED:  # FMI 3.0 terminateSimulation
-            ex.stop_requests.append((outcome[1].fmu.name, float(times[done])))
-            return ex.stop(k + done)
         if isinstance(outcome, tuple):
-            unit, function, status = outcome
+            unit, call, status = outcome
             ex.k = k + done
             try:
-                unit.fmu.fail(function, status, float(times[done]), step)
+                unit.fmu.fail(call, status, float(times[done]), step)
             except StopRequested as stop:  # a completed step ends the run after it, else before it
                 if complete(ex, units, stop, partial(_show_row, ex, loop, post, block, done)):
                     return None

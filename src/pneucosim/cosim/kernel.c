@@ -18,8 +18,11 @@
  * the fmi2 calls, in this thread, with the GIL held by the caller).
  *
  * A unit with fmi3 = 1 is an FMI 3.0 instance: the same three calls are fmi3SetFloat64 and
- * fmi3GetFloat64 (with nValues = n) and fmi3DoStep (with its four output arguments); when its
- * terminateSimulation comes back true, the block ends after the step (PC_TERMINATED, out->terminate).
+ * fmi3GetFloat64 (with nValues = n) and fmi3DoStep, which writes its four output arguments into the
+ * instance's own pc_step_outputs (fmi/instance3.py DoStepOutputs). When its terminateSimulation comes
+ * back true, the block stops at that call as at a failed one (PC_FAILED, with the call's status): the
+ * instance then raises its request to end the simulation, as an FMI 2.0 instance does for its
+ * fmi2Discard (fmi/protocol.py), and the master completes the step (cosim/stops.py).
  */
 #include <math.h>
 #include <stdbool.h>
@@ -38,6 +41,13 @@ typedef struct {
     const double *src;
 } pc_copy;
 
+typedef struct {  /* fmi3DoStep's output arguments */
+    bool event_handling_needed;
+    bool terminate_simulation;
+    bool early_return;
+    double last_successful_time;
+} pc_step_outputs;
+
 typedef struct {
     void *component;
     pc_set_get set_real;  /* NULL when the unit has no Real inputs */
@@ -52,6 +62,7 @@ typedef struct {
     const pc_copy *links;
     size_t n_links;
     int fmi3;             /* the calls are FMI 3.0's (see the top of the file) */
+    pc_step_outputs *step_outputs;  /* FMI 3.0: where fmi3DoStep writes its output arguments */
 } pc_unit;
 
 /* One fmi2GetInteger or fmi2GetBoolean (fmi2Integer and fmi2Boolean are int) after every step, or
@@ -85,15 +96,14 @@ typedef struct {
 } pc_loop;
 
 /* Where a block stopped early: the failing call (unit index, 0 set / 1 step / 2 get / 3 get integer
- * / 4 get boolean, its status). */
+ * / 4 get boolean, its status), or the fmi3DoStep that asked to terminate the simulation. */
 typedef struct {
     long unit;
     int call;
     int status;
-    long terminate;  /* the FMI 3.0 unit whose fmi3DoStep asked to terminate the simulation, else -1 */
 } pc_failure;
 
-enum { PC_DONE = 0, PC_FAILED = 1, PC_NOT_FINITE = 2, PC_TERMINATED = 3 };
+enum { PC_DONE = 0, PC_FAILED = 1, PC_NOT_FINITE = 2 };
 
 static int fail(pc_failure *out, size_t unit, int call, int status)
 {
@@ -121,17 +131,19 @@ static int get_real(const pc_unit *u)
                    : u->get_real(u->component, u->get_vr, u->n_get, u->get_values);
 }
 
-static int do_step(const pc_unit *u, size_t i, double t, double step, pc_failure *out)
+static int do_step(const pc_unit *u, double t, double step)
 {
-    bool event, terminate = false, early;
-    double last;
-    int s;
+    pc_step_outputs *o = u->step_outputs;
     if (!u->fmi3)
         return u->do_step(u->component, t, step, 1);
-    s = ((pc_do_step3)u->do_step)(u->component, t, step, true, &event, &terminate, &early, &last);
-    if (terminate && s <= 1 && out->terminate < 0)
-        out->terminate = (long)i;
-    return s;
+    return ((pc_do_step3)u->do_step)(u->component, t, step, true, &o->event_handling_needed,
+                                     &o->terminate_simulation, &o->early_return, &o->last_successful_time);
+}
+
+/* A step's end for the block: a failed status, or FMI 3.0's request to terminate the simulation. */
+static int ends_block(const pc_unit *u, int s)
+{
+    return s > 1 || (u->fmi3 && u->step_outputs->terminate_simulation);
 }
 
 static int step_gauss_seidel(const pc_loop *L, double t, double step, pc_failure *out)
@@ -142,7 +154,7 @@ static int step_gauss_seidel(const pc_loop *L, double t, double step, pc_failure
         copy_links(u);
         if (u->set_real && (s = set_real(u)) > 1)
             return fail(out, i, 0, s);
-        if ((s = do_step(u, i, t, step, out)) > 1)
+        if (ends_block(u, s = do_step(u, t, step)))
             return fail(out, i, 1, s);
         if (u->get_real && (s = get_real(u)) > 1)
             return fail(out, i, 2, s);
@@ -161,7 +173,7 @@ static int step_jacobi(const pc_loop *L, double t, double step, pc_failure *out)
             return fail(out, i, 0, s);
     }
     for (i = 0; i < L->n_units; i++)
-        if ((s = do_step(L->units + i, i, t, step, out)) > 1)
+        if (ends_block(L->units + i, s = do_step(L->units + i, t, step)))
             return fail(out, i, 1, s);
     for (i = 0; i < L->n_units; i++) {
         const pc_unit *u = L->units + i;
@@ -191,14 +203,13 @@ static int get_discrete(const pc_loop *L, pc_failure *out)
 
 /* Run steps k0 .. k0 + m - 1 with step size `step` (h, or the grid's shorter last step).
  * drive: m rows of n_drives values; tap: m rows of n_taps + n_itaps values, filled here.
- * Returns PC_DONE, PC_FAILED (the failing call in *out; *done steps completed before it) or
- * PC_NOT_FINITE (a watched tap of step k0 + *done - 1 is not finite; its row is written) or
- * PC_TERMINATED (an FMI 3.0 unit, out->terminate, asked to end after step k0 + *done - 1; its row is written). */
+ * Returns PC_DONE, PC_FAILED (the failing call, or the fmi3DoStep that asked to terminate, in *out;
+ * *done steps completed before it) or
+ * PC_NOT_FINITE (a watched tap of step k0 + *done - 1 is not finite; its row is written). */
 int pc_run(const pc_loop *L, double t0, double h, double step, long k0, long m,
            const double *drive, double *tap, long *done, pc_failure *out)
 {
     int (*one)(const pc_loop *, double, double, pc_failure *) = L->jacobi ? step_jacobi : step_gauss_seidel;
-    out->terminate = -1;
     for (long i = 0; i < m; i++) {
         const double *d = drive + (size_t)i * L->n_drives;
         double *row = tap + (size_t)i * (L->n_taps + L->n_itaps);
@@ -215,8 +226,6 @@ int pc_run(const pc_loop *L, double t0, double h, double step, long k0, long m,
         for (j = 0; j < L->n_itaps; j++)
             row[L->n_taps + j] = (double)*L->itaps[j];
         *done = i + 1;
-        if (out->terminate >= 0)
-            return PC_TERMINATED;
         for (j = 0; j < L->n_watch; j++)
             if (!isfinite(row[L->watch[j]]))
                 return PC_NOT_FINITE;

@@ -1,6 +1,6 @@
 """The compiled stepping loop (kernel.c): compiled once per machine (native.py), loaded with ctypes.
 
-Each of the six fmi2 calls of a step costs about 0.4 µs of ctypes plus the Python loop around it
+Each of the six FMI calls of a step costs about 0.4 µs of ctypes plus the Python loop around it
 when the master makes it from Python (docs/performance.md). kernel.c runs a whole block of steps
 with the same calls, links and status checks in C, and cosim/blocks.py runs the observers once per
 block on numpy arrays (observer.py, block mode). The results are the same to the bit: the same
@@ -19,12 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..fmi.protocol import LOOP_CALLS
 from . import native
 
 SOURCE = Path(__file__).with_name("kernel.c")
-CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean")
-CALLS3 = ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64", "fmi3GetInt32", "fmi3GetBoolean")
-DONE, FAILED, NOT_FINITE, TERMINATED = 0, 1, 2, 3
+DONE, FAILED, NOT_FINITE = 0, 1, 2
 
 _p = ctypes.c_void_p
 
@@ -37,7 +36,7 @@ class _Unit(ctypes.Structure):
     _fields_ = [("component", _p), ("set_real", _p), ("set_vr", _p), ("n_set", ctypes.c_size_t),
                 ("set_values", _p), ("do_step", _p), ("get_real", _p), ("get_vr", _p),
                 ("n_get", ctypes.c_size_t), ("get_values", _p), ("links", _p), ("n_links", ctypes.c_size_t),
-                ("fmi3", ctypes.c_int)]
+                ("fmi3", ctypes.c_int), ("step_outputs", _p)]
 
 
 class _Get(ctypes.Structure):
@@ -53,7 +52,7 @@ class _Loop(ctypes.Structure):
 
 
 class _Failure(ctypes.Structure):
-    _fields_ = [("unit", ctypes.c_long), ("call", ctypes.c_int), ("status", ctypes.c_int), ("terminate", ctypes.c_long)]
+    _fields_ = [("unit", ctypes.c_long), ("call", ctypes.c_int), ("status", ctypes.c_int)]
 
 
 def library_path() -> Path:
@@ -88,10 +87,12 @@ def _pointer(function) -> int | None:
     return ctypes.cast(function, _p).value
 
 
-def _flags(call) -> int | None:
-    """The address of an FMI 3.0 Boolean read's flags array (instance3.FMU3Instance.prepared_get), else None."""
-    flags = getattr(call, "flags", None)
-    return None if flags is None else ctypes.addressof(flags)
+def _get(fmu, call: str, read, unit: int) -> _Get:
+    """One Integer or Boolean read (protocol.PreparedRead) of the instance fmu, the unit-th in order."""
+    _, vrs, n, values = read.args[:4]
+    return _Get(read.args[0].value, _pointer(read.raw), ctypes.addressof(vrs), n.value, ctypes.addressof(values),
+                unit, LOOP_CALLS.index(call), int(fmu.fmi_version == 3),
+                None if read.flags is None else ctypes.addressof(read.flags))
 
 
 class CompiledLoop:
@@ -99,9 +100,9 @@ class CompiledLoop:
 
     def __init__(self, units, jacobi: bool, drives: list, taps: list, watch: list[int], rows: int,
                  gets=(), itaps=()):
-        """units: master.Unit records of prepared FMUInstances, in stepping order; drives and taps:
-        (ctypes array, index) slots of doubles; watch: indices into taps; rows: the largest block;
-        gets: master.Execution.gets (the Integer and Boolean reads); itaps: int slots, tapped after taps."""
+        """units: master.Unit records of prepared instances (fmi.protocol.FMIInstance), in stepping order;
+        drives and taps: (ctypes array, index) slots of doubles; watch: indices into taps; rows: the largest
+        block; gets: master.Execution.gets (the Integer and Boolean reads); itaps: int slots, tapped after taps."""
         self.run_block = _library()[0]
         self.units = list(units)
         self._keep = []  # every ctypes object the structures point into
@@ -109,9 +110,9 @@ class CompiledLoop:
         for i, u in enumerate(units):
             links = (_Copy * max(1, len(u.links)))(*[_Copy(_address((d, a)), _address((s, b))) for d, a, s, b in u.links])
             self._keep.append(links)
-            fmi3 = getattr(u.fmu, "fmi_version", 2) == 3  # FMI 3.0: the raw fmi3DoStep, not the Python loop's
-            fields = dict(component=u.component.value, do_step=_pointer(u.fmu.raw_do_step if fmi3 else u.do_step),
-                          links=ctypes.addressof(links), n_links=len(u.links), fmi3=int(fmi3))
+            step = u.fmu.compiled_step()
+            fields = dict(component=u.component.value, do_step=_pointer(step.do_step), links=ctypes.addressof(links),
+                          n_links=len(u.links), fmi3=int(u.fmu.fmi_version == 3), step_outputs=step.outputs)
             if u.set_args:
                 _, vrs, n, values = u.set_args[:4]
                 fields.update(set_real=_pointer(u.set_real), set_vr=ctypes.addressof(vrs), n_set=n.value,
@@ -125,10 +126,7 @@ class CompiledLoop:
         tap_p = (_p * max(1, len(taps)))(*map(_address, taps))
         watch_a = (ctypes.c_size_t * max(1, len(watch)))(*watch)
         order = [u.fmu for u in units]
-        get_a = (_Get * max(1, len(gets)))(*[
-            _Get(args[0].value, _pointer(getattr(call, "raw", call)), ctypes.addressof(args[1]), args[2].value,
-                 ctypes.addressof(args[3]), order.index(fmu), CALLS.index(function),
-                 int(getattr(fmu, "fmi_version", 2) == 3), _flags(call)) for fmu, function, call, args in gets])
+        get_a = (_Get * max(1, len(gets)))(*[_get(fmu, call, read, order.index(fmu)) for fmu, call, read in gets])
         itap_p = (_p * max(1, len(itaps)))(*map(_address, itaps))
         self._keep += [array, drive_p, tap_p, watch_a, get_a, itap_p, list(gets)]
         self.loop = _Loop(ctypes.addressof(array), len(units), int(jacobi), ctypes.addressof(drive_p), len(drives),
@@ -141,17 +139,13 @@ class CompiledLoop:
 
     def run(self, t0: float, h: float, step: float, k0: int, m: int):
         """Steps k0 .. k0 + m - 1 from self.drive's first m rows into self.tap's; returns (steps done,
-        outcome: DONE, NOT_FINITE, (unit, FMI function, status) of the failed call, or (TERMINATED, unit)
-        when an FMI 3.0 unit's fmi3DoStep asked to terminate after the last step done)."""
+        outcome: DONE, NOT_FINITE, or (unit, call, status) of the call that failed or of the FMI 3.0
+        do_step that asked to terminate the simulation; call is one of protocol.LOOP_CALLS)."""
         code = self.run_block(ctypes.byref(self.loop), t0, h, step, k0, m, self.drive.ctypes.data,
                               self.tap.ctypes.data, ctypes.byref(self._done), ctypes.byref(self._failure))
         f = self._failure
         if code == FAILED:
-            unit = self.units[f.unit]
-            return self._done.value, (unit, (CALLS3 if getattr(unit.fmu, "fmi_version", 2) == 3 else CALLS)[f.call],
-                                      f.status)
-        if code == TERMINATED:
-            return self._done.value, (TERMINATED, self.units[f.terminate])
+            return self._done.value, (self.units[f.unit], LOOP_CALLS[f.call], f.status)
         return self._done.value, code
 
     def capture(self, row: int):

@@ -7,11 +7,12 @@ Lifecycle of a run (Execution.run):
     for k in 0..n-1:  observers.pre_step(k, t_k) -> algorithm.step(t_k, h_k) -> observers.post_step(k+1, t_(k+1))
     terminate -> free (always, also on error) -> observers.post_terminate(error or None)
 
-An FMU that asks to end the simulation ends the run cleanly, in either loop: FMI 3.0 (fmi3DoStep of
-step k completes with terminateSimulation: stop()) after step k; FMI 2.0 (fmi2DoStep of step k returns
-fmi2Discard, fmi2GetBooleanStatus(fmi2Terminated) says true: StopRequested) after step k - 1, or after
-step k when the FMU did the whole step (fmi2LastSuccessfulTime = t_k + h): the master then completes it
-for the whole system and the observers see it (cosim/stops.py). Execution.stopped = {"instance", "time",
+An FMU that asks to end the simulation ends the run cleanly, in either loop and the same way for both
+FMI versions: its do_step of step k raises StopRequested (fmi/protocol.py; FMI 2.0: fmi2DoStep returns
+fmi2Discard and fmi2GetBooleanStatus(fmi2Terminated) says true; FMI 3.0: fmi3DoStep succeeds with
+terminateSimulation). The run ends after step k - 1, or after step k when the FMU did the whole step
+(FMI 2.0: fmi2LastSuccessfulTime = t_k + h; FMI 3.0: always): the master then completes it for the
+whole system and the observers see it (cosim/stops.py). Execution.stopped = {"instance", "time",
 "step"} of that end; the instances are terminated and freed, post_terminate gets no error (the observers
 read ex.stopped). Every other failed call stays an error.
 
@@ -26,18 +27,19 @@ Two loops run these algorithms, with the same calls in the same order and bitwis
     compiled  (cosim/kernel.c, the default when a C compiler is available) blocks of up to BLOCK_STEPS
               steps in C; the observers run once per block on numpy arrays (observer.py, block mode).
     python    the step functions below, one Python call per step and the per-step hooks: used when an
-              observer has only per-step hooks, an instance is not an FMUInstance (the test fakes),
+              observer has only per-step hooks, an instance is not an FMIInstance (the test fakes),
               PNEUCOSIM_KERNEL=python, or the kernel cannot be compiled. Execution.loop says which ran.
 
 Integer (and Enumeration) and Boolean outputs that an observer reads (the recorder: connections are
-Real only) are fetched after every step with one fmi2GetInteger / fmi2GetBoolean per instance, after
-the step's other calls: in C by the compiled loop, by fetch_discrete in the Python loop; a system
-without them makes no such call.
+Real only) are fetched after every step with one get_integers / get_booleans per instance, after the
+step's other calls: in C by the compiled loop, by fetch_discrete in the Python loop; a system without
+them makes no such call.
 
-Each instance's three FMI calls are prepared once (FMUInstance.prepared: function pointers with fixed
-argument tuples), called directly with the status checked inline by the Python loop, and taken with
-the same buffers by the compiled loop; only a failing call goes through the instance's error path
-(fail). An instance without prepared() is driven through set_reals/do_step/get_reals instead.
+Each instance's three calls of a step are prepared once (FMIInstance.prepared: function pointers with
+fixed argument tuples), called directly with the status checked inline by the Python loop, and taken
+with the same buffers by the compiled loop; only a failing call goes through the instance's error path
+(fail, with the call's neutral name). An instance that is not an FMIInstance (the test fakes) is driven
+through set_reals/do_step/get_reals instead.
 """
 from __future__ import annotations
 
@@ -46,7 +48,7 @@ import time as wallclock
 from typing import NamedTuple
 
 from ..errors import BuildError, StopRequested
-from ..fmi.instance import Calls
+from ..fmi.protocol import Calls, FMIInstance
 from ..fmi.system import System
 from . import kernel, native
 from .blocks import run_blocks
@@ -67,12 +69,12 @@ class Link(NamedTuple):
 
 
 # One instance in stepping order: the instance, the links into it, then the fields of its prepared calls
-# (fmi.instance.Calls), flat so that the hot loop unpacks a single tuple per instance.
+# (fmi.protocol.Calls), flat so that the hot loop unpacks a single tuple per instance.
 Unit = NamedTuple("Unit", [("fmu", object), ("links", tuple), *Calls.__annotations__.items()])
 
 
 def _method_calls(fmu, port_in, port_out):
-    """Calls-shaped adapters over set_reals/do_step/get_reals, for instances without prepared()."""
+    """Calls-shaped adapters over set_reals/do_step/get_reals, for instances that are not FMIInstances."""
     def set_real():
         fmu.set_reals(port_in)
         return 0
@@ -104,13 +106,12 @@ class Execution:
         self.system = System(plan) if factory is None else System(plan, factory)
         self.k = 0
         self.stopped = None  # {"instance", "time", "step"} when an FMU asked to end the simulation
-        self.stop_requests = []  # (instance, time) from FMI 3.0 terminateSimulation (fmi/instance3.py)
         self.wall_time = 0.0
         self._ports()
 
     def _ports(self):
         """Per instance: the outputs to read after each step (Real; Integer and Enumeration; Boolean:
-        fetched with fmi2GetReal, fmi2GetInteger, fmi2GetBoolean) and the Real inputs to set before."""
+        fetched with get_reals, get_integers, get_booleans) and the Real inputs to set before."""
         s = self.plan.scenario
         wanted = {kind: {name: [] for name in self.plan.infos} for kind in ("out", "int", "bool")}
         read = [r for o in self.observers for r in o.reads(self.plan) + o.watches(self.plan)]
@@ -141,13 +142,13 @@ class Execution:
         return self.index[ref][0]
 
     def _discrete_gets(self, inst):
-        """[(instance, fmi2 function, pointer, arguments)] of every Integer and Boolean read, in plan order."""
+        """[(instance, call, protocol.PreparedRead)] of every Integer and Boolean read, in plan order."""
         gets = []
-        for kind, function in (("int", "fmi2GetInteger"), ("bool", "fmi2GetBoolean")):
+        for kind, call in (("int", "get_integers"), ("bool", "get_booleans")):
             for name in self.plan.order:
                 port = self._ports_of[kind][name]
                 if len(port[0]):
-                    gets.append((inst[name], function, *inst[name].prepared_get(function, port)))
+                    gets.append((inst[name], call, inst[name].prepared_read(call, port)))
         return gets
 
     def run(self):
@@ -168,8 +169,8 @@ class Execution:
                 self.loop = "compiled" if compiled else "python"
                 for n in inst:
                     inst[n].get_reals(self._out[n])
-                for fmu, function, _, args in self.gets:
-                    fmu.get_discrete(function, (args[1], args[3]))
+                for fmu, call, read in self.gets:
+                    fmu.get_discrete(call, (read.args[1], read.args[3]))
                 for o in self.observers:
                     o.post_init(self, self.grid.time(0))
                 try:
@@ -192,7 +193,7 @@ class Execution:
         """Whether this run can use the compiled loop (see the module docstring)."""
         if self.wanted == "python":
             return False
-        prepared = all(hasattr(u.fmu, "prepared") for u in units)
+        prepared = all(isinstance(u.fmu, FMIInstance) for u in units)
         blocks = all(supports_blocks(o) for o in self.observers)
         if self.wanted == "c":
             if not (prepared and blocks):
@@ -203,7 +204,7 @@ class Execution:
     def _run_steps(self, step):
         """The Python loop: one call of the step function and of every per-step hook per step."""
         pre, post = step_hooks(self)  # post: the Integer and Boolean reads first (fetch_discrete)
-        grid, n, h, t0 = self.grid, self.grid.n, self.grid.h, self.grid.start
+        n, h, t0 = self.grid.n, self.grid.h, self.grid.start
         for k in range(n - 1):
             self.k = k
             t = t0 + k * h
@@ -213,17 +214,13 @@ class Execution:
             t = t0 + (k + 1) * h  # grid.time(k + 1) for k + 1 < n
             for hook in post:
                 hook(self, k + 1, t)
-            if self.stop_requests:
-                return self.stop(k + 1)
         self._last_step(step, pre, post)
-        if self.stop_requests:
-            self.stop(grid.n)
 
-    def stop(self, k: int):
-        """End the run after step k - 1, which an FMI 3.0 FMU completed with terminateSimulation: the
-        same clean end as an FMI 2.0 FMU's request (StopRequested)."""
+    def stop(self, k: int, instance: str):
+        """End the run after step k - 1, whose step the instance completed and then asked to end the
+        simulation (cosim/stops.py)."""
         self.k = k
-        self.stopped = {"instance": self.stop_requests[0][0], "time": self.grid.time(k), "step": k}
+        self.stopped = {"instance": instance, "time": self.grid.time(k), "step": k}
 
     def _last_step(self, step, pre, post):
         """Step n - 1: it may be shorter (grid.step) and ends exactly at stop_time."""
@@ -239,10 +236,10 @@ class Execution:
 
     def fetch_discrete(self, ex, k, t):
         """The Integer and Boolean reads after step k - 1 (a post_step hook of the Python loop)."""
-        for fmu, function, call, args in self.gets:
-            status = call(*args)
+        for fmu, call, read in self.gets:
+            status = read.function(*read.args)
             if status > 1:
-                fmu.fail(function, status, self.grid.time(k - 1))
+                fmu.fail(call, status, self.grid.time(k - 1))
 
     def _units(self, inst):
         """The instances in stepping order as Unit records over the preallocated buffers."""
@@ -253,9 +250,7 @@ class Execution:
         units = []
         for n in self.plan.order:
             fmu, ports = inst[n], (self._in[n], self._out[n])
-            calls = fmu.prepared(*ports) if hasattr(fmu, "prepared") else _method_calls(fmu, *ports)
-            if hasattr(fmu, "stop_list"):
-                fmu.stop_list = self.stop_requests
+            calls = fmu.prepared(*ports) if isinstance(fmu, FMIInstance) else _method_calls(fmu, *ports)
             units.append(Unit(fmu, tuple(links[n]), *calls))
         return units
 
@@ -271,13 +266,13 @@ class Execution:
                     dst[i] = src[j]
                 status = set_real(*set_args)
                 if status > 1:
-                    fmu.fail("fmi2SetReal", status, t)
+                    fmu.fail("set_reals", status, t)
                 status = do_step(component, ct, ch, 1)
                 if status > 1:
-                    fmu.fail("fmi2DoStep", status, t, h)
+                    fmu.fail("do_step", status, t, h)
                 status = get_real(*get_args)
                 if status > 1:
-                    fmu.fail("fmi2GetReal", status, t)
+                    fmu.fail("get_reals", status, t)
 
         def jacobi(t, h):
             ct.value, ch.value = t, h
@@ -286,15 +281,15 @@ class Execution:
                     dst[i] = src[j]
                 status = set_real(*set_args)
                 if status > 1:
-                    fmu.fail("fmi2SetReal", status, t)
+                    fmu.fail("set_reals", status, t)
             for fmu, _, _, _, do_step, component, _, _ in units:
                 status = do_step(component, ct, ch, 1)
                 if status > 1:
-                    fmu.fail("fmi2DoStep", status, t, h)
+                    fmu.fail("do_step", status, t, h)
             for fmu, _, _, _, _, _, get_real, get_args in units:
                 status = get_real(*get_args)
                 if status > 1:
-                    fmu.fail("fmi2GetReal", status, t)
+                    fmu.fail("get_reals", status, t)
 
         return gauss_seidel if s.master.algorithm == "gauss-seidel" else jacobi
 

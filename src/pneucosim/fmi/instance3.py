@@ -1,7 +1,7 @@
-"""One FMI 3.0 co-simulation instance over fmpy's FMU3Slave, with FMUInstance's interface and call order
-(instance.py), so that the system, the master and both loops drive FMI 2.0 and FMI 3.0 FMUs alike.
+"""One FMI 3.0 co-simulation instance over fmpy's FMU3Slave: FMI3Instance, the FMI 3.0 side of the
+instance protocol (fmi/protocol.py: the call order, the checks, the loops' prepared calls).
 
-    inst = FMU3Instance(name, info)     # loads binaries/x86_64-<os>/
+    inst = FMI3Instance(name, info)     # binaries/x86_64-<os>/
     inst.instantiate()                  # fmi3InstantiateCoSimulation, no Event Mode, no early return
     inst.set(variable, value) ...       # fmi3SetFloat64 / fmi3SetInt32 / fmi3SetBoolean
     inst.initialize(start_time, stop_time)   # fmi3EnterInitializationMode(start, stop), fmi3ExitInitializationMode
@@ -9,82 +9,76 @@
     inst.terminate()
     inst.free()
 
-Statuses become errors in the one place instance.py has (FMUInstance._check). terminateSimulation from
-fmi3DoStep does not raise: the instance appends (its name, the time the step reached) to stop_list,
-which the master gives it, and the master ends the run cleanly after that step (cosim/master.py).
+fmi3DoStep writes its four output arguments into the instance's DoStepOutputs, in every loop (the
+compiled one too: compiled_step gives kernel.c their address). FMI 3.0's way for an FMU to end the
+simulation (stop_request): fmi3DoStep succeeds (ok or warning) with terminateSimulation = true; the FMU
+did the whole step (completed). A failed step that also says terminateSimulation stays a failure.
 
-Integer (Int32) and Boolean outputs use the FMI 2.0 instance's int buffers (discrete_port): fmi3GetInt32
-writes them directly; fmi3GetBoolean writes one-byte fmi3Booleans into a flags array, copied into the ints
-after each call (by the closure prepared_get returns in the Python loop, by kernel.c in the compiled one).
-
-prepared() gives the loops what FMUInstance.prepared gives: raw fmi3SetFloat64/fmi3GetFloat64
-pointers with their argument tuples (nValues appended), and a do_step with the FMI 2.0 loop's
-signature for the Python loop; the compiled loop calls raw_do_step (fmi3DoStep) itself.
+Integer (Int32) and Boolean outputs use the protocol's int buffers (discrete_port): fmi3GetInt32 writes
+them directly; fmi3GetBoolean writes one-byte fmi3Booleans into a flags array, copied into the ints
+after each call (by the function prepared_read gives the Python loop, by kernel.c in the compiled one).
+The set and get calls take nValues after the values (= the number of value references: scalars only).
 """
 from __future__ import annotations
 
 import ctypes
-from collections import deque
 
 from fmpy.fmi3 import FMU3Slave
 
-from ..errors import FMUError
-from .instance import _SIGINTS, Calls, FMUInstance, _no_call, _unzipped, _watch_sigint
+from ..errors import StopRequested
+from . import fmpy_adapter
 from .model import ModelInfo
+from .protocol import Calls, CompiledStep, FMIInstance, PreparedRead, no_call
 
+__all__ = ["DoStepOutputs", "FMI3Instance", "FMU3Instance"]
 C_TYPES = {"Real": ("Float64", ctypes.c_double), "Integer": ("Int32", ctypes.c_int32),
            "Boolean": ("Boolean", ctypes.c_bool)}
-DISCRETE = {"fmi2GetInteger": "fmi3GetInt32", "fmi2GetBoolean": "fmi3GetBoolean"}  # the master's names -> FMI 3.0's
 
 
-class FMU3Instance(FMUInstance):
-    """One instance of an FMI 3.0 co-simulation FMU; see the module docstring for the call order."""
+class DoStepOutputs(ctypes.Structure):
+    """fmi3DoStep's output arguments (kernel.c's pc_step_outputs)."""
+
+    _fields_ = [("event_handling_needed", ctypes.c_bool), ("terminate_simulation", ctypes.c_bool),
+                ("early_return", ctypes.c_bool), ("last_successful_time", ctypes.c_double)]
+
+
+class FMI3Instance(FMIInstance):
+    """One instance of an FMI 3.0 co-simulation FMU; see the module docstring."""
 
     fmi_version = 3
+    FUNCTIONS = {"set_reals": "fmi3SetFloat64", "do_step": "fmi3DoStep", "get_reals": "fmi3GetFloat64",
+                 "get_integers": "fmi3GetInt32", "get_booleans": "fmi3GetBoolean",
+                 "instantiate": "fmi3InstantiateCoSimulation", "enter_initialization": "fmi3EnterInitializationMode",
+                 "exit_initialization": "fmi3ExitInitializationMode", "get_state": "fmi3GetFMUState",
+                 "set_state": "fmi3SetFMUState", "free_state": "fmi3FreeFMUState", "terminate": "fmi3Terminate",
+                 "free": "fmi3FreeInstance"}
+    MORE_FUNCTIONS = ("fmi3SetInt32", "fmi3SetBoolean")  # the other FMI functions it calls
 
     def __init__(self, name: str, info: ModelInfo):
-        self.name, self.info = name, info
-        self.time = 0.0
-        self.log = deque(maxlen=20)
-        self._fmu = FMU3Slave(guid=info.guid, unzipDirectory=_unzipped(info),
-                              modelIdentifier=info.model_identifier, instanceName=name)
-        self._fns = f = self._fmu._functions
+        self._fmu = fmpy_adapter.open_slave(FMU3Slave, name, info)
+        super().__init__(name, info, fmpy_adapter.typed_functions(self._fmu))
+        f = self._functions
         self._do_step, self._set_real, self._get_real = f["fmi3DoStep"], f["fmi3SetFloat64"], f["fmi3GetFloat64"]
-        self._flags = [ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double()]
-        self._refs = tuple(ctypes.byref(x) for x in self._flags)  # eventHandlingNeeded, terminate, earlyReturn, last
-        self.stop_list = []  # the master's: (name, time) once fmi3DoStep asked to terminate
-        self.component = None
-        self.raw_do_step = None
-        self._sigints = _SIGINTS[0]
-        _watch_sigint()
+        self.step_outputs = DoStepOutputs()
+        self._output_refs = tuple(ctypes.byref(ctype.from_buffer(self.step_outputs, getattr(DoStepOutputs, field).offset))
+                                  for field, ctype in DoStepOutputs._fields_)
 
     def _logger3(self, env, status, category, message):
-        self._logger(env, None, status, category, message)
+        self._logger(status, message)
 
-    def instantiate(self):
-        try:
-            self._fmu.instantiate(loggingOn=True, logMessage=self._logger3)
-        except Exception:
-            raise self._error("fmi3InstantiateCoSimulation", "null instance") from None
-        self.component = self._fmu.component
+    def _new_component(self):
+        self._fmu.instantiate(loggingOn=True, logMessage=self._logger3)
+        return self._fmu.component
 
-    def _error(self, function, label):
-        return FMUError(self.name, function, self.time, label, self.log)
-
-    def initialize(self, start_time: float, stop_time: float):
-        self.time = start_time
-        self._call("fmi3EnterInitializationMode", False, 0.0, start_time, True, stop_time)
-        self._call("fmi3ExitInitializationMode")
+    def enter_initialization(self, start_time: float, stop_time: float):
+        self._call("enter_initialization", False, 0.0, start_time, True, stop_time)
 
     def set(self, name: str, value):
-        """Set one variable by name, converted to its FMI 3.0 type."""
         var = self.info.variables[name]
         fmi_type, ctype = C_TYPES[var.type]
-        self._call(f"fmi3Set{fmi_type}", (ctypes.c_uint32 * 1)(var.vr), 1, (ctype * 1)(value), 1)
-
-    def real_port(self, names):
-        vrs = (ctypes.c_uint32 * len(names))(*(self.info.variables[n].vr for n in names))
-        return vrs, (ctypes.c_double * len(names))()
+        function = f"fmi3Set{fmi_type}"
+        self._check(function, self._functions[function](self.component, (ctypes.c_uint32 * 1)(var.vr), 1,
+                                                        (ctype * 1)(value), 1))
 
     def set_reals(self, port):
         vrs, values = port
@@ -96,72 +90,57 @@ class FMU3Instance(FMUInstance):
         if len(vrs):
             self._check("fmi3GetFloat64", self._get_real(self.component, vrs, len(vrs), values, len(vrs)))
 
-    def prepared_get(self, function: str, port):
-        """(call, arguments) of fmi3GetInt32 or fmi3GetBoolean (function: the FMI 2.0 name the master uses) over
-        a discrete_port; arguments are (instance, vrs, n, values[, n]) as the compiled loop reads them. For
-        Booleans the call is a closure over the raw function (call.raw) and its flags array (call.flags)."""
+    def prepared_read(self, call: str, port) -> PreparedRead:
+        """args are (instance, vrs, n, values[, n]): kernel.c reads the first four. For Booleans the
+        function is a closure over the raw function and its flags array."""
         vrs, values = port
-        f = self._fmu.dll[DISCRETE[function]]
-        f.restype = ctypes.c_int
+        f = fmpy_adapter.raw_function(self._fmu, self.FUNCTIONS[call])
         n = ctypes.c_size_t(len(vrs))
-        if function == "fmi2GetInteger":
-            return f, (ctypes.c_void_p(self.component), vrs, n, values, n)
+        if call == "get_integers":
+            return PreparedRead(f, (ctypes.c_void_p(self.component), vrs, n, values, n), f)
         flags = (ctypes.c_bool * len(vrs))()
 
-        def call(component, vrs, n, values):
+        def read_booleans(component, vrs, n, values):
             status = f(component, vrs, n, flags, n)
             values[:] = flags[:]
             return status
-        call.raw, call.flags = f, flags
-        return call, (ctypes.c_void_p(self.component), vrs, n, values)
-
-    def get_discrete(self, function: str, port):
-        if len(port[0]):
-            call, args = self.prepared_get(function, port)
-            self._check(DISCRETE[function], call(*args))
-
-    def _after_step(self, status, t, h):
-        if status <= 2 and self._flags[1].value:
-            self.stop_list.append((self.name, self._flags[3].value if status == 2 else t + h))
-        return status
+        return PreparedRead(read_booleans, (ctypes.c_void_p(self.component), vrs, n, values), f, flags)
 
     def do_step(self, t: float, h: float):
         self.time = t
-        self._check("fmi3DoStep", self._after_step(self._do_step(self.component, t, h, True, *self._refs), t, h))
+        status = self._do_step(self.component, t, h, True, *self._output_refs)
+        if status > 1 or self.step_outputs.terminate_simulation:
+            self.fail("do_step", status, t, h)
 
     def prepared(self, port_in, port_out) -> Calls:
-        """The hot-loop calls over two ports of real_port (see the module docstring)."""
-        def raw(function):
-            f = self._fmu.dll[function]
-            f.restype = ctypes.c_int
-            return f
+        """The step's call has the Python loop's signature (Calls) and sends a stop request to fail itself."""
         component = ctypes.c_void_p(self.component)
-        self.raw_do_step = step = raw("fmi3DoStep")
-        refs, yes = self._refs, ctypes.c_bool(True)
+        step, refs, yes = fmpy_adapter.raw_function(self._fmu, "fmi3DoStep"), self._output_refs, ctypes.c_bool(True)
+        outputs = self.step_outputs
 
-        def do_step(component, t, h, flag):  # the Python loop's signature (fmi2DoStep's)
-            return self._after_step(step(component, t, h, yes, *refs), t.value, h.value)
+        def do_step(component, t, h, no_prior_state):
+            status = step(component, t, h, yes, *refs)
+            if outputs.terminate_simulation and status <= 1:
+                self.fail("do_step", status, t.value, h.value)
+            return status
 
-        def port(function, vrs, values):
+        def port(call, vrs, values):
             if not len(vrs):
-                return _no_call, ()
+                return no_call, ()
             n = ctypes.c_size_t(len(vrs))
-            return raw(function), (component, vrs, n, values, n)
-        set_real, set_args = port("fmi3SetFloat64", *port_in)
-        get_real, get_args = port("fmi3GetFloat64", *port_out)
+            return fmpy_adapter.raw_function(self._fmu, self.FUNCTIONS[call]), (component, vrs, n, values, n)
+        set_real, set_args = port("set_reals", *port_in)
+        get_real, get_args = port("get_reals", *port_out)
         return Calls(set_real, set_args, do_step, component, get_real, get_args)
 
-    def fail(self, function: str, status: int, t: float, h: float | None = None):
-        """FMUInstance.fail's signature; h is unused: an FMI 3.0 stop request is no failure (stop_list)."""
-        self.time = t
-        self._check(function.replace("fmi2SetReal", "fmi3SetFloat64").replace("fmi2GetReal", "fmi3GetFloat64")
-                    .replace("fmi2DoStep", "fmi3DoStep").replace("fmi2GetInteger", DISCRETE["fmi2GetInteger"])
-                    .replace("fmi2GetBoolean", DISCRETE["fmi2GetBoolean"]), status)
+    def compiled_step(self) -> CompiledStep:
+        return CompiledStep(fmpy_adapter.raw_function(self._fmu, "fmi3DoStep"), ctypes.addressof(self.step_outputs))
 
-    def terminate(self):
-        self._call("fmi3Terminate")
+    def stop_request(self, status: int, t: float, h: float | None) -> StopRequested | None:
+        """terminateSimulation after a step that succeeded: the FMU did the whole step and asks to end."""
+        if status > 1 or not self.step_outputs.terminate_simulation:
+            return None
+        return StopRequested(self.name, t, True)
 
-    def free(self):
-        if self.component is not None:
-            self._fns["fmi3FreeInstance"](self.component)
-            self.component = None
+
+FMU3Instance = FMI3Instance  # the former name

@@ -13,9 +13,10 @@ from pathlib import Path
 from ..config.scenario import Scenario, feedback_delay
 from ..errors import ScenarioError
 from . import build as fmus, kinds
-from .instance import FMUInstance
-from .instance3 import FMU3Instance
+from .instance import FMI2Instance
+from .instance3 import FMI3Instance
 from .model import ModelInfo, model_info
+from .protocol import FMIInstance
 
 Ref = tuple[str, str]  # (instance, variable)
 
@@ -198,9 +199,9 @@ def _order(scenario, infos):
     return tuple(sorted(names, key=lambda n: (not sampled(n), names.index(n))))
 
 
-def instance(name: str, info: ModelInfo):
-    """The instance class of the FMU's FMI version."""
-    return (FMU3Instance if info.fmi_version == "3.0" else FMUInstance)(name, info)
+def instance(name: str, info: ModelInfo) -> FMIInstance:
+    """An instance of the FMU, of the class of its FMI version."""
+    return (FMI3Instance if info.fmi_version == "3.0" else FMI2Instance)(name, info)
 
 
 class System:
