@@ -70,7 +70,7 @@ class FMI2Instance(FMIInstance):
         self._fmu = fmpy_adapter.open_slave(FMU2Slave, name, info)
         pythonfmu_exit.keep(fmpy_adapter.library(self._fmu))
         super().__init__(name, info, fmpy_adapter.typed_functions(self._fmu))
-        f = self._functions
+        f = self._typed_functions
         self._do_step, self._set_real, self._get_real = f["fmi2DoStep"], f["fmi2SetReal"], f["fmi2GetReal"]
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._logger2)
@@ -85,7 +85,7 @@ class FMI2Instance(FMIInstance):
         return self._fmu.component
 
     def enter_initialization(self, start_time: float, stop_time: float):
-        self._check("fmi2SetupExperiment", self._functions["fmi2SetupExperiment"](
+        self._check("fmi2SetupExperiment", self._typed_functions["fmi2SetupExperiment"](
             self.component, 0, 0.0, start_time, 1, stop_time))
         self._call("enter_initialization")
 
@@ -93,7 +93,7 @@ class FMI2Instance(FMIInstance):
         var = self.info.variables[name]
         ctype = ctypes.c_double if var.type == "Real" else ctypes.c_int  # fmi2Integer and fmi2Boolean are int
         function = f"fmi2Set{var.type}"
-        self._check(function, self._functions[function](self.component, (ctypes.c_uint * 1)(var.vr), 1,
+        self._check(function, self._typed_functions[function](self.component, (ctypes.c_uint * 1)(var.vr), 1,
                                                         (ctype * 1)(value)))
 
     def set_reals(self, port):
@@ -144,7 +144,7 @@ class FMI2Instance(FMIInstance):
         dropped, so that a failure keeps the FMU's own message about the step."""
         kept, kept_status = list(self.log), self.log_status
         try:
-            return self._functions[function](self.component, kind, ctypes.byref(value))
+            return self._typed_functions[function](self.component, kind, ctypes.byref(value))
         finally:
             self.log.clear()
             self.log.extend(kept)

@@ -57,7 +57,7 @@ class FMI3Instance(FMIInstance):
     def __init__(self, name: str, info: ModelInfo):
         self._fmu = fmpy_adapter.open_slave(FMU3Slave, name, info)
         super().__init__(name, info, fmpy_adapter.typed_functions(self._fmu))
-        f = self._functions
+        f = self._typed_functions
         self._do_step, self._set_real, self._get_real = f["fmi3DoStep"], f["fmi3SetFloat64"], f["fmi3GetFloat64"]
         self.step_outputs = DoStepOutputs()
         self._output_refs = tuple(ctypes.byref(ctype.from_buffer(self.step_outputs, getattr(DoStepOutputs, field).offset))
@@ -77,7 +77,7 @@ class FMI3Instance(FMIInstance):
         var = self.info.variables[name]
         fmi_type, ctype = C_TYPES[var.type]
         function = f"fmi3Set{fmi_type}"
-        self._check(function, self._functions[function](self.component, (ctypes.c_uint32 * 1)(var.vr), 1,
+        self._check(function, self._typed_functions[function](self.component, (ctypes.c_uint32 * 1)(var.vr), 1,
                                                         (ctype * 1)(value), 1))
 
     def set_reals(self, port):

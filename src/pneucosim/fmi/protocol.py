@@ -128,7 +128,7 @@ class FMIInstance(abc.ABC):
         self.log = deque(maxlen=20)
         self.log_status = 0  # the status of the last log message
         self.component = None
-        self._functions = functions
+        self._typed_functions = functions
         self._sigints = _SIGINTS[0]
         _watch_sigint()
 
@@ -154,7 +154,7 @@ class FMIInstance(abc.ABC):
     def _call(self, operation: str, *args):
         """The operation's FMI function on this instance, checked."""
         function = self.FUNCTIONS[operation]
-        self._check(function, self._functions[function](self.component, *args))
+        self._check(function, self._typed_functions[function](self.component, *args))
 
     def instantiate(self):
         """Instantiate the FMU for co-simulation, its log messages kept in self.log."""
@@ -268,5 +268,5 @@ class FMIInstance(abc.ABC):
     def free(self):
         """Free the instance. The shared library stays loaded: unloading an embedded Python is unsafe."""
         if self.component is not None:
-            self._functions[self.FUNCTIONS["free"]](self.component)
+            self._typed_functions[self.FUNCTIONS["free"]](self.component)
             self.component = None
