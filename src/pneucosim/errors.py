@@ -76,13 +76,14 @@ def describe(exc: BaseException) -> str:
 
 
 class StopRequested(PneucosimError):
-    """An FMU asked to end the simulation: its fmi2DoStep(t, h) returned fmi2Discard and
-    fmi2GetBooleanStatus(fmi2Terminated) then succeeded with true (FMI 2.0 co-simulation, "Retrieving
-    Status Information from the Slave"; the exact rule: fmi.instance.FMUInstance.asks_to_stop). Not a
-    failure: the master ends the run (cosim/master.py, cosim/stops.py); it never reaches the user.
-    completed: the FMU's fmi2LastSuccessfulTime is t + h (it did the whole step before it asked, as the
-    Reference FMU Stair does): the master completes that step and ends after it; else after the step
-    before."""
+    """An FMU asked to end the simulation in its step from t (fmi.protocol.FMIInstance.stop_request):
+    FMI 2.0's fmi2DoStep(t, h) returned fmi2Discard and fmi2GetBooleanStatus(fmi2Terminated) then
+    succeeded with true (FMI 2.0 co-simulation, "Retrieving Status Information from the Slave"; the
+    exact rule: fmi.instance.FMI2Instance.asks_to_stop), or FMI 3.0's fmi3DoStep succeeded with
+    terminateSimulation = true. Not a failure: the master ends the run (cosim/master.py,
+    cosim/stops.py); it never reaches the user. completed: the FMU did the whole step before it asked
+    (FMI 2.0: its fmi2LastSuccessfulTime is t + h, as the Reference FMU Stair answers; FMI 3.0: always):
+    the master completes that step and ends after it; else after the step before."""
 
     def __init__(self, instance: str, time: float, completed: bool = False):
         super().__init__(f"{instance} asked to stop the simulation at t = {time:.9g} s")
