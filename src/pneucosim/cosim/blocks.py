@@ -7,8 +7,8 @@ The step that leaves a watched value not finite and the steps before it reach th
 blocks; a failed FMI call raises the instance's error after the observers have seen every step
 before it. An FMU that asks to stop after doing the whole step (cosim/stops.py; every FMI 3.0
 request) has the step completed here in Python, its tapped values written into its row
-(CompiledLoop.capture) and shown to the observers as a block of one step. Execution.k follows the Python loop's meaning (the step being
-run, n after the last).
+(CompiledLoop.capture) and shown to the observers as a block of one step. Execution.k follows the
+Python loop's meaning (the step being run, n after the last).
 """
 from __future__ import annotations
 
