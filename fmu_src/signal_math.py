@@ -8,7 +8,7 @@
               or linear; constant before the first and after the last point
 
 Each function takes the time first and the already validated parameters after it; validation with
-messages naming scenario keys is in pneucosim/signals.py, the FMU's own checks in signal_source.py.
+messages naming scenario keys is in pneucosim/config/signals.py, the FMU's own checks in signal_source.py.
 
 Standard library only: this module ships inside the SignalSource FMU.
 """

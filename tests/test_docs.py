@@ -1,6 +1,10 @@
-"""The documentation: the generated FMU variable tables are current, the README is short, links resolve."""
+"""The documentation: the generated FMU variable tables are current, the README is short, links resolve,
+and the file paths that code comments and docstrings cite exist."""
+import ast
 import importlib.util
+import io
 import re
+import tokenize
 from pathlib import Path
 
 import pytest
@@ -36,6 +40,23 @@ def _markdown_files():
     return [ROOT / "README.md", *sorted(DOCS.glob("*.md"))]
 
 
+def _slug(heading: str) -> str:
+    """GitHub's anchor of a heading: lower case, markup and punctuation dropped (letters of any script,
+    digits, `_` and `-` kept), each space a hyphen."""
+    text = re.sub(r"[`*]|\[([^\]]*)\]\([^)]*\)", lambda m: m.group(1) or "", heading.strip().lower())
+    return re.sub(r"[^\w\- ]", "", text).replace(" ", "-")
+
+
+def _anchors(path: Path) -> set[str]:
+    """The anchors of a markdown file's headings; a repeated slug gets -1, -2, ... as on GitHub."""
+    text = re.sub(r"```.*?```", "", path.read_text(encoding="utf-8"), flags=re.S)
+    seen: dict[str, int] = {}
+    for heading in re.findall(r"^#{1,6} +(.+?) *#* *$", text, re.M):
+        slug = _slug(heading)
+        seen[slug] = seen.get(slug, -1) + 1
+        yield slug if seen[slug] == 0 else f"{slug}-{seen[slug]}"
+
+
 @pytest.mark.parametrize("path", _markdown_files(), ids=lambda p: p.relative_to(ROOT).as_posix())
 def test_relative_links_resolve(path):
     text = re.sub(r"```.*?```", "", path.read_text(encoding="utf-8"), flags=re.S)  # code is not links
@@ -47,6 +68,64 @@ def test_relative_links_resolve(path):
         if not (path.parent / file).exists():
             broken.append(target)
     assert not broken, f"{path.name}: links to missing files: {broken}"
+
+
+@pytest.mark.parametrize("path", _markdown_files(), ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_anchors_of_links_exist(path):
+    """A link `page.md#anchor` (or `#anchor` on the same page) names a heading of that page."""
+    text = re.sub(r"```.*?```", "", path.read_text(encoding="utf-8"), flags=re.S)
+    broken = []
+    for target in LINK.findall(text):
+        if re.match(r"[a-z][a-z0-9+.-]*:", target, re.I) or "#" not in target:
+            continue
+        file, anchor = target.split("#", 1)
+        page = (path.parent / file) if file else path
+        if page.suffix == ".md" and page.exists() and anchor not in set(_anchors(page)):
+            broken.append(target)
+    assert not broken, f"{path.name}: links to missing headings: {broken}"
+
+
+# --- file paths cited in code comments and docstrings -----------------------------------------------------
+# A cited path is a word with at least one folder and a file suffix, e.g. `config/checks.py`,
+# `analysis/theory/deadtime.py`, `docs/theory.md`, `fmu_src/c/guard.c` (a bare file name is not checked: it
+# is as often an output file, report.md, as a module). It resolves if it exists relative to the citing
+# file's folder or any folder above it up to the repository root, or to src/, src/pneucosim/ or fmu_src/
+# (how the code names its own files: by package path). A path whose first folder is no folder or file
+# there names something outside this repository (inside an FMU archive, `resources/python.txt`; in a
+# results folder, `out/metrics.json`; in another project, written with its name first as in
+# `Reference-FMUs/src/cosimulation.c`) and is not checked.
+CODE_FOLDERS = ("src", "fmu_src", "bench", "tests")
+CITED = re.compile(r"(?<![\w./~<>{}*$@:-])((?:[\w.-]+/)+[\w.-]*\w\.(?:py|c|h|md|yaml|yml|json|toml|txt|png|xml|sh))"
+                   r"(?![\w/<>{}*(])")
+BASES = (ROOT / "src", ROOT / "src" / "pneucosim", ROOT / "fmu_src")
+
+
+def _comments_and_docstrings(path: Path) -> str:
+    source = path.read_text(encoding="utf-8", errors="replace")
+    if path.suffix != ".py":  # C: /* ... */ and // ..., string literals blanked first
+        source = re.sub(r'"(?:\\.|[^"\\\n])*"', '""', source)
+        return "\n".join(re.findall(r"/\*.*?\*/|//[^\n]*", source, re.S))
+    parts = [t.string for t in tokenize.generate_tokens(io.StringIO(source).readline) if t.type == tokenize.COMMENT]
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            parts.append(ast.get_docstring(node, clean=False) or "")
+    return "\n".join(parts)
+
+
+def _code_files():
+    return sorted(p for top in CODE_FOLDERS for p in (ROOT / top).rglob("*")
+                  if p.suffix in (".py", ".c", ".h") and "__pycache__" not in p.parts)
+
+
+def test_paths_cited_in_code_comments_exist():
+    stale = []
+    for path in _code_files():
+        folders = [path.parent, *(a for a in path.parent.parents if a == ROOT or ROOT in a.parents), *BASES]
+        for cited in CITED.findall(_comments_and_docstrings(path)):
+            first = cited.split("/", 1)[0]
+            if any((f / first).exists() for f in folders) and not any((f / cited).exists() for f in folders):
+                stale.append(f"{path.relative_to(ROOT)}: {cited}")
+    assert not stale, "comments or docstrings cite files that do not exist:\n" + "\n".join(stale)
 
 
 def _variable_tables(path):

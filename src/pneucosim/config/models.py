@@ -1,7 +1,7 @@
 """The scenario format as pydantic v2 models: strict types, unknown keys forbidden.
 
 These models are the one description of a scenario file: they validate it (config/scenario.py turns
-the first error into a one-line ScenarioError, config/errors.py), give the resolved scenario
+the first error into a one-line ScenarioError, config/checks.py and errors.py), give the resolved scenario
 (model_dump) and the JSON Schema that editors read (`pneucosim schema`, schemas/).
 
 Checks that involve several sections (instance references, stop_time > start_time, ...) run in
