@@ -27,7 +27,7 @@ INTRO = """\
      tests/test_docs.py fails when this file is stale. -->
 
 The built-in FMUs are FMI 2.0 co-simulation FMUs of two kinds, native (C) and pythonfmu, with the
-variables below in both ([interop.md](interop.md#two-kinds-of-fmu)). Both pass `fmpy.validation.validate_fmu`
+variables below in both ([fmu-kinds.md](fmu-kinds.md#the-two-kinds-compared)). Both pass `fmpy.validation.validate_fmu`
 with no problems; the build completes what pythonfmu 0.7.0 leaves out of modelDescription.xml
 (ModelStructure/InitialUnknowns, output dependencies, unit definitions, a GUID derived from the
 sources). After `pneucosim build --native --out build/fmus`, `fmpy info build/fmus/PneumaticCylinder.fmu`
@@ -50,7 +50,7 @@ control law behind them: [model.md](model.md); when each output is valid: [timin
 
 ## Using the FMUs in other tools
 
-The native FMUs need nothing on the target ([interop.md](interop.md#two-kinds-of-fmu)). The pythonfmu
+The native FMUs need nothing on the target ([fmu-kinds.md](fmu-kinds.md#the-two-kinds-compared)). The pythonfmu
 ones are ordinary FMI 2.0 co-simulation FMUs too. A pythonfmu FMU normally loads only in
 a Python host; the build replaces each Linux (and, with mingw-w64, Windows) binary by a small C
 loader that finds a CPython >= 3.10 on the target by itself (the host's own, `PNEUCOSIM_PYTHON`,
@@ -70,7 +70,7 @@ def _cell(value) -> str:
 FMI3_INTRO = """\
 ## FMI 3.0
 
-The native FMI 3.0 FMUs (`pneucosim build --native --fmi 3`, [interop.md](interop.md#fmi-30)) hold
+The native FMI 3.0 FMUs (`pneucosim build --native --fmi 3`, [fmi3.md](fmi3.md)) hold
 the same variables, generated from the same table: names, value references, causality, variability,
 units, starts and descriptions, with FMI 3.0's types (Float64 for Real, Int32 for Integer) and the
 independent variable `time` that FMI 3.0 requires, after the model's own value references.

@@ -281,7 +281,7 @@ print("blocked loaded:", sorted(BLOCKED & set(sys.modules)))
 
 # ---------------------------------------------------------------- win64: the loader cross-compiled with
 # mingw-w64, checked statically and under wine (no Windows CPython can be installed here, so only the
-# failing path runs: see docs/interop.md)
+# failing path runs: see docs/loader.md#win64)
 
 MINGW = standalone.mingw()
 OBJDUMP = shutil.which("x86_64-w64-mingw32-objdump")

@@ -37,7 +37,7 @@ def parser() -> argparse.ArgumentParser:
     which.add_argument("--pythonfmu", action="store_true",
                        help="pythonfmu FMUs instead (slower: the models' Python runs in an embedded CPython; docs/fmu-kinds.md)")
     build.add_argument("--standalone", action=argparse.BooleanOptionalAction, default=True,
-                       help="with --pythonfmu: linux64 binaries that load in non-Python FMI hosts (default; docs/interop.md)")
+                       help="with --pythonfmu: linux64 binaries that load in non-Python FMI hosts (default; docs/loader.md)")
     build.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of native FMUs (default 2)")
     build.add_argument("--quiet", action="store_true")
     sweep = sub.add_parser("sweep", help="run a grid of scenarios (a sweep file) into an SQLite store")

@@ -6,7 +6,7 @@ a new user never builds by hand. The post-processing step completes what pythonf
 of modelDescription.xml: ModelStructure/InitialUnknowns, output dependencies, unit definitions and a
 GUID derived from the sources. A standalone build (the default) also replaces the binaries by loaders
 that find a CPython on the target by themselves, so the FMU runs in non-Python FMI hosts (see
-standalone.py and docs/interop.md).
+standalone.py and docs/loader.md).
 """
 from __future__ import annotations
 
@@ -125,7 +125,7 @@ def build(name: str, out_dir: Path | None = None, standalone: bool = True, warn_
         standalone_binary.check()
     with tempfile.TemporaryDirectory(prefix="pneucosim-build-") as tmp:
         # needsExecutionTool="false": the FMU carries its model; it needs a CPython runtime, as a C FMU
-        # needs its C library, not a tool that it talks to (docs/interop.md; PyFMI refuses "true")
+        # needs its C library, not a tool that it talks to (docs/fmu-kinds.md; PyFMI refuses "true")
         cmd = [sys.executable, "-m", "pythonfmu", "build", "--no-external-tool", "-f", str(FMU_SRC / model.script),
                "-d", tmp, *map(str, model.sources()[1:])]
         proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp)

@@ -15,7 +15,7 @@ loads pythonfmu's own binary, kept unchanged beside it as <id>.pythonfmu.so, and
 call to it. When no usable Python is found it logs one message and returns NULL: the host never
 aborts because of the FMU. The same loader for Windows (loader/win64.c) is cross-compiled when the
 mingw-w64 compiler is installed; otherwise pythonfmu's win64 binary is kept, with a warning. Both are
-one portable core (loader/core.c) with platform hooks. What was tested is in docs/interop.md.
+one portable core (loader/core.c) with platform hooks. How it works: docs/loader.md; what was tested: docs/tools.md.
 
 In a Python host (fmpy, pneucosim) Python is already running: the loader only loads pythonfmu's
 binary and passes the calls on, so the FMU behaves as a plain pythonfmu FMU there.
@@ -63,7 +63,7 @@ SETTING_TEXT = """\
 # this file; a Python host (fmpy, pneucosim) always runs the FMU in its own interpreter.
 # An interpreter chosen here that does not work is an error: the FMU then looks no further.
 # With no setting the FMU uses the Python that built it if it is still there, else the first
-# python3 / python3.X found on PATH and in /usr/local/bin, /usr/bin, /bin (see docs/interop.md).
+# python3 / python3.X found on PATH and in /usr/local/bin, /usr/bin, /bin (see docs/loader.md).
 """
 
 

@@ -3,7 +3,7 @@
  * UTF-8 (the search order, the setting file, the resources check, the messages, the report of what was
  * tried); a platform loads libraries, reads its environment and converts paths.
  *
- * The search order, written once (core.c's pc_start_real and find_python; docs/interop.md links here):
+ * The search order, written once (core.c's pc_start_real and find_python; docs/loader.md links here):
  *   a. a Python already running in this process (a Python host such as fmpy or pneucosim, or an FMU
  *      instantiated earlier) is used as it is: nothing is loaded, PYTHONHOME is left alone; one found
  *      by an earlier fmi2Instantiate of this process is used again; a libpython loaded in the process
