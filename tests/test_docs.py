@@ -128,6 +128,14 @@ def test_paths_cited_in_code_comments_exist():
     assert not stale, "comments or docstrings cite files that do not exist:\n" + "\n".join(stale)
 
 
+@pytest.mark.parametrize("path", sorted(DOCS.glob("*.md")), ids=lambda p: p.name)
+def test_each_page_says_first_who_it_is_for(path):
+    """After its title (and a generated file's comment) a page's first line names its readers: "For ..."."""
+    text = re.sub(r"<!--.*?-->", "", path.read_text(encoding="utf-8"), flags=re.S)
+    first = next(line for line in text.splitlines()[1:] if line.strip())
+    assert first.startswith("For "), f"{path.name} starts with {first[:60]!r}, not with the line saying who it is for"
+
+
 def _variable_tables(path):
     """Header rows of markdown tables that list FMU variables (a causality and a variability column)."""
     return [line for line in path.read_text(encoding="utf-8").splitlines()
