@@ -61,7 +61,7 @@ global and forwards every fmi2 call to pythonfmu's binary; without a usable Pyth
 `fmi2Instantiate` returns NULL with one logged message instead of aborting the host.
 `pneucosim build --pythonfmu --no-standalone` gives plain pythonfmu FMUs. A C FMI host in `tests/c_host/` runs
 the coupled loop under `env -i` in the tests. How to import them into OpenModelica, Simulink,
-Dymola and SSP tools, and what was and was not tested: [interop.md](interop.md).
+Dymola and SSP tools, and what was and was not tested: [tools.md](tools.md).
 """
 
 

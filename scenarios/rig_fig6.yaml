@@ -7,7 +7,7 @@ description: >
   10 um scale (y_quantum = 0.01 mm) and the velocity as the backward difference of the measured y.
   The rig needs delta above about 6000 mm/s here (pneucosim valves: the valve, not h, sets it), so
   delta = 6600 (1.2 x the measured delta_min at 1 ms). The friction then leaves a static error of
-  several mm (delta*F_c/(kappa*K*c1)), far above the paper's 0.2 mm: docs/theory.md answers which
+  several mm (delta*F_c/(kappa*K*c1)), far above the paper's 0.2 mm: docs/studies.md answers which
   changes reach the rig's reported errors.
 master: {algorithm: gauss-seidel, order: [controller, plant], step: 1.0e-3, start_time: 0, stop_time: 6}
 fmus:
