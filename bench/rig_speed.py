@@ -13,7 +13,7 @@ clock around pneucosim.run (time.perf_counter), what a user waits for:
                loop once), then the fastest of R more
     CLI        `pneucosim run` of the same scenario as a YAML file (a new process: the interpreter, the
                imports, the checks, the run and its results folder without the figure), the fastest of 3
-    pythonfmu  one run (about 0.13 ms per RK4 substep: some 40 s)
+    pythonfmu  one run (about 0.05 ms per RK4 substep: some 15 s)
 
 and the ratio pythonfmu / native (fastest). A sanity line says whether both traces are equal bit for
 bit. Another process on the machine's two cores shows in these figures: run it on a quiet machine.
@@ -78,7 +78,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5, help="native runs after the first (default 5)")
     parser.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of the native FMUs")
-    parser.add_argument("--no-python", action="store_true", help="skip the pythonfmu run (some 40 s)")
+    parser.add_argument("--no-python", action="store_true", help="skip the pythonfmu run (some 15 s)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="rig-speed-") as tmp:
         native_dir, python_dir = Path(tmp) / "native", Path(tmp) / "python"
