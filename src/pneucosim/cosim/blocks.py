@@ -1,14 +1,16 @@
 """The compiled loop's side in Python: blocks of steps in C (kernel.py), the observers' block hooks
 once per block (observer.py, block mode).
 
-A block runs from a start (0, an observer's stop such as an event's step, or the step after the last
+kernel.c makes each step's calls as the run's schedule lists them (cosim/schedule.py: the same
+(op, unit) items the Python loop interprets). A block runs from a start (0, an observer's stop such as an event's step, or the step after the last
 block) for at most BLOCK_STEPS steps; the grid's last step always runs alone, with its own step size.
 The step that leaves a watched value not finite and the steps before it reach the observers as two
 blocks; a failed FMI call raises the instance's error after the observers have seen every step
-before it. An FMU that asks to stop after doing the whole step (cosim/stops.py; every FMI 3.0
-request) has the step completed here in Python, its tapped values written into its row
-(CompiledLoop.capture) and shown to the observers as a block of one step. Execution.k follows the
-Python loop's meaning (the step being run, n after the last).
+before it. An FMU that asks to stop hands its step to Execution.stop_requested: when it did the whole
+step (cosim/stops.py; every FMI 3.0 request), the rest of the schedule completes the step in Python,
+its tapped values are written into its row (CompiledLoop.capture) and shown to the observers as a
+block of one step. Execution.k (set through Execution.at_step) follows the Python loop's meaning (the
+step being run, n after the last).
 """
 from __future__ import annotations
 
@@ -19,20 +21,20 @@ import numpy as np
 from ..errors import StopRequested
 from . import kernel
 from .observer import overrides
-from .stops import complete
 
 BLOCK_STEPS = 4096  # rows of taps per block: a few hundred kB, one Python round per 4096 steps
 
 
-def run_blocks(ex, units):
-    """The compiled loop: blocks of steps in C, the block hooks once per block."""
+def run_blocks(ex, coupling):
+    """The compiled loop over the run's schedule (coupling: schedule.Coupling): blocks of steps in C,
+    the block hooks once per block."""
     obs, plan, grid = ex.observers, ex.plan, ex.grid
     drives = list(dict.fromkeys(r for o in obs for r in o.drives(plan)))
     read = list(dict.fromkeys([r for o in obs for r in o.reads(plan)] + [r for o in obs for r in o.watches(plan)]))
     itaps = [r for r in read if ex.kind(r) in ("int", "bool")]  # Integer and Boolean, after the Real taps
     taps = [r for r in read if r not in itaps]
     watch = sorted({taps.index(r) for o in obs for r in o.watches(plan)})
-    loop = kernel.CompiledLoop(units, plan.scenario.master.algorithm == "jacobi", [ex.buffer(r) for r in drives],
+    loop = kernel.CompiledLoop(coupling.units, coupling.items(), [ex.buffer(r) for r in drives],
                                [ex.buffer(r) for r in taps], watch, BLOCK_STEPS, ex.gets, [ex.buffer(r) for r in itaps])
     columns = ({r: i for i, r in enumerate(drives)}, {r: i for i, r in enumerate(taps + itaps)})
     pre = [o.pre_block for o in obs if overrides(o, "pre_block")]
@@ -48,7 +50,7 @@ def run_blocks(ex, units):
         if k1 == n:
             times[-1] = grid.stop
         block = Block(k, times, loop.drive, loop.tap, columns)
-        ex.k = k
+        ex.at_step(k)
         for hook in pre:
             hook(ex, block)
         step = h if k1 < n else grid.step(n - 1)
@@ -60,15 +62,14 @@ def run_blocks(ex, units):
             _post(ex, post, block.rows(0, done))
         if isinstance(outcome, tuple):
             unit, call, status = outcome
-            ex.k = k + done
+            ex.at_step(k + done)
             try:
                 unit.fmu.fail(call, status, float(times[done]), step)
             except StopRequested as stop:  # a completed step ends the run after it, else before it
-                if complete(ex, units, stop, partial(_show_row, ex, loop, post, block, done)):
-                    return None
-                raise StopRequested(stop.instance, stop.time) from None  # Execution.run ends after step k - 1
+                ex.stop_requested(stop, partial(_show_row, ex, loop, post, block, done))
+                return None
         k += done
-    ex.k = n
+    ex.at_step(n)
 
 
 def _show_row(ex, loop, post, block, i):
@@ -81,7 +82,7 @@ def _show_row(ex, loop, post, block, i):
 
 def _post(ex, hooks, block):
     if block.k1 > block.k0:
-        ex.k = block.k1 - 1
+        ex.at_step(block.k1 - 1)
         for hook in hooks:
             hook(ex, block)
 

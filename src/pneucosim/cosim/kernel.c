@@ -1,12 +1,14 @@
 /* The master's stepping loop in C: runs a block of communication steps with no Python of the
- * master's own between them (cosim/kernel.py compiles and loads it; cosim/master.py describes the
- * algorithms, which this file restates step for step).
+ * master's own between them (cosim/kernel.py compiles and loads it). The coupling algorithm is not
+ * written here: the loop receives the run's schedule (cosim/schedule.py, its single definition) as an
+ * array of (op, unit) items and makes each step's calls in that order.
  *
  * Per step k of a block (row i = k - k0):
  *   1. every driven input slot gets drive[i][d] (master-side signals, computed per block);
- *   2. Gauss-Seidel: for each unit in order: copy its links (input slot <- output slot), fmi2SetReal
- *      of its input port, fmi2DoStep(t_k, step), fmi2GetReal of its output port;
- *      Jacobi: links and fmi2SetReal for every unit, then every fmi2DoStep, then every fmi2GetReal;
+ *   2. every item of the schedule, in order: PC_SET_INPUTS copies the unit's links (input slot <-
+ *      output slot) and calls fmi2SetReal of its input port, PC_DO_STEP calls fmi2DoStep(t_k, step),
+ *      PC_READ_OUTPUTS calls fmi2GetReal of its output port (Gauss-Seidel: the three per unit in
+ *      order; Jacobi: every set, then every step, then every read);
  *   3. every Integer / Boolean read: fmi2GetInteger or fmi2GetBoolean of one instance's port (none
  *      in a system whose observers read only Reals);
  *   4. tap[i][j] = *taps[j] (the Real values the observers read after the step), then
@@ -79,10 +81,19 @@ typedef struct {
     bool *flags; /* fmi3GetBoolean's one-byte values, copied into values after the call (else NULL) */
 } pc_get;
 
+/* One operation of the schedule; op is also the index of the call in fmi.protocol.LOOP_CALLS. */
+enum { PC_SET_INPUTS = 0, PC_DO_STEP = 1, PC_READ_OUTPUTS = 2 };
+
+typedef struct {
+    int op;
+    size_t unit;  /* index into units */
+} pc_op;
+
 typedef struct {
     const pc_unit *units;
     size_t n_units;
-    int jacobi;
+    const pc_op *ops;  /* the schedule of one step */
+    size_t n_ops;
     double *const *drives;  /* input slots written from drive[i] before each step */
     size_t n_drives;
     const double *const *taps;  /* slots copied into tap[i] after each step */
@@ -146,39 +157,29 @@ static int ends_block(const pc_unit *u, int s)
     return s > 1 || (u->fmi3 && u->step_outputs->terminate_simulation);
 }
 
-static int step_gauss_seidel(const pc_loop *L, double t, double step, pc_failure *out)
+/* One step: the schedule's calls in order, each status checked; the failing call's index in
+ * LOOP_CALLS is its op. */
+static int step_schedule(const pc_loop *L, double t, double step, pc_failure *out)
 {
-    for (size_t i = 0; i < L->n_units; i++) {
-        const pc_unit *u = L->units + i;
-        int s;
-        copy_links(u);
-        if (u->set_real && (s = set_real(u)) > 1)
-            return fail(out, i, 0, s);
-        if (ends_block(u, s = do_step(u, t, step)))
-            return fail(out, i, 1, s);
-        if (u->get_real && (s = get_real(u)) > 1)
-            return fail(out, i, 2, s);
-    }
-    return PC_DONE;
-}
-
-static int step_jacobi(const pc_loop *L, double t, double step, pc_failure *out)
-{
-    size_t i;
-    int s;
-    for (i = 0; i < L->n_units; i++) {
-        const pc_unit *u = L->units + i;
-        copy_links(u);
-        if (u->set_real && (s = set_real(u)) > 1)
-            return fail(out, i, 0, s);
-    }
-    for (i = 0; i < L->n_units; i++)
-        if (ends_block(L->units + i, s = do_step(L->units + i, t, step)))
-            return fail(out, i, 1, s);
-    for (i = 0; i < L->n_units; i++) {
-        const pc_unit *u = L->units + i;
-        if (u->get_real && (s = get_real(u)) > 1)
-            return fail(out, i, 2, s);
+    for (size_t o = 0; o < L->n_ops; o++) {
+        const pc_op *op = L->ops + o;
+        const pc_unit *u = L->units + op->unit;
+        int s = 0;
+        switch (op->op) {
+        case PC_SET_INPUTS:
+            copy_links(u);
+            if (u->set_real && (s = set_real(u)) > 1)
+                return fail(out, op->unit, op->op, s);
+            break;
+        case PC_DO_STEP:
+            if (ends_block(u, s = do_step(u, t, step)))
+                return fail(out, op->unit, op->op, s);
+            break;
+        case PC_READ_OUTPUTS:
+            if (u->get_real && (s = get_real(u)) > 1)
+                return fail(out, op->unit, op->op, s);
+            break;
+        }
     }
     return PC_DONE;
 }
@@ -209,7 +210,6 @@ static int get_discrete(const pc_loop *L, pc_failure *out)
 int pc_run(const pc_loop *L, double t0, double h, double step, long k0, long m,
            const double *drive, double *tap, long *done, pc_failure *out)
 {
-    int (*one)(const pc_loop *, double, double, pc_failure *) = L->jacobi ? step_jacobi : step_gauss_seidel;
     for (long i = 0; i < m; i++) {
         const double *d = drive + (size_t)i * L->n_drives;
         double *row = tap + (size_t)i * (L->n_taps + L->n_itaps);
@@ -217,7 +217,7 @@ int pc_run(const pc_loop *L, double t0, double h, double step, long k0, long m,
         *done = i;
         for (j = 0; j < L->n_drives; j++)
             *L->drives[j] = d[j];
-        if (one(L, t0 + (double)(k0 + i) * h, step, out) != PC_DONE)
+        if (step_schedule(L, t0 + (double)(k0 + i) * h, step, out) != PC_DONE)
             return PC_FAILED;
         if (L->n_gets && get_discrete(L, out) != PC_DONE)
             return PC_FAILED;

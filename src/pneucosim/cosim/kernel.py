@@ -2,8 +2,9 @@
 
 Each of the six FMI calls of a step costs about 0.4 µs of ctypes plus the Python loop around it
 when the master makes it from Python (docs/performance.md). kernel.c runs a whole block of steps
-with the same calls, links and status checks in C, and cosim/blocks.py runs the observers once per
-block on numpy arrays (observer.py, block mode). The results are the same to the bit: the same
+with the same calls, links and status checks in C, in the order of the run's schedule (handed over as
+(op, unit) items: cosim/schedule.py), and cosim/blocks.py runs the observers once per block on numpy
+arrays (observer.py, block mode). The results are the same to the bit: the same
 calls with the same arguments in the same order, t_k = t0 + k·h from the integer k in both, and the
 kernel is compiled with -ffp-contract=off (no fused multiply-add).
 
@@ -44,8 +45,12 @@ class _Get(ctypes.Structure):
                 ("unit", ctypes.c_long), ("call", ctypes.c_int), ("fmi3", ctypes.c_int), ("flags", _p)]
 
 
+class _Op(ctypes.Structure):
+    _fields_ = [("op", ctypes.c_int), ("unit", ctypes.c_size_t)]
+
+
 class _Loop(ctypes.Structure):
-    _fields_ = [("units", _p), ("n_units", ctypes.c_size_t), ("jacobi", ctypes.c_int),
+    _fields_ = [("units", _p), ("n_units", ctypes.c_size_t), ("ops", _p), ("n_ops", ctypes.c_size_t),
                 ("drives", _p), ("n_drives", ctypes.c_size_t), ("taps", _p), ("n_taps", ctypes.c_size_t),
                 ("watch", _p), ("n_watch", ctypes.c_size_t), ("gets", _p), ("n_gets", ctypes.c_size_t),
                 ("itaps", _p), ("n_itaps", ctypes.c_size_t)]
@@ -96,12 +101,12 @@ def _get(fmu, call: str, read, unit: int) -> _Get:
 
 
 class CompiledLoop:
-    """One run's units, driven inputs, taps and watched taps as kernel.c's structures."""
+    """One run's units, schedule, driven inputs, taps and watched taps as kernel.c's structures."""
 
-    def __init__(self, units, jacobi: bool, drives: list, taps: list, watch: list[int], rows: int,
+    def __init__(self, units, items, drives: list, taps: list, watch: list[int], rows: int,
                  gets=(), itaps=()):
         """units: master.Unit records of prepared instances (fmi.protocol.FMIInstance), in stepping order;
-        drives and taps: (ctypes array, index) slots of doubles; watch: indices into taps; rows: the largest
+        items: the schedule of one step as (op, unit index) pairs (schedule.Coupling.items); drives and taps: (ctypes array, index) slots of doubles; watch: indices into taps; rows: the largest
         block; gets: master.Execution.gets (the Integer and Boolean reads); itaps: int slots, tapped after taps."""
         self.run_block = _library()[0]
         self.units = list(units)
@@ -128,10 +133,12 @@ class CompiledLoop:
         order = [u.fmu for u in units]
         get_a = (_Get * max(1, len(gets)))(*[_get(fmu, call, read, order.index(fmu)) for fmu, call, read in gets])
         itap_p = (_p * max(1, len(itaps)))(*map(_address, itaps))
-        self._keep += [array, drive_p, tap_p, watch_a, get_a, itap_p, list(gets)]
-        self.loop = _Loop(ctypes.addressof(array), len(units), int(jacobi), ctypes.addressof(drive_p), len(drives),
-                          ctypes.addressof(tap_p), len(taps), ctypes.addressof(watch_a), len(watch),
-                          ctypes.addressof(get_a), len(gets), ctypes.addressof(itap_p), len(itaps))
+        ops = (_Op * max(1, len(items)))(*[_Op(op, unit) for op, unit in items])
+        self._keep += [array, ops, drive_p, tap_p, watch_a, get_a, itap_p, list(gets)]
+        self.loop = _Loop(ctypes.addressof(array), len(units), ctypes.addressof(ops), len(items),
+                          ctypes.addressof(drive_p), len(drives), ctypes.addressof(tap_p), len(taps),
+                          ctypes.addressof(watch_a), len(watch), ctypes.addressof(get_a), len(gets),
+                          ctypes.addressof(itap_p), len(itaps))
         self.drive = np.zeros((rows, len(drives)))
         self.tap = np.zeros((rows, len(taps) + len(itaps)))
         self._tapped = list(taps) + list(itaps)  # the slots behind tap's columns, for capture

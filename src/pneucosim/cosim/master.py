@@ -12,23 +12,23 @@ FMI versions: its do_step of step k raises StopRequested (fmi/protocol.py; FMI 2
 fmi2Discard and fmi2GetBooleanStatus(fmi2Terminated) says true; FMI 3.0: fmi3DoStep succeeds with
 terminateSimulation). The run ends after step k - 1, or after step k when the FMU did the whole step
 (FMI 2.0: fmi2LastSuccessfulTime = t_k + h; FMI 3.0: always): the master then completes it for the
-whole system and the observers see it (cosim/stops.py). Execution.stopped = {"instance", "time",
-"step"} of that end; the instances are terminated and freed, post_terminate gets no error (the observers
+whole system with the rest of the step's schedule and the observers see it (cosim/stops.py).
+Execution.stop_requested keeps that end in Execution.stopped = {"instance", "time", "step"}; the instances are terminated and freed, post_terminate gets no error (the observers
 read ex.stopped). Every other failed call stays an error.
 
-Algorithms (both fixed-step, zero-order hold on every connection):
-    gauss-seidel  for each instance in `order`: copy its connected inputs from the latest outputs,
-                  set them, do_step, read its outputs. A later instance sees the new outputs of an
-                  earlier one within the same step.
-    jacobi        copy and set every instance's inputs from the outputs at t_k, then step all.
-
-Two loops run these algorithms, with the same calls in the same order and bitwise equal results:
+Algorithms (both fixed-step, zero-order hold on every connection): gauss-seidel (for each instance
+in `order`: copy its connected inputs from the latest outputs, set them, do_step, read its outputs)
+and jacobi (set every instance's inputs from the outputs at t_k, then step all, then read all). Their
+single definition is the schedule of cosim/schedule.py, built once from the plan (Execution.schedule):
+a list of (SET_INPUTS | DO_STEP | READ_OUTPUTS, unit) operations. Two loops interpret it, with the
+same calls in the same order and bitwise equal results:
 
     compiled  (cosim/kernel.c, the default when a C compiler is available) blocks of up to BLOCK_STEPS
               steps in C; the observers run once per block on numpy arrays (observer.py, block mode).
-    python    the step functions below, one Python call per step and the per-step hooks: used when an
-              observer has only per-step hooks, an instance is not an FMIInstance (the test fakes),
-              PNEUCOSIM_KERNEL=python, or the kernel cannot be compiled. Execution.loop says which ran.
+    python    schedule.Coupling's step function, one Python call per step and the per-step hooks: used
+              when an observer has only per-step hooks, an instance is not an FMIInstance (the test
+              fakes), PNEUCOSIM_KERNEL=python, or the kernel cannot be compiled. Execution.loop says
+              which ran.
 
 Integer (and Enumeration) and Boolean outputs that an observer reads (the recorder: connections are
 Real only) are fetched after every step with one get_integers / get_booleans per instance, after the
@@ -43,7 +43,6 @@ through set_reals/do_step/get_reals instead.
 """
 from __future__ import annotations
 
-import ctypes
 import time as wallclock
 from typing import NamedTuple
 
@@ -54,7 +53,8 @@ from . import kernel, native
 from .blocks import run_blocks
 from .grid import Grid
 from .observer import supports_blocks
-from .stops import step_hooks, stopped
+from .schedule import SET_INPUTS, Coupling, of_plan
+from .stops import finish_step, step_hooks
 
 DISCRETE = {"Integer": "int", "Enumeration": "int", "Boolean": "bool"}  # buffer kind of non-Real reads
 
@@ -104,6 +104,8 @@ class Execution:
         self.grid = Grid(m.start_time, m.stop_time, m.step)
         self.observers = list(observers)
         self.system = System(plan) if factory is None else System(plan, factory)
+        self.schedule = of_plan(plan)  # the calls of one step (cosim/schedule.py)
+        self.coupling = None  # the schedule over the run's units (schedule.Coupling) once it has started
         self.k = 0
         self.stopped = None  # {"instance", "time", "step"} when an FMU asked to end the simulation
         self.wall_time = 0.0
@@ -164,6 +166,7 @@ class Execution:
                     kind: {n: inst[n].discrete_port(names[n]) if names[n] else ((), ()) for n in inst}
                     for kind, names in self.discrete.items()}}
                 units = self._units(inst)
+                self.coupling = Coupling(self.schedule, units)
                 self.gets = self._discrete_gets(inst)
                 compiled = self._compiled(units)
                 self.loop = "compiled" if compiled else "python"
@@ -175,11 +178,11 @@ class Execution:
                     o.post_init(self, self.grid.time(0))
                 try:
                     if compiled:
-                        run_blocks(self, units)
+                        run_blocks(self, self.coupling)
                     else:
-                        self._run_steps(self._step_function(units))
-                except StopRequested as stop:  # in step k = ex.k, in both loops
-                    stopped(self, units, stop)
+                        self._run_steps(self.coupling.step_function())
+                except StopRequested as stop:  # in step self.k of the Python loop
+                    self.stop_requested(stop, self._show_step)
         except BaseException as exc:
             error = exc
             raise
@@ -216,11 +219,27 @@ class Execution:
                 hook(self, k + 1, t)
         self._last_step(step, pre, post)
 
-    def stop(self, k: int, instance: str):
-        """End the run after step k - 1, whose step the instance completed and then asked to end the
-        simulation (cosim/stops.py)."""
+    def at_step(self, k: int):
+        """The loop is at step k (Execution.k: the step being run, n after the last)."""
         self.k = k
-        self.stopped = {"instance": instance, "time": self.grid.time(k), "step": k}
+
+    def stop_requested(self, stop: StopRequested, show):
+        """End the run in whose step k = self.k the FMU stop.instance asked to end the simulation
+        (cosim/stops.py): after step k when the FMU did it and the rest of the step's schedule
+        completes it for the system (finish_step; show() then shows step k to the observers, each loop
+        its own way), else after step k - 1. Sets Execution.k and Execution.stopped."""
+        k, grid = self.k, self.grid
+        if stop.completed and finish_step(self.coupling, stop, grid.time(k), grid.step(k)):
+            show()
+            k += 1
+        self.k = k
+        self.stopped = {"instance": stop.instance, "time": grid.time(k), "step": k}
+
+    def _show_step(self):
+        """The Python loop's post-step hooks after step self.k, completed outside the step function."""
+        k = self.k
+        for hook in step_hooks(self)[1]:
+            hook(self, k + 1, self.grid.time(k + 1))
 
     def _last_step(self, step, pre, post):
         """Step n - 1: it may be shorter (grid.step) and ends exactly at stop_time."""
@@ -242,54 +261,13 @@ class Execution:
                 fmu.fail(call, status, self.grid.time(k - 1))
 
     def _units(self, inst):
-        """The instances in stepping order as Unit records over the preallocated buffers."""
-        s = self.plan.scenario
-        links = {n: [] for n in inst}  # target instance -> [Link]
-        for src, dst in s.connections:
-            links[dst[0]].append(Link(*self.buffer(dst), *self.buffer(src)))
+        """The instances in stepping order as Unit records over the preallocated buffers, with the
+        links of their SET_INPUTS in the schedule."""
+        links = {op.unit: tuple(Link(*self.buffer(dst), *self.buffer(src)) for src, dst in op.links)
+                 for op in self.schedule if op.code == SET_INPUTS}
         units = []
-        for n in self.plan.order:
+        for i, n in enumerate(self.plan.order):
             fmu, ports = inst[n], (self._in[n], self._out[n])
             calls = fmu.prepared(*ports) if isinstance(fmu, FMIInstance) else _method_calls(fmu, *ports)
-            units.append(Unit(fmu, tuple(links[n]), *calls))
+            units.append(Unit(fmu, links[i], *calls))
         return units
-
-    def _step_function(self, units):
-        """The Python loop's step function of the chosen algorithm."""
-        s = self.plan.scenario
-        ct, ch = ctypes.c_double(), ctypes.c_double()  # reused: every call returns before the next
-
-        def gauss_seidel(t, h):
-            ct.value, ch.value = t, h
-            for fmu, links, set_real, set_args, do_step, component, get_real, get_args in units:
-                for dst, i, src, j in links:
-                    dst[i] = src[j]
-                status = set_real(*set_args)
-                if status > 1:
-                    fmu.fail("set_reals", status, t)
-                status = do_step(component, ct, ch, 1)
-                if status > 1:
-                    fmu.fail("do_step", status, t, h)
-                status = get_real(*get_args)
-                if status > 1:
-                    fmu.fail("get_reals", status, t)
-
-        def jacobi(t, h):
-            ct.value, ch.value = t, h
-            for fmu, links, set_real, set_args, _, _, _, _ in units:
-                for dst, i, src, j in links:
-                    dst[i] = src[j]
-                status = set_real(*set_args)
-                if status > 1:
-                    fmu.fail("set_reals", status, t)
-            for fmu, _, _, _, do_step, component, _, _ in units:
-                status = do_step(component, ct, ch, 1)
-                if status > 1:
-                    fmu.fail("do_step", status, t, h)
-            for fmu, _, _, _, _, _, get_real, get_args in units:
-                status = get_real(*get_args)
-                if status > 1:
-                    fmu.fail("get_reals", status, t)
-
-        return gauss_seidel if s.master.algorithm == "gauss-seidel" else jacobi
-
