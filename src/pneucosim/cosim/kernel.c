@@ -7,8 +7,7 @@
  *   1. every driven input slot gets drive[i][d] (master-side signals, computed per block);
  *   2. every item of the schedule, in order: PC_SET_INPUTS copies the unit's links (input slot <-
  *      output slot) and calls fmi2SetReal of its input port, PC_DO_STEP calls fmi2DoStep(t_k, step),
- *      PC_READ_OUTPUTS calls fmi2GetReal of its output port (Gauss-Seidel: the three per unit in
- *      order; Jacobi: every set, then every step, then every read);
+ *      PC_READ_OUTPUTS calls fmi2GetReal of its output port;
  *   3. every Integer / Boolean read: fmi2GetInteger or fmi2GetBoolean of one instance's port (none
  *      in a system whose observers read only Reals);
  *   4. tap[i][j] = *taps[j] (the Real values the observers read after the step), then

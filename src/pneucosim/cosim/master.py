@@ -2,9 +2,9 @@
 
 Lifecycle of a run (Execution.run):
     System.started(): instantiate -> set parameters -> setup/enter/exit initialization
-    algorithm.initialize(): read every output once (the initial exchange)
+    read every output once (the initial exchange)
     observers.post_init(t0)
-    for k in 0..n-1:  observers.pre_step(k, t_k) -> algorithm.step(t_k, h_k) -> observers.post_step(k+1, t_(k+1))
+    for k in 0..n-1:  observers.pre_step(k, t_k) -> the schedule's calls of step (t_k, h_k) -> observers.post_step(k+1, t_(k+1))
     terminate -> free (always, also on error) -> observers.post_terminate(error or None)
 
 An FMU that asks to end the simulation ends the run cleanly, in either loop and the same way for both
@@ -13,8 +13,9 @@ fmi2Discard and fmi2GetBooleanStatus(fmi2Terminated) says true; FMI 3.0: fmi3DoS
 terminateSimulation). The run ends after step k - 1, or after step k when the FMU did the whole step
 (FMI 2.0: fmi2LastSuccessfulTime = t_k + h; FMI 3.0: always): the master then completes it for the
 whole system with the rest of the step's schedule and the observers see it (cosim/stops.py).
-Execution.stop_requested keeps that end in Execution.stopped = {"instance", "time", "step"}; the instances are terminated and freed, post_terminate gets no error (the observers
-read ex.stopped). Every other failed call stays an error.
+Execution.stop_requested keeps that end in Execution.stopped = {"instance", "time", "step"}; the
+instances are terminated and freed, post_terminate gets no error (the observers read ex.stopped).
+Every other failed call stays an error.
 
 Algorithms (both fixed-step, zero-order hold on every connection): gauss-seidel (for each instance
 in `order`: copy its connected inputs from the latest outputs, set them, do_step, read its outputs)

@@ -26,11 +26,11 @@ from __future__ import annotations
 import ctypes
 from typing import NamedTuple
 
+from ..config.models import ALGORITHMS
 from ..fmi.protocol import LOOP_CALLS
 
 SET_INPUTS, DO_STEP, READ_OUTPUTS = 0, 1, 2  # = LOOP_CALLS.index of set_reals, do_step, get_reals
 NAMES = ("set", "step", "read")  # how docs/timing.md writes the operations
-ALGORITHMS = ("gauss-seidel", "jacobi")
 
 
 class Op(NamedTuple):
