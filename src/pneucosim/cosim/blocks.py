@@ -2,8 +2,9 @@
 once per block (observer.py, block mode).
 
 kernel.c makes each step's calls as the run's schedule lists them (cosim/schedule.py: the same
-(op, unit) items the Python loop interprets). A block runs from a start (0, an observer's stop such as an event's step, or the step after the last
-block) for at most BLOCK_STEPS steps; the grid's last step always runs alone, with its own step size.
+(op, unit) items the Python loop interprets). A block runs from a start (0, an observer's stop such as
+an event's step, or the step after the last block) for at most BLOCK_STEPS steps; the grid's last
+step always runs alone, with its own step size.
 The step that leaves a watched value not finite and the steps before it reach the observers as two
 blocks; a failed FMI call raises the instance's error after the observers have seen every step
 before it. An FMU that asks to stop hands its step to Execution.stop_requested: when it did the whole
