@@ -9,6 +9,9 @@
   keeps one operator.attrgetter per distinct list of value references (the host asks for the same
   lists on every step) and returns the attributes as a list (pythonfmu's bridge accepts only a list;
   it converts each item with PyFloat_AsDouble, which takes ints too), set_real assigns by name.
+- default_experiment gives each class its DefaultExperiment (pythonfmu writes a class attribute
+  `default_experiment`): start 0, the model's stop time and the step STEP = 1 ms, at which the start
+  values track cleanly (the controller's delta, smc.START_CONTROLLER).
 - guarded turns an exception in do_step into a logged error and an unsuccessful step. An exception
   escaping into pythonfmu 0.7.0 is reported as fmi2Fatal, but its handler releases the instance's
   Python objects without forgetting them, and fmi2FreeInstance then releases them a second time: the
@@ -20,13 +23,21 @@ Standard library and pythonfmu only: this module ships in the FMU.
 import functools
 import operator
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability, Integer, Real
+from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
 CAUSALITY = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
              "parameter": Fmi2Causality.parameter, "local": Fmi2Causality.local}
 VARIABILITY = {"tunable": Fmi2Variability.tunable, "fixed": Fmi2Variability.fixed,
                "continuous": Fmi2Variability.continuous, "discrete": Fmi2Variability.discrete}
+
+
+STEP = 1.0e-3  # s: the DefaultExperiment's stepSize of every built-in FMU
+
+
+def default_experiment(stop_time):
+    """The DefaultExperiment of a built-in model: [0, stop_time] in steps of STEP."""
+    return DefaultExperiment(start_time=0.0, stop_time=float(stop_time), step_size=STEP)
 
 
 class UnitReal(Real):

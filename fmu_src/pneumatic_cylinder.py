@@ -18,27 +18,27 @@ from pythonfmu import Fmi2Slave
 
 from cylinder import (MAX_SUBSTEPS, PAPER_CYLINDER, CylinderParams, advance, advance_delayed, disturbance, friction, mass,
                       prune_history, quantize)
-from fmi_support import FastAccess, guarded, register_all
+from fmi_support import default_experiment, FastAccess, guarded, register_all
 
 VARIABLES = (
-    ("u", "Real", "input", "continuous", None, "valve command (held over each communication step)"),
+    ("u", "Real", "input", "continuous", "1", "valve command (held over each communication step)"),
     ("y", "Real", "output", "continuous", "mm", "piston position (rounded to y_quantum when it is > 0)"),
     ("v", "Real", "output", "continuous", "mm/s", "piston velocity dy/dt (rounded to v_quantum when it is > 0)"),
     ("M", "Real", "output", "continuous", "kg", "load mass M = M0 + M1*|sin y|"),
-    ("F", "Real", "output", "continuous", None, "friction F = (friction_coulomb*M + friction_stribeck*exp(-|v|/stribeck_velocity))*sign(v)"),
-    ("d", "Real", "output", "continuous", None, "disturbance d = disturbance_amplitude*sin(t)*sin(y)/(1+|y|), in command units"),
+    ("F", "Real", "output", "continuous", "mN", "friction F = (friction_coulomb*M + friction_stribeck*exp(-|v|/stribeck_velocity))*sign(v)"),
+    ("d", "Real", "output", "continuous", "1", "disturbance d = disturbance_amplitude*sin(t)*sin(y)/(1+|y|), in command units"),
     ("M0", "Real", "parameter", "tunable", "kg", "constant part of the load mass"),
     ("M1", "Real", "parameter", "tunable", "kg", "position-dependent part of the load mass"),
-    ("gain", "Real", "parameter", "tunable", None, "input gain: M*y'' + F = gain*(u + d)"),
-    ("friction_coulomb", "Real", "parameter", "tunable", None, "Coulomb friction per unit mass"),
-    ("friction_stribeck", "Real", "parameter", "tunable", None, "Stribeck friction amplitude (paper prints -250; physical form +250)"),
+    ("gain", "Real", "parameter", "tunable", "mN", "input gain: M*y'' + F = gain*(u + d)"),
+    ("friction_coulomb", "Real", "parameter", "tunable", "mm/s2", "Coulomb friction per unit mass"),
+    ("friction_stribeck", "Real", "parameter", "tunable", "mN", "Stribeck friction amplitude (paper prints -250; physical form +250)"),
     ("stribeck_velocity", "Real", "parameter", "tunable", "mm/s", "Stribeck decay velocity"),
-    ("disturbance_amplitude", "Real", "parameter", "tunable", None, "amplitude of the disturbance d"),
+    ("disturbance_amplitude", "Real", "parameter", "tunable", "1", "amplitude of the disturbance d"),
     ("max_step", "Real", "parameter", "tunable", "s", "largest internal RK4 substep; a step h uses ceil(h/max_step) equal substeps"),
     ("dead_time", "Real", "parameter", "fixed", "s", "actuator dead time tau >= 0: the plant applies u(t - tau), 0 before the first input"),
     ("y_quantum", "Real", "parameter", "tunable", "mm", "resolution of the measured y: the output is a multiple of it (0: exact)"),
     ("v_quantum", "Real", "parameter", "tunable", "mm/s", "resolution of the measured v (0: exact)"),
-    ("u_quantum", "Real", "parameter", "tunable", None, "resolution of the applied command, a D/A converter: u is rounded to a multiple of it (0: exact)"),
+    ("u_quantum", "Real", "parameter", "tunable", "1", "resolution of the applied command, a D/A converter: u is rounded to a multiple of it (0: exact)"),
     ("y0", "Real", "parameter", "fixed", "mm", "initial position"),
     ("v0", "Real", "parameter", "fixed", "mm/s", "initial velocity"),
 )
@@ -50,6 +50,7 @@ class PneumaticCylinder(FastAccess, Fmi2Slave):
     """M(y)*y'' + F(M, y') = gain*(u + d(t, y)), integrated by fixed-step RK4 inside each step."""
 
     author = "pneucosim"
+    default_experiment = default_experiment(10.0)  # two and a half periods of the paper's r = sin(0.5*pi*t), past the 4 s transient
     description = "Pneumatic cylinder of Song & Ishida (1997), Sec. 4, with load-dependent mass"
 
     def __init__(self, **kwargs):

@@ -19,12 +19,12 @@ from operator import attrgetter
 from pythonfmu import Fmi2Slave
 
 from cylinder import MAX_SUBSTEPS, prune_history, quantize
-from fmi_support import FastAccess, guarded, register_all
+from fmi_support import default_experiment, FastAccess, guarded, register_all
 from rig import BASELINE_RIG, RigParams, advance, advance_delayed, derived, lugre, pneumatic_force, position_mm, rest_state
 
 P = "parameter"
 VARIABLES = (
-    ("u", "Real", "input", "continuous", None, "command in the paper's units: force kappa*u on top of the rest pressures (held over each communication step)"),
+    ("u", "Real", "input", "continuous", "1", "command in the paper's units: force kappa*u on top of the rest pressures (held over each communication step)"),
     ("y", "Real", "output", "continuous", "mm", "piston position y = 1000*(x - x0) + y_offset (rounded to y_quantum when it is > 0)"),
     ("v", "Real", "output", "continuous", "mm/s", "piston velocity (rounded to v_quantum; with v_from_y the backward difference of the measured y)"),
     ("p1", "Real", "output", "continuous", "Pa", "absolute pressure of chamber 1 (head end)"),
@@ -78,6 +78,7 @@ class PneumaticRig(FastAccess, Fmi2Slave):
     """Two chambers, two pressure valves and LuGre friction, integrated by fixed-step RK4 in each step."""
 
     author = "pneucosim"
+    default_experiment = default_experiment(6.0)  # the rig scenarios' window: a step forward and one back
     description = "Pneumatic servo rig of Song & Ishida (1997), Sec. 5: two-chamber cylinder, two proportional pressure valves"
 
     def __init__(self, **kwargs):

@@ -19,23 +19,23 @@ from math import isfinite
 from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
-from fmi_support import guarded, register_all
+from fmi_support import default_experiment, guarded, register_all
 from signal_math import (HOLD, KIND_CONSTANT, KIND_PULSE, KIND_SINE, KIND_STEP, KIND_TABLE, KINDS,
                          LINEAR, TABLE_POINTS, constant, grid_time, pulse, sine, step, table)
 
 VARIABLES = (
-    ("y", "Real", "output", "continuous", None, "the signal at the end of the step: f(t + h) after do_step(t, h), f(start) after initialisation"),
+    ("y", "Real", "output", "continuous", "1", "the signal at the end of the step: f(t + h) after do_step(t, h), f(start) after initialisation"),
     ("kind", "Integer", "parameter", "tunable", None, "0: constant, 1: sine, 2: step, 3: pulse, 4: table"),
-    ("value", "Real", "parameter", "tunable", None, "constant: the value"),
-    ("amplitude", "Real", "parameter", "tunable", None, "sine: amplitude"),
+    ("value", "Real", "parameter", "tunable", "1", "constant: the value"),
+    ("amplitude", "Real", "parameter", "tunable", "1", "sine: amplitude"),
     ("omega", "Real", "parameter", "tunable", "rad/s", "sine: angular frequency (2*pi*frequency)"),
     ("phase", "Real", "parameter", "tunable", "rad", "sine: phase, y = offset + amplitude*sin(omega*t + phase)"),
-    ("offset", "Real", "parameter", "tunable", None, "sine: offset"),
+    ("offset", "Real", "parameter", "tunable", "1", "sine: offset"),
     ("step_time", "Real", "parameter", "tunable", "s", "step: switching time, y = after from t >= step_time"),
-    ("before", "Real", "parameter", "tunable", None, "step: value for t < step_time"),
-    ("after", "Real", "parameter", "tunable", None, "step: value from t >= step_time"),
-    ("low", "Real", "parameter", "tunable", None, "pulse: value outside the pulses (and before start)"),
-    ("high", "Real", "parameter", "tunable", None, "pulse: value on [start + k*period, start + k*period + width)"),
+    ("before", "Real", "parameter", "tunable", "1", "step: value for t < step_time"),
+    ("after", "Real", "parameter", "tunable", "1", "step: value from t >= step_time"),
+    ("low", "Real", "parameter", "tunable", "1", "pulse: value outside the pulses (and before start)"),
+    ("high", "Real", "parameter", "tunable", "1", "pulse: value on [start + k*period, start + k*period + width)"),
     ("period", "Real", "parameter", "tunable", "s", "pulse: period (> 0)"),
     ("width", "Real", "parameter", "tunable", "s", "pulse: pulse width (0 < width <= period)"),
     ("start", "Real", "parameter", "tunable", "s", "pulse: time of the first rising edge"),
@@ -43,7 +43,7 @@ VARIABLES = (
     ("interpolation", "Integer", "parameter", "tunable", None, "table: 0 hold, 1 linear; constant outside the points"),
 ) + tuple((f"t{i}", "Real", "parameter", "tunable", "s", f"table: time of point {i} (strictly increasing)")
           for i in range(1, TABLE_POINTS + 1)) \
-  + tuple((f"y{i}", "Real", "parameter", "tunable", None, f"table: value of point {i}")
+  + tuple((f"y{i}", "Real", "parameter", "tunable", "1", f"table: value of point {i}")
           for i in range(1, TABLE_POINTS + 1))
 
 DEFAULTS = dict(kind=KIND_CONSTANT, value=0.0, amplitude=1.0, omega=1.0, phase=0.0, offset=0.0,
@@ -57,6 +57,7 @@ class SignalSource(Fmi2Slave):
     """Outputs y = f(t + h) after each step, f one of the formulas of signal_math.py."""
 
     author = "pneucosim"
+    default_experiment = default_experiment(10.0)  # the window of the plant and the controller
     description = "Reference signal source (constant, sine, step, pulse, table) of pneucosim"
 
     def __init__(self, **kwargs):

@@ -22,37 +22,37 @@ from operator import attrgetter
 
 from pythonfmu import Fmi2Slave
 
-from fmi_support import FastAccess, guarded, register_all
-from smc import (LAW_IMPLICIT, MAX_LOOP_DELAY, PAPER_CONTROLLER, ControllerParams, check, control, delay_split, measure, model_law,
+from fmi_support import default_experiment, FastAccess, guarded, register_all
+from smc import (DELTA_RULE, LAW_IMPLICIT, MAX_LOOP_DELAY, START_CONTROLLER, ControllerParams, check, control, delay_split, measure, model_law,
                  reference_step, transition_matrix)
 
 VARIABLES = (
     ("y", "Real", "input", "continuous", "mm", "measured position"),
     ("v", "Real", "input", "continuous", "mm/s", "measured velocity"),
     ("r", "Real", "input", "continuous", "mm", "reference input of the reference model"),
-    ("u", "Real", "output", "discrete", None, "command u = -(1/q1)*sat(S/delta)*w (or sign(S)), held over the step"),
+    ("u", "Real", "output", "discrete", "1", "command u = -(1/q1)*sat(S/delta)*w (or sign(S)), held over the step"),
     ("ym", "Real", "output", "discrete", "mm", "reference model position at the sample"),
     ("vm", "Real", "output", "discrete", "mm/s", "reference model velocity at the sample"),
     ("e", "Real", "output", "discrete", "mm", "tracking error e = y - ym at the sample"),
     ("S", "Real", "output", "discrete", "mm/s", "sliding variable S = c1*e + de/dt at the sample"),
-    ("w", "Real", "output", "discrete", None, "bounding function w(t) of eq. 18 at the sample"),
-    ("q1", "Real", "parameter", "tunable", None, "lower bound of 1/M (eq. 8a)"),
-    ("q2", "Real", "parameter", "tunable", None, "upper bound of 1/M (eq. 8a)"),
-    ("ff", "Real", "parameter", "tunable", None, "friction bound coefficient of |v| (eq. 8b)"),
-    ("fp", "Real", "parameter", "tunable", None, "friction bound coefficient of |y| (eq. 8b)"),
-    ("fs", "Real", "parameter", "tunable", None, "constant friction bound (eq. 8b)"),
-    ("p", "Real", "parameter", "tunable", None, "disturbance bound |d| <= |p| (eq. 8c)"),
+    ("w", "Real", "output", "discrete", "mm/s2", "bounding function w(t) of eq. 18 at the sample"),
+    ("q1", "Real", "parameter", "tunable", "mm/s2", "lower bound of the input gain Q (eq. 8a, printed 1/M) per unit command: w/q1 is a command"),
+    ("q2", "Real", "parameter", "tunable", "mm/s2", "upper bound of the input gain Q (eq. 8a, printed 1/M) per unit command"),
+    ("ff", "Real", "parameter", "tunable", "s/mm", "friction bound coefficient of |v| (eq. 8b), in command units"),
+    ("fp", "Real", "parameter", "tunable", "1/mm", "friction bound coefficient of |y| (eq. 8b), in command units"),
+    ("fs", "Real", "parameter", "tunable", "1", "constant friction bound (eq. 8b), in command units"),
+    ("p", "Real", "parameter", "tunable", "1", "disturbance bound |d| <= |p| (eq. 8c)"),
     ("c1", "Real", "parameter", "tunable", "1/s", "surface slope: S = c1*e + de/dt"),
-    ("delta", "Real", "parameter", "tunable", "mm/s", "boundary layer thickness (law = 0)"),
+    ("delta", "Real", "parameter", "tunable", "mm/s", f"boundary layer thickness of the sat law (law = 0); {DELTA_RULE}"),
     ("am1", "Real", "parameter", "tunable", "1/s2", "reference model stiffness"),
     ("am2", "Real", "parameter", "tunable", "1/s", "reference model damping"),
     ("bm", "Real", "parameter", "tunable", "1/s2", "reference model input gain"),
     ("law", "Integer", "parameter", "tunable", None, "0: sat(S/delta), Theorem 3.2; 1: sign(S), Theorem 3.1; 2: implicit Euler sign law; 3: discrete equivalent control"),
     ("M_nominal", "Real", "parameter", "tunable", "kg", "nominal mass of the laws 2, 3: b_hat = gain_nominal/M_nominal (the lightest load, so b_hat >= b)"),
-    ("gain_nominal", "Real", "parameter", "tunable", None, "nominal input gain of the laws 2, 3"),
-    ("estimator_gain", "Real", "parameter", "tunable", None, "low-pass gain lambda of the disturbance estimate of law 3, 0 < lambda <= 1"),
-    ("loop_delay", "Real", "parameter", "fixed", None, "loop delay D in steps from a command to the plant (coupling + dead time/h), predicted over by the laws 2, 3"),
-    ("u_max", "Real", "parameter", "tunable", None, "bound on |u| of the laws 2, 3 beside K = w/q1 (0: none beyond K)"),
+    ("gain_nominal", "Real", "parameter", "tunable", "mN", "nominal input gain of the laws 2, 3"),
+    ("estimator_gain", "Real", "parameter", "tunable", "1", "low-pass gain lambda of the disturbance estimate of law 3, 0 < lambda <= 1"),
+    ("loop_delay", "Real", "parameter", "fixed", "1", "loop delay D in steps from a command to the plant (coupling + dead time/h), predicted over by the laws 2, 3"),
+    ("u_max", "Real", "parameter", "tunable", "1", "bound on |u| of the laws 2, 3 beside K = w/q1 (0: none beyond K)"),
     ("ym0", "Real", "parameter", "fixed", "mm", "initial reference position"),
     ("vm0", "Real", "parameter", "fixed", "mm/s", "initial reference velocity"),
 )
@@ -64,11 +64,12 @@ class SlidingModeController(FastAccess, Fmi2Slave):
     """Samples (y, v, r) at the start of each step and holds u = law(sample) over the step."""
 
     author = "pneucosim"
+    default_experiment = default_experiment(10.0)  # two and a half periods of the paper's r = sin(0.5*pi*t), past the 4 s transient
     description = "Robust sliding mode controller of Song & Ishida (1997), Theorems 3.1/3.2"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        for field, value in PAPER_CONTROLLER._asdict().items():
+        for field, value in START_CONTROLLER._asdict().items():
             setattr(self, field, value)
         self.ym0 = self.vm0 = 0.0
         self.y = self.v = self.r = 0.0

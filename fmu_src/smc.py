@@ -48,6 +48,13 @@ PAPER_CONTROLLER = ControllerParams(
     M_nominal=30.0, gain_nominal=13.59, estimator_gain=0.1, loop_delay=0.0, u_max=0.0,
 )
 
+DELTA_RULE = ("the sat law needs h < delta/6900 s to stay inside the layer (Gauss-Seidel, delta_min = 6 863*h "
+              "with the paper's constants; h < delta/13700 s with one step of delay, as in Jacobi): "
+              "25 is clean at h = 1 ms, the paper's 0.005 needs h < 0.73 us")
+START_CONTROLLER = PAPER_CONTROLLER._replace(delta=25.0)
+"""The SlidingModeController FMU's start values: the paper's, with delta = 25 (as in quickstart.yaml),
+clean at the FMUs' default step of 1 ms (DELTA_RULE); the paper's delta = 0.005 is one setting away."""
+
 
 def sign(x):
     """sign(x) with sign(0) = 0, as a float."""

@@ -4,7 +4,8 @@ The built-in models live in fmu_src/ and are packed with pythonfmu. A built FMU 
 hash of its sources (and of the build recipe) is unchanged, so `pneucosim run` can build on demand and
 a new user never builds by hand. The post-processing step completes what pythonfmu 0.7.0 leaves out
 of modelDescription.xml: ModelStructure/InitialUnknowns, output dependencies, unit definitions and a
-GUID derived from the sources. A standalone build (the default) also replaces the binaries by loaders
+GUID derived from the sources; it refuses a Real without a unit, and adds documentation/index.html
+(documentation.py), generated from the completed description. A standalone build (the default) also replaces the binaries by loaders
 that find a CPython on the target by themselves, so the FMU runs in non-Python FMI hosts (see
 standalone.py and docs/interop.md).
 """
@@ -28,11 +29,13 @@ from filelock import FileLock
 from .. import fmu_src
 from ..errors import BuildError
 from ..files import cache_dir, write_text
+from . import documentation
 from . import standalone as standalone_binary
 from .stamps import read_stamp
 
 FMU_SRC = Path(fmu_src.__file__).resolve().parent
-RECIPE_VERSION = "5"  # bump when the recipe changes (3: the loader binaries, 4: MINIMA, 5: needsExecutionTool)
+RECIPE_VERSION = "6"  # bump when the recipe changes (3: the loader binaries, 4: MINIMA, 5: needsExecutionTool,
+#                     6: documentation/index.html, a unit on every Real)
 
 
 @dataclass(frozen=True)
@@ -62,7 +65,7 @@ MINIMA = {  # model -> Real parameter -> its least value, declared as min="..." 
     "PneumaticRig": {"dead_time": "0", "y_quantum": "0", "v_quantum": "0"},
 }
 
-UNITS = {  # unit name -> BaseUnit attributes (SI exponents and factor)
+UNITS = {  # unit name -> BaseUnit attributes (SI exponents and factor); "1": no physical unit (docs/model.md#units)
     "mm": {"m": "1", "factor": "0.001"},
     "mm/s": {"m": "1", "s": "-1", "factor": "0.001"},
     "kg": {"kg": "1"},
@@ -71,6 +74,10 @@ UNITS = {  # unit name -> BaseUnit attributes (SI exponents and factor)
     "rad": {"rad": "1"},
     "rad/s": {"rad": "1", "s": "-1"},
     "1/s2": {"s": "-2"},
+    "mm/s2": {"m": "1", "s": "-2", "factor": "0.001"},
+    "mN": {"kg": "1", "m": "1", "s": "-2", "factor": "0.001"},
+    "s/mm": {"m": "-1", "s": "1", "factor": "1000"},
+    "1/mm": {"m": "-1", "factor": "1000"},
     "1": {},
     "m": {"m": "1"},
     "m/s": {"m": "1", "s": "-1"},
@@ -94,11 +101,12 @@ def default_fmu_dir() -> Path:
 
 
 def source_hash(model: Model) -> str:
-    """SHA-256 over the model's sources, the pythonfmu version and the recipe version."""
+    """SHA-256 over the model's sources, the pythonfmu version, the recipe version and the
+    documentation's generator."""
     import pythonfmu
 
     digest = hashlib.sha256(f"{RECIPE_VERSION}|{pythonfmu.__version__}|".encode())
-    for path in model.sources():
+    for path in [*model.sources(), Path(documentation.__file__)]:
         digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()
 
@@ -238,6 +246,7 @@ def _rewrite(src: Path, dst: Path, digest: str, standalone_id: str | None = None
         files["modelDescription.xml"] = complete_model_description(files["modelDescription.xml"], digest)
         extra = {} if standalone_id is None else \
             standalone_binary.standalone_binaries(files, standalone_id, work, warn_win64)
+        extra["documentation/index.html"] = documentation.index_html(files["modelDescription.xml"])
         for item in zin.infolist():
             zout.writestr(item, extra.pop(item.filename, files[item.filename]))
         for arcname, data in extra.items():  # new files: pythonfmu's binaries, python.txt, the record
@@ -255,6 +264,9 @@ def complete_model_description(xml: bytes, digest: str) -> bytes:
         if variable.get("name") in minima:
             variable.find("Real").set("min", minima[variable.get("name")])
     variables = root.find("ModelVariables").findall("ScalarVariable")
+    bare = [v.get("name") for v in variables if v[0].tag == "Real" and not v[0].get("unit")]
+    if bare:
+        raise BuildError(f"{root.get('modelName')}: every Real needs a unit (\"1\": none), not given for {bare}")
     used = sorted({r.get("unit") for v in variables for r in v if r.get("unit")})
     if used:
         units = ET.Element("UnitDefinitions")

@@ -2,8 +2,8 @@
 
 They need nothing on the target but the C library: no Python, no execution tool. Each FMU holds
 binaries/linux64/<id>.so (the C compiler of the other helpers), binaries/win64/<id>.dll when mingw-w64
-is installed, and its C sources in sources/ (listed in <SourceFiles>) for a tool to compile on
-another platform.
+is installed, its C sources in sources/ (listed in <SourceFiles>) for a tool to compile on
+another platform, and documentation/index.html generated from its model description (documentation.py).
 
 One truth: the C files restate fmu_src/cylinder.py, rig.py, smc.py and signal_math.py operation for operation
 (tests/test_native_physics.py holds them equal bit for bit), and the model description comes from
@@ -34,12 +34,12 @@ from filelock import FileLock
 
 from ..errors import BuildError
 from ..files import write_text
-from . import ctable, description3, standalone
+from . import ctable, description3, documentation, standalone
 from .build import BUILTIN, FMU_SRC, complete_model_description
 from .stamps import read_stamp
 
 C_DIR = FMU_SRC / "c"
-RECIPE = "native-1"  # bump when the packing below changes
+RECIPE = "native-2"  # bump when the packing below changes (2: documentation/index.html)
 GENERATION_TOOL = "pneucosim native C"
 COMMON = {2: ("fmi2_wrapper.c", "guard.c", "instance.c", "fmu_state.c", "pymath.c"),  # the front end first
           3: ("fmi3_wrapper.c", "guard.c", "instance.c", "fmu_state.c", "pymath.c")}
@@ -86,6 +86,7 @@ def source_hash(name: str, fmi: int = 2) -> str:
     digest = hashlib.sha256(RECIPE.encode() + b"|" + (b"fmi3|" if fmi == 3 else b""))
     files = [C_DIR / f for f in (*c_files(name, fmi), *headers(name, fmi))] + BUILTIN[name].sources()
     files += [Path(description3.__file__)] if fmi == 3 else []
+    files += [Path(documentation.__file__), Path(__file__).with_name("build.py")]  # the page; UNITS, MINIMA
     for path in files:
         digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()
@@ -177,7 +178,8 @@ def build(name: str, out_dir: Path, fmi: int = 2) -> Path:
         for file, data in files.items():
             (src / file).write_bytes(data)
         description = description3.from_fmi2(xml, token) if fmi == 3 else xml
-        archive = {"modelDescription.xml": description, **binaries(name, src, Path(tmp), fmi),
+        archive = {"modelDescription.xml": description, "documentation/index.html": documentation.index_html(description),
+                   **binaries(name, src, Path(tmp), fmi),
                    **{f"sources/{f}": data for f, data in sorted(files.items())}}
         staged = out_dir / f".{name}.fmu.native.tmp"
         try:

@@ -1,7 +1,7 @@
 """The closed loop of a scenario, as plain parameters: what the theory and the continuous reference share.
 
 A scenario maps onto the loop as follows: the one PneumaticCylinder and the one SlidingModeController
-instance, their parameters overriding cylinder.PAPER_CYLINDER / smc.PAPER_CONTROLLER (plant y0, v0;
+instance, their parameters overriding cylinder.PAPER_CYLINDER / smc.START_CONTROLLER (the FMUs' starts; plant y0, v0;
 controller ym0, vm0; max_step is ignored; the plant's dead_time is kept beside them), the signal driving the controller's r, and the events, each
 a new Piece of parameters from its exact time (the master applies it at the first communication point
 at or after it). breakpoints() gives the jumps of step/pulse/table signals, where an integration splits.
@@ -20,7 +20,7 @@ from ...fmu_src import cylinder, rig, smc
 PLANT, CONTROLLER, RIG = "PneumaticCylinder", "SlidingModeController", "PneumaticRig"
 INITIAL = {PLANT: ("y0", "v0", "dead_time"), CONTROLLER: ("ym0", "vm0"), RIG: ("dead_time", "y_offset")}
 IGNORED = {PLANT: ("max_step",), CONTROLLER: (), RIG: ("max_step", "y_quantum", "v_quantum", "v_from_y")}
-DEFAULTS = {PLANT: cylinder.PAPER_CYLINDER, CONTROLLER: smc.PAPER_CONTROLLER, RIG: rig.BASELINE_RIG}
+DEFAULTS = {PLANT: cylinder.PAPER_CYLINDER, CONTROLLER: smc.START_CONTROLLER, RIG: rig.BASELINE_RIG}
 
 
 class Piece(NamedTuple):
