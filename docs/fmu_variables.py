@@ -3,22 +3,24 @@
     python docs/fmu_variables.py           # build the FMUs into a temporary folder, rewrite the file
     python docs/fmu_variables.py --check   # exit 1 when the committed file is stale
 
-The tables are read with fmpy.read_model_description, in modelDescription order (vr: the value
-reference another FMI host addresses the variable by); the prose around them (what the XML does not
-say) is the constant INTRO below. This is the only variable table in the docs (tests/test_docs.py).
+The tables are pneucosim.fmi.documentation.variable_rows of each FMU's modelDescription.xml, in its
+order (vr: the value reference another FMI host addresses the variable by): the same rows as the
+documentation/index.html inside each FMU. The prose around them (what the XML does not say) is the
+constant INTRO below. This is the only variable table in the docs (tests/test_docs.py).
 """
 from __future__ import annotations
 
 import argparse
 import sys
 import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
 from pathlib import Path
 
-from fmpy import read_model_description
+from pneucosim.fmi.documentation import COLUMNS, variable_rows
 
 OUTPUT = Path(__file__).resolve().parent / "fmu-variables.md"
 FMUS = ("PneumaticCylinder", "SlidingModeController", "SignalSource", "PneumaticRig")
-COLUMNS = ("name", "causality", "variability", "type", "unit", "start", "description", "vr")
 
 INTRO = """\
 # FMU variables
@@ -34,6 +36,17 @@ sources). After `pneucosim build --native --out build/fmus`, `fmpy info build/fm
 lists the same variables. The physics and the
 control law behind them: [model.md](model.md); when each output is valid: [timing.md](timing.md).
 `vr` is the value reference by which another FMI host (a C host, an SSP tool) addresses a variable.
+
+Every FMU runs as it is: its DefaultExperiment is start 0, stop 10 s (the rig 6 s), step 1 ms, and its
+start values track cleanly at that step. The controller's `delta` starts at 25 mm/s, as in
+`scenarios/quickstart.yaml`; the paper's 0.005 is one setting away (`delta: 0.005`) and needs
+h < 0.73 µs: `delta`'s description gives the rule, h below about δ/6 900 s (δ_min ≈ 6 863·h with
+Gauss-Seidel, twice that with Jacobi's step of delay; [theory.md](theory.md)). Every Real has a unit;
+`1` marks one without a physical unit, among them the valve command `u` and what is counted in its
+units ([model.md](model.md#units) says which). Inside each FMU, `documentation/index.html` says what
+the model is, its equations, the default experiment, the δ rule, the units and these variables, in
+rows generated from that FMU's own modelDescription.xml by the function that writes the tables below
+(`pneucosim.fmi.documentation`).
 
 - `PneumaticCylinder` (`fmu_src/pneumatic_cylinder.py` over `fmu_src/cylinder.py`): the plant.
 - `PneumaticRig` (`fmu_src/pneumatic_rig.py` over `fmu_src/rig.py`): the rig of the paper's Sec. 5
@@ -78,12 +91,13 @@ independent variable `time` that FMI 3.0 requires, after the model's own value r
 
 
 def _table(path: Path, heading: str) -> str:
-    md = read_model_description(str(path))
-    lines = [heading.format(name=md.modelName), "", _cell(md.description), "",
+    with zipfile.ZipFile(path) as z:
+        xml = z.read("modelDescription.xml")
+    root = ET.fromstring(xml)
+    lines = [heading.format(name=root.get("modelName")), "", _cell(root.get("description")), "",
              "| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
-    for v in md.modelVariables:
-        cells = (f"`{v.name}`", v.causality, v.variability, v.type, v.unit, v.start, v.description, v.valueReference)
-        lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
+    for name, *cells in variable_rows(xml):
+        lines.append("| " + " | ".join(_cell(c) for c in (f"`{name}`", *cells)) + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -49,7 +49,7 @@ PAPER_CONTROLLER = ControllerParams(
 )
 
 DELTA_RULE = ("the sat law needs h < delta/6900 s to stay inside the layer (Gauss-Seidel, delta_min = 6 863*h "
-              "with the paper's constants; h < delta/13700 s with one step of delay, as in Jacobi): "
+              "with the paper's constants; h < delta/13800 s with one step of delay, as in Jacobi): "
               "25 is clean at h = 1 ms, the paper's 0.005 needs h < 0.73 us")
 START_CONTROLLER = PAPER_CONTROLLER._replace(delta=25.0)
 """The SlidingModeController FMU's start values: the paper's, with delta = 25 (as in quickstart.yaml),
