@@ -38,7 +38,8 @@ control law behind them: [model.md](model.md); when each output is valid: [timin
 `vr` is the value reference by which another FMI host (a C host, an SSP tool) addresses a variable.
 
 Every FMU runs as it is: its DefaultExperiment is start 0, stop 10 s (the rig 6 s), step 1 ms, and its
-start values track cleanly at that step. The controller's `delta` starts at 25 mm/s, as in
+start values track cleanly at that step (fmpy's `simulate_fmu` keeps at most 1000 output intervals, so
+over 10 s it steps 16 ms unless given `output_interval=1e-3`). The controller's `delta` starts at 25 mm/s, as in
 `scenarios/quickstart.yaml`; the paper's 0.005 is one setting away (`delta: 0.005`) and needs
 h < 0.73 µs: `delta`'s description gives the rule, h below about δ/6 900 s (δ_min ≈ 6 863·h with
 Gauss-Seidel, twice that with Jacobi's step of delay; [theory.md](theory.md)). Every Real has a unit;

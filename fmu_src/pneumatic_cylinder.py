@@ -29,7 +29,7 @@ VARIABLES = (
     ("d", "Real", "output", "continuous", "1", "disturbance d = disturbance_amplitude*sin(t)*sin(y)/(1+|y|), in command units"),
     ("M0", "Real", "parameter", "tunable", "kg", "constant part of the load mass"),
     ("M1", "Real", "parameter", "tunable", "kg", "position-dependent part of the load mass"),
-    ("gain", "Real", "parameter", "tunable", "mN", "input gain: M*y'' + F = gain*(u + d)"),
+    ("gain", "Real", "parameter", "tunable", "mN", "input gain, the force per unit command: M*y'' + F = gain*(u + d)"),
     ("friction_coulomb", "Real", "parameter", "tunable", "mm/s2", "Coulomb friction per unit mass"),
     ("friction_stribeck", "Real", "parameter", "tunable", "mN", "Stribeck friction amplitude (paper prints -250; physical form +250)"),
     ("stribeck_velocity", "Real", "parameter", "tunable", "mm/s", "Stribeck decay velocity"),

@@ -78,6 +78,21 @@ def test_every_fmu_has_a_default_experiment_and_a_unit_on_every_real(request, ki
 
 
 @pytest.mark.parametrize("kind", KINDS)
+def test_fmpy_simulates_each_fmu_over_its_default_experiment(request, kind):
+    """simulate_fmu with no arguments runs [0, stopTime]; fmpy keeps at most 1000 output intervals (16 ms
+    over 10 s), output_interval = stepSize steps at 1 ms. The pythonfmu rig (11 s) is left to the C kinds."""
+    from fmpy import simulate_fmu
+    for path in _fmus(request, kind):
+        if kind == "fmu_dir" and path.stem == "PneumaticRig":
+            continue
+        exp = read_model_description(str(path)).defaultExperiment
+        result = simulate_fmu(str(path))
+        assert (result["time"][0], result["time"][-1]) == (0.0, float(exp.stopTime)), path
+        fine = simulate_fmu(str(path), stop_time=0.1, output_interval=float(exp.stepSize))
+        assert np.allclose(np.diff(fine["time"]), 1e-3, rtol=1e-9), path
+
+
+@pytest.mark.parametrize("kind", KINDS)
 def test_the_documentation_inside_each_fmu_is_its_model_description(request, kind):
     for path in _fmus(request, kind):
         with zipfile.ZipFile(path) as z:
