@@ -28,7 +28,7 @@ SCRIPTS = {  # model -> (its physics module, its FMU class module), the docstrin
 }
 COMMAND_UNITS = (
     "y is in mm and M in kg, as in the paper, so a force M*y'' is in mN. The valve command u has no "
-    "physical unit: it is declared 1 (the paper's command unit), and so are what is measured in it: the "
+    "physical unit: it is declared 1 (the paper's command unit), and so is what is counted in it: the "
     "plant's disturbance d, disturbance_amplitude and u_quantum, the controller's p, fs, u_max (and ff, fp "
     "per mm/s and mm). The plant's gain and the controller's gain_nominal are a force per unit command (mN), "
     "the friction F is in mN, q1, q2 (the input gain Q of eq. 8a per unit command) and w in mm/s2, so that "
