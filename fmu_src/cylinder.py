@@ -20,7 +20,7 @@ Quantization (quantize): a sensor that resolves y and v to multiples of a quantu
 that applies u rounded to a multiple of its quantum; a quantum of 0 leaves the value as it is.
 """
 from collections import namedtuple
-from math import ceil, exp, isfinite, sin
+from math import ceil, exp, inf, isfinite, sin
 
 SWITCH_TOL = 1e-9  # a switch within SWITCH_TOL·h of a substep boundary is at that boundary
 MAX_SUBSTEPS = 1e7  # a step that needs more RK4 substeps than this is refused (it would seem to hang)
@@ -35,6 +35,17 @@ PAPER_CYLINDER = CylinderParams(
     M0=30.0, M1=70.0, gain=13.59, friction_coulomb=3.25, friction_stribeck=-250.0,
     stribeck_velocity=20.0, disturbance_amplitude=100.0,
 )
+
+
+def check_plant_step(max_step, tau, h):
+    """What both plants check before a step (fmu_src/c/plant.h restates it): max_step > 0, a finite dead
+    time >= 0 and at most MAX_SUBSTEPS substeps in a step of h; ValueError naming the option otherwise."""
+    if not max_step > 0.0:
+        raise ValueError(f"max_step must be > 0, got {max_step}")
+    if not 0.0 <= tau < inf:
+        raise ValueError(f"dead_time must be >= 0 and finite, got {tau}")
+    if not h / max_step <= MAX_SUBSTEPS:
+        raise ValueError(f"a step of {h:g} s needs more than {MAX_SUBSTEPS:g} substeps of max_step = {max_step:g} s")
 
 
 def sign(x):

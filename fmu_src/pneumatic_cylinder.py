@@ -16,7 +16,7 @@ from operator import attrgetter
 
 from pythonfmu import Fmi2Slave
 
-from cylinder import (MAX_SUBSTEPS, PAPER_CYLINDER, CylinderParams, advance, advance_delayed, disturbance, friction, mass,
+from cylinder import (PAPER_CYLINDER, check_plant_step, CylinderParams, advance, advance_delayed, disturbance, friction, mass,
                       prune_history, quantize)
 from fmi_support import default_experiment, FastAccess, guarded, register_all
 
@@ -100,13 +100,7 @@ class PneumaticCylinder(FastAccess, Fmi2Slave):
     @guarded
     def do_step(self, current_time, step_size):
         max_step, tau = self.max_step, self.dead_time
-        if not max_step > 0.0:
-            raise ValueError(f"max_step must be > 0, got {max_step}")
-        if not 0.0 <= tau < inf:
-            raise ValueError(f"dead_time must be >= 0 and finite, got {tau}")
-        if not step_size / max_step <= MAX_SUBSTEPS:
-            raise ValueError(f"a step of {step_size:g} s needs more than {MAX_SUBSTEPS:g} substeps of "
-                             f"max_step = {max_step:g} s")
+        check_plant_step(max_step, tau, step_size)
         yq, vq, uq = self.y_quantum, self.v_quantum, self.u_quantum
         if not (0.0 <= yq < inf and 0.0 <= vq < inf and 0.0 <= uq < inf):
             name, value = next((n, q) for n, q in zip(("y_quantum", "v_quantum", "u_quantum"), (yq, vq, uq))

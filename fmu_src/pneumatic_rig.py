@@ -18,7 +18,7 @@ from operator import attrgetter
 
 from pythonfmu import Fmi2Slave
 
-from cylinder import MAX_SUBSTEPS, prune_history, quantize
+from cylinder import check_plant_step, prune_history, quantize
 from fmi_support import default_experiment, FastAccess, guarded, register_all
 from rig import BASELINE_RIG, RigParams, advance, advance_delayed, derived, lugre, pneumatic_force, position_mm, rest_state
 
@@ -138,13 +138,7 @@ class PneumaticRig(FastAccess, Fmi2Slave):
     @guarded
     def do_step(self, current_time, step_size):
         max_step, tau = self.max_step, self.dead_time
-        if not max_step > 0.0:
-            raise ValueError(f"max_step must be > 0, got {max_step}")
-        if not 0.0 <= tau < inf:
-            raise ValueError(f"dead_time must be >= 0 and finite, got {tau}")
-        if not step_size / max_step <= MAX_SUBSTEPS:
-            raise ValueError(f"a step of {step_size:g} s needs more than {MAX_SUBSTEPS:g} substeps of "
-                             f"max_step = {max_step:g} s")
+        check_plant_step(max_step, tau, step_size)
         if not 0 <= self.dac_bits <= 52:
             raise ValueError(f"dac_bits must be an integer in [0, 52] (0: no D/A converter), got {self.dac_bits}")
         for name in ("y_quantum", "v_quantum"):
