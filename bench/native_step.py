@@ -33,7 +33,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "tests"))  # step_cost.py imports tests/loops.py
+sys.path.insert(0, str(ROOT / "tests"))  # step_cost.py imports tests/support/loops.py
 sys.path.insert(0, str(ROOT / "bench"))
 
 import pneucosim  # noqa: E402

@@ -32,7 +32,7 @@ from pneucosim.fmi import build as fmus  # noqa: E402
 from pneucosim.fmi.system import plan as make_plan  # noqa: E402
 from pneucosim.fmu_src import smc  # noqa: E402
 
-from loops import closed_loop  # noqa: E402
+from support.loops import closed_loop  # noqa: E402
 
 CLOCK = time.process_time
 

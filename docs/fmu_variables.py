@@ -57,7 +57,7 @@ loader that finds a CPython >= 3.10 on the target by itself (the host's own, `PN
 `resources/python.txt`, the build interpreter, then `python3`/`python3.X` on PATH), makes its symbols
 global and forwards every fmi2 call to pythonfmu's binary; without a usable Python,
 `fmi2Instantiate` returns NULL with one logged message instead of aborting the host.
-`pneucosim build --pythonfmu --no-standalone` gives plain pythonfmu FMUs. A C FMI host in `tests/c_host/` runs
+`pneucosim build --pythonfmu --no-standalone` gives plain pythonfmu FMUs. A C FMI host in `tests/support/c_host/` runs
 the coupled loop under `env -i` in the tests. How to import them into OpenModelica, Simulink,
 Dymola and SSP tools, and what was and was not tested: [interop.md](interop.md).
 """

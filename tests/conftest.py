@@ -1,28 +1,12 @@
-"""Shared fixtures: the built-in FMUs are built once per test session into a temporary folder."""
+"""Shared fixtures: the built-in FMUs are built once per test session into a temporary folder; the C
+host is compiled once. Constants and helpers are in support/ (support.paths: ROOT, SCENARIOS, PAPER_RAW)."""
 import copy
 import sys
-from pathlib import Path
 
 import pytest
 
 from pneucosim.fmi import build as fmus
-
-ROOT = Path(__file__).resolve().parent.parent
-SCENARIOS = ROOT / "scenarios"
-
-PAPER_RAW = {
-    "name": "test",
-    "master": {"algorithm": "gauss-seidel", "order": ["controller", "plant"], "step": 1e-3,
-               "start_time": 0.0, "stop_time": 2.0},
-    "fmus": {"controller": {"fmu": "SlidingModeController", "parameters": {"delta": 25.0, "law": "sat"}},
-             "plant": {"fmu": "PneumaticCylinder", "parameters": {}}},
-    "connections": [["plant.y", "controller.y"], ["plant.v", "controller.v"], ["controller.u", "plant.u"]],
-    "signals": {"controller.r": {"type": "sine", "amplitude": 1.0, "frequency": 0.25}},
-    "output": {"interval": 1e-3, "variables": ["plant.y", "plant.v", "controller.u", "controller.e",
-                                               "controller.S", "controller.ym"]},
-    "metrics": {"transient": 0.5},
-}
-
+from support.paths import PAPER_RAW
 
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory):
@@ -81,3 +65,18 @@ def slave_classes():
     finally:
         sys.path.remove(str(fmus.FMU_SRC))
     return PneumaticCylinder, SlidingModeController
+
+
+@pytest.fixture(scope="session")
+def host(tmp_path_factory):
+    """The plain C FMI host (support/c_host/host.c), compiled into a temporary folder."""
+    from support.host import compile_host
+    return compile_host(tmp_path_factory.mktemp("c_host"))
+
+
+@pytest.fixture(scope="session")
+def unzipped(fmu_dir, tmp_path_factory):
+    """name -> (host arguments DIR ID GUID, {variable: value reference}) of each unzipped pythonfmu FMU
+    (the C host's arguments; a test that writes into an FMU's folder copies it first)."""
+    from support.host import unzip_each
+    return unzip_each(fmu_dir, tmp_path_factory)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import pneucosim
-from conftest import ROOT, SCENARIOS
+from support.paths import ROOT, SCENARIOS
 from pneucosim.cli import main
 from pneucosim.config import yamlio
 from pneucosim.cosim.recorder import read_trace

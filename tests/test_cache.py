@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from conftest import SCENARIOS
+from support.paths import SCENARIOS
 from pneucosim import files
 from pneucosim.fmi import build as fmus
 

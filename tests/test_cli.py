@@ -10,7 +10,7 @@ from pneucosim.config import yamlio
 from pneucosim.cosim.recorder import read_trace
 from pneucosim.fmi import build as fmus
 
-from conftest import SCENARIOS
+from support.paths import SCENARIOS
 
 pytestmark = pytest.mark.integration
 RUN_FILES = {"trace.csv", "events.csv", "metrics.json", "scenario.resolved.yaml", "manifest.json", "figure.png"}

@@ -4,7 +4,7 @@ import json
 import pytest
 
 import pneucosim
-from conftest import SCENARIOS
+from support.paths import SCENARIOS
 from pneucosim.analysis.theory import band, theory
 from pneucosim.analysis.studies import boundary
 from pneucosim.cli import main

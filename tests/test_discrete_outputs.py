@@ -1,6 +1,6 @@
 """Integer and Boolean outputs are recorded like Real ones, by default and by name, in trace.csv and
-in the in-memory trace with int32 and bool fields, in both loops. The FMU is tests/c_fmu/counter.c
-(tests/cfmu.py): after k steps of h its x is t0 + k·h, counter is k and odd is k % 2 == 1, so every
+in the in-memory trace with int32 and bool fields, in both loops. The FMU is tests/support/c_fmu/counter.c
+(tests/support/cfmu.py): after k steps of h its x is t0 + k·h, counter is k and odd is k % 2 == 1, so every
 recorded value is known by hand."""
 import json
 
@@ -8,7 +8,7 @@ import fmpy
 import numpy as np
 import pytest
 
-from cfmu import build_counter, needs_cc
+from support.cfmu import build_counter, needs_cc
 from pneucosim.cli import main
 from pneucosim.config import scenario
 from pneucosim.cosim import blocks, runner
@@ -111,10 +111,10 @@ def test_the_command_records_them(counter, tmp_path, capsys):
 
 @pytest.mark.parametrize("loop", ["python", "c"])
 def test_fmi3_int32_and_boolean_outputs(tmp_path, monkeypatch, loop):
-    """An FMI 3.0 FMU's Int32 and Boolean outputs (tests/c_fmu/counter3.c): fmi3GetInt32 and fmi3GetBoolean,
+    """An FMI 3.0 FMU's Int32 and Boolean outputs (tests/support/c_fmu/counter3.c): fmi3GetInt32 and fmi3GetBoolean,
     whose values are one byte each (two Booleans side by side), as fmpy records them; before, the master
     called fmi2GetInteger on the FMI 3.0 binary and the run ended in a traceback (the Reference FMU Stair)."""
-    from cfmu import build_counter3
+    from support.cfmu import build_counter3
     fmu = build_counter3(tmp_path / "fmu")
     monkeypatch.setattr(blocks, "BLOCK_STEPS", 3)
     raw = {"name": "counter3", "master": {"step": 0.25, "stop_time": 2.5}, "fmus": {"a": {"fmu": str(fmu)}},

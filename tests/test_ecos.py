@@ -20,7 +20,6 @@ it (nm -D): in the source of fmi4c, the FMI library linked into ecos, a function
 printing that line until the binary's functions are loaded at instantiation; the run is unaffected. The test skips only when ecospy is not installed or its
 binary cannot start because libtbb is missing; CI installs both (.ci/run).
 """
-import copy
 import importlib.util
 import io
 import re
@@ -33,20 +32,13 @@ import numpy as np
 import pytest
 
 from pneucosim.config import scenario
-from pneucosim.cosim.recorder import read_trace
-from pneucosim.cosim.runner import run
 from pneucosim.fmi import ssp
+from support.ssp_hosts import CASES, STOP, H, case_scenario, case_trace
 
 pytestmark = pytest.mark.integration
 
-H, STOP = 1e-3, 1.0
 DECIMALS = 6                          # Ecos 0.7.2 writes Reals with 6 fixed decimals
 TOL = 0.5 * 10 ** -DECIMALS + 1e-9    # rounding to the CSV's last digit + the simulations' own bound
-CASES = {  # plant parameters, reference signal
-    "paper": ({}, {"type": "sine", "amplitude": 1.0, "frequency": 0.25}),
-    # every connected output is nonzero at t0, so the first step shows Ecos's initial exchange
-    "initial": ({"y0": 0.5}, {"type": "constant", "value": 2.0}),
-}
 COLUMNS = {"plant.y": "plant::y[REAL]", "controller.u": "controller::u[REAL]"}
 
 
@@ -74,22 +66,6 @@ def ecos(tmp_path_factory):
     exe.chmod(0o755)
     assert start_ecos(exe).startswith("v")
     return exe
-
-
-def _scenario(raw, plant, signal, algorithm="jacobi", fmi_version=None):
-    raw = copy.deepcopy(raw)
-    raw["master"].update(algorithm=algorithm, step=H, stop_time=STOP)
-    if fmi_version is not None:
-        raw["master"]["fmi_version"] = fmi_version
-    raw["master"].pop("order")            # default order: the controller first
-    raw["fmus"]["plant"]["parameters"].update(plant)
-    raw["signals"]["controller.r"] = signal
-    return raw
-
-
-def _trace(raw, out, fmu_dir):
-    run(scenario.parse(raw), out, plot=False, fmu_dir=fmu_dir)
-    return read_trace(out / "trace.csv")
 
 
 def _fmi_versions(ssp_path):
@@ -128,7 +104,7 @@ def kind_dir(request):
 @pytest.mark.parametrize("case", list(CASES))
 def test_ecos_runs_the_ssp_like_the_pneucosim_jacobi_run(case, ecos, paper_raw, kind_dir, tmp_path):
     fmu_dir, fmi_version = kind_dir
-    raw = _scenario(paper_raw, *CASES[case], fmi_version=fmi_version)
+    raw = case_scenario(paper_raw, *CASES[case], fmi_version=fmi_version)
     path = ssp.export(scenario.parse(raw), tmp_path / "loop.ssp", fmu_dir)
     versions = _fmi_versions(path)
     assert versions == {"3.0" if fmi_version == 3 else "2.0"}, versions
@@ -149,8 +125,8 @@ def test_ecos_runs_the_ssp_like_the_pneucosim_jacobi_run(case, ecos, paper_raw, 
     times = np.array([float(row[header.index("time")]) for row in cells])
     assert np.max(np.abs(times - np.arange(n) * H)) < 1e-9
 
-    names, ours = _trace(raw, tmp_path / "jacobi", fmu_dir)
-    _, gauss_seidel = _trace(_scenario(paper_raw, *CASES[case], algorithm="gauss-seidel", fmi_version=fmi_version), tmp_path / "gs", fmu_dir)
+    names, ours = case_trace(raw, tmp_path / "jacobi", fmu_dir)
+    _, gauss_seidel = case_trace(case_scenario(paper_raw, *CASES[case], algorithm="gauss-seidel", fmi_version=fmi_version), tmp_path / "gs", fmu_dir)
     assert len(ours) == n + 1 and np.max(np.abs(ours[:n, 0] - times)) < 1e-9
     digits = re.compile(rf"-?\d+\.\d{{{DECIMALS}}}")
     for column, ecos_column in COLUMNS.items():

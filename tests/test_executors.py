@@ -12,7 +12,7 @@ from pneucosim.errors import ScenarioError
 from pneucosim.sweeps import executors
 from pneucosim.sweeps.store import Store
 
-from conftest import SCENARIOS
+from support.paths import SCENARIOS
 
 
 def test_the_local_pool_runs_in_spawned_processes():

@@ -4,7 +4,7 @@ had run a pythonfmu FMU was corrupted then. CI saw it once as "corrupted double-
 134 after every test had passed.
 
 The fault is made certain with a free() that never frees but overwrites what it is given
-(tests/c_host/poison_free.c, LD_PRELOAD): a second release of the freed block is then a SIGSEGV at
+(tests/support/c_host/poison_free.c, LD_PRELOAD): a second release of the freed block is then a SIGSEGV at
 exit instead of a corruption that may or may not abort. Each case runs in a child process that
 prints "done" after the run and must then exit with 0:
 - pneucosim's pythonfmu FMUs in fmpy (their loader calls pythonfmu's finalizePythonInterpreter from an
@@ -17,15 +17,14 @@ The control: the same plain pythonfmu FMU in bare fmpy still dies, so the poison
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-from test_standalone import CC, coupled_args, host, unzipped  # noqa: F401  (the C host and its fixtures)
+from support.paths import C_HOST, PY_FMU
+from support.host import CC, coupled_args
 
 pytestmark = [pytest.mark.integration, pytest.mark.skipif(CC is None or not sys.platform.startswith("linux"),
                                                           reason="needs a C compiler and glibc")]
-HERE = Path(__file__).parent
 SEGV = -11
 
 FMPY_RUN = """
@@ -48,7 +47,7 @@ print("done")
 @pytest.fixture(scope="module")
 def poison(tmp_path_factory):
     out = tmp_path_factory.mktemp("poison") / "poison_free.so"
-    proc = subprocess.run([CC, "-shared", "-fPIC", "-O2", "-o", str(out), str(HERE / "c_host" / "poison_free.c")],
+    proc = subprocess.run([CC, "-shared", "-fPIC", "-O2", "-o", str(out), str(C_HOST / "poison_free.c")],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     return out
@@ -56,9 +55,9 @@ def poison(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def plain_pythonfmu(tmp_path_factory):
-    """tests/py_fmu/stopper.py built by pythonfmu alone: its binary is pythonfmu's, with no loader."""
+    """tests/support/py_fmu/stopper.py built by pythonfmu alone: its binary is pythonfmu's, with no loader."""
     from pythonfmu.builder import FmuBuilder
-    return FmuBuilder.build_FMU(HERE / "py_fmu" / "stopper.py", dest=tmp_path_factory.mktemp("plain"))
+    return FmuBuilder.build_FMU(PY_FMU / "stopper.py", dest=tmp_path_factory.mktemp("plain"))
 
 
 def python_child(poison, code, *args):
@@ -74,7 +73,7 @@ def test_our_pythonfmu_fmus_leave_fmpy_alive_at_exit(poison, fmu_dir):
         assert proc.returncode == 0, f"{name}: fmpy exited with {proc.returncode} after the run\n{proc.stderr[-2000:]}"
 
 
-def test_our_pythonfmu_fmus_leave_a_c_host_alive_at_exit(poison, host, unzipped):  # noqa: F811
+def test_our_pythonfmu_fmus_leave_a_c_host_alive_at_exit(poison, host, unzipped):
     proc = subprocess.run([str(host), "coupled", *map(str, coupled_args(unzipped))],
                           env={"LD_PRELOAD": str(poison)}, capture_output=True, text=True, timeout=300)
     assert proc.stdout.count("\n") > 100, proc.stderr  # the loop ran (a row per step)

@@ -9,7 +9,7 @@ import re
 import pytest
 
 import pneucosim
-from conftest import SCENARIOS
+from support.paths import SCENARIOS
 from pneucosim.analysis.theory import failures
 from pneucosim.cli import main
 from pneucosim.errors import FMUError, ScenarioError, describe

@@ -1,16 +1,16 @@
 """An FMU that asks to end the simulation (FMI 2.0: fmi2DoStep returns fmi2Discard, then
 fmi2GetBooleanStatus(fmi2Terminated) succeeds with true) ends the run cleanly in both loops; any other
-answer keeps the discard a failure. The FMU is tests/c_fmu/counter.c (tests/cfmu.py), whose outputs
+answer keeps the discard a failure. The FMU is tests/support/c_fmu/counter.c (tests/support/cfmu.py), whose outputs
 after k steps of h are known by hand: x = k·h, counter = k."""
 import csv
 import json
-from pathlib import Path
 
 import fmpy
 import numpy as np
 import pytest
 
-from cfmu import build_counter, needs_cc
+from support.cfmu import build_counter, needs_cc
+from support.paths import PY_FMU
 from pneucosim.cli import main
 from pneucosim.config import scenario
 from pneucosim.cosim import runner
@@ -121,7 +121,7 @@ def test_the_command_fails_as_before_when_the_fmu_does_not_ask_to_stop(counter, 
 @pytest.fixture(scope="module")
 def stopper(tmp_path_factory):
     from pythonfmu.builder import FmuBuilder
-    return FmuBuilder.build_FMU(Path(__file__).parent / "py_fmu" / "stopper.py", dest=tmp_path_factory.mktemp("stopper"))
+    return FmuBuilder.build_FMU(PY_FMU / "stopper.py", dest=tmp_path_factory.mktemp("stopper"))
 
 
 @pytest.mark.parametrize("loop", ["python", "c"])

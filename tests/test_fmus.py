@@ -73,7 +73,7 @@ def test_resolve_rejects_an_unknown_name(tmp_path):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_docs_variable_table_matches_the_model_description(fmu_dir, name):
-    from conftest import ROOT
+    from support.paths import ROOT
     text = (ROOT / "docs" / "fmu-variables.md").read_text()
     table = text.split(f"## {name}\n", 1)[1].split("\n\n", 2)[1]
     rows = {}
@@ -85,7 +85,7 @@ def test_docs_variable_table_matches_the_model_description(fmu_dir, name):
 
 
 def test_the_dead_time_declares_its_minimum_and_a_negative_one_is_bad_input(fmu_dir, capsys):
-    from conftest import SCENARIOS
+    from support.paths import SCENARIOS
     from pneucosim.cli import main
     md = read_model_description(str(fmu_dir / "PneumaticCylinder.fmu"))
     assert {v.name: v.min for v in md.modelVariables}["dead_time"] == "0"

@@ -26,7 +26,7 @@ import yaml
 from hypothesis import HealthCheck, Phase, event, given, settings
 from hypothesis import strategies as st
 
-from conftest import SCENARIOS
+from support.paths import SCENARIOS
 from pneucosim.cli import main
 from pneucosim.config import scenario
 from pneucosim.config.yamlio import loads

@@ -13,7 +13,7 @@ import time
 
 import pytest
 
-from conftest import SCENARIOS
+from support.paths import SCENARIOS
 from pneucosim.cosim import runner
 from pneucosim.cosim.recorder import read_trace
 from pneucosim.fmi.instance import FMUInstance
@@ -126,7 +126,7 @@ def test_keyboard_interrupt_in_a_fake_instance(tmp_path, monkeypatch):
     import functools
 
     from pneucosim.cosim import results
-    from test_master_fakes import Fake, _plan
+    from support.fakes import Fake, fake_plan
 
     class Interrupted(Fake):
         def do_step(self, t, h):
@@ -134,7 +134,7 @@ def test_keyboard_interrupt_in_a_fake_instance(tmp_path, monkeypatch):
                 raise KeyboardInterrupt
             super().do_step(t, h)
 
-    plan = _plan("gauss-seidel", ["a", "b"])
+    plan = fake_plan("gauss-seidel", ["a", "b"])
     monkeypatch.setattr(runner, "make_plan", lambda s, fmu_dir=None: plan)
     monkeypatch.setattr(runner, "Execution", functools.partial(runner.Execution, factory=Interrupted))
     monkeypatch.setattr(results, "file_hash", lambda path: "fake")

@@ -17,7 +17,7 @@ from numpy.polynomial import polynomial as P
 from scipy.integrate import solve_ivp
 
 import pneucosim
-from conftest import SCENARIOS
+from support.paths import SCENARIOS
 from pneucosim import cli
 from pneucosim.analysis.theory import laws
 from pneucosim.errors import ScenarioError

@@ -23,7 +23,7 @@ import pytest
 
 from pneucosim.config import scenario
 from pneucosim.fmi import ssp
-from test_ecos import CASES, _scenario, _trace  # the same cases, run the same way
+from support.ssp_hosts import CASES, STOP, H, case_scenario, case_trace  # the same cases as Ecos's, run the same way
 
 pytestmark = pytest.mark.integration
 
@@ -33,7 +33,6 @@ from libcosimpy.CosimEnums import CosimVariableType  # noqa: E402
 from libcosimpy.CosimLogging import CosimLogLevel, log_output_level  # noqa: E402
 from libcosimpy.CosimObserver import CosimObserver  # noqa: E402
 
-H, STOP = 1e-3, 1.0
 NS = 10 ** 9
 TOL = 1e-9
 WATCHED = (("plant", "y"), ("controller", "u"))
@@ -62,13 +61,13 @@ def run_libcosim(path, n):
 
 @pytest.mark.parametrize("case", list(CASES))
 def test_libcosim_runs_the_ssp_like_the_pneucosim_jacobi_run(case, paper_raw, native_fmu_dir, tmp_path):
-    raw = _scenario(paper_raw, *CASES[case])
+    raw = case_scenario(paper_raw, *CASES[case])
     path = ssp.export(scenario.parse(raw), tmp_path / "loop.ssp", native_fmu_dir)
     n = round(STOP / H)
     theirs = run_libcosim(path, n)
 
-    names, ours = _trace(raw, tmp_path / "jacobi", native_fmu_dir)
-    _, gauss_seidel = _trace(_scenario(paper_raw, *CASES[case], algorithm="gauss-seidel"), tmp_path / "gs",
+    names, ours = case_trace(raw, tmp_path / "jacobi", native_fmu_dir)
+    _, gauss_seidel = case_trace(case_scenario(paper_raw, *CASES[case], algorithm="gauss-seidel"), tmp_path / "gs",
                              native_fmu_dir)
     assert len(ours) == n + 1
     for (name, variable), (steps, times, values) in theirs.items():

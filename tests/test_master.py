@@ -9,8 +9,8 @@ from pneucosim.cosim import runner
 from pneucosim.cosim.recorder import read_trace
 from pneucosim.fmu_src import cylinder, smc
 
-from conftest import PAPER_RAW
-from loops import closed_loop
+from support.paths import PAPER_RAW
+from support.loops import closed_loop
 
 pytestmark = pytest.mark.integration
 

@@ -1,16 +1,16 @@
 """Random misuse of every FMU binary: the host never crashes or hangs, and every call is answered as
 FMI 2.0 says.
 
-Random FMI 2.0 call sequences (tests/misuse.py: all 34 functions, unknown and mistyped value
+Random FMI 2.0 call sequences (tests/support/misuse/fmi2.py: all 34 functions, unknown and mistyped value
 references, NULL arrays and components, NaN and inf, absurd steps, calls out of order, bad
 fmi2Instantiate arguments) go through ctypes into each FMU's linux64 binary, many sequences per
-child process (tests/misuse_run.py: a crash or a hang is blamed on the sequence the child started
-last). An independent model of the FMI 2.0 state machine (tests/misuse_oracle.py, from the
+child process (tests/support/misuse/run.py: a crash or a hang is blamed on the sequence the child started
+last). An independent model of the FMI 2.0 state machine (tests/support/misuse/oracle.py, from the
 specification and the modelDescription.xml as fmpy reads it) says for each call whether it is
 legal: an illegal call must return fmi2Error with a message naming the function, a legal one OK or
 Warning, a legal fmi2DoStep may also fail as the model's own Discard (with its message).
 
-The same sequences go into each win64 binary under wine (tests/misuse_wine.py: a Windows host
+The same sequences go into each win64 binary under wine (tests/support/misuse/wine.py: a Windows host
 cross-compiled with mingw-w64 makes the calls; the loader stands in front of a fake pythonfmu DLL
 that aborts on any call the guard should have refused, since no Windows CPython runs here).
 
@@ -24,10 +24,10 @@ from pathlib import Path
 
 import pytest
 
-import misuse_run
-import misuse_wine
 from pneucosim.fmi import build as fmus
 from pneucosim.fmi import standalone
+from support.misuse import run as misuse_run, wine as misuse_wine
+from support.paths import TESTS
 
 pytestmark = pytest.mark.integration
 KINDS = {  # FMU kind -> (the folder of its three built FMUs, from a pytest request; its win64 binary is the loader)
@@ -105,7 +105,7 @@ def under_wine(kind, unzipped, tmp_path_factory, wine_env):
 @pytest.mark.parametrize("name", sorted(fmus.BUILTIN))
 def test_random_misuse_of_the_win64_binary_under_wine(unzipped, under_wine, name):
     """The same sequences into the win64 binary (the loader, compiled with mingw-w64, in front of a stand-in
-    for pythonfmu's DLL that aborts on any call the guard should have refused: misuse_wine.py)."""
+    for pythonfmu's DLL that aborts on any call the guard should have refused: support/misuse/wine.py)."""
     report = misuse_run.fuzz(None, unzipped[name][1], range(WINE_DEFAULT), wine=under_wine[name], batch=25)
     check(report, WINE_DEFAULT, model=False)
 
@@ -123,7 +123,7 @@ FATAL = """
 import sys
 sys.path.insert(0, sys.argv[3])
 from ctypes import byref, c_double, c_uint
-from misuse import Host
+from support.misuse.fmi2 import Host
 host = Host(sys.argv[1], sys.argv[2], sys.argv[2])
 f, vr = host.f, {v.name: v.vr for v in host.table.values()}
 cb = host.callbacks(True)
@@ -156,7 +156,7 @@ def test_after_pythonfmus_fatal_the_instance_refuses_everything_and_frees_withou
     module.write_text(code.replace("_or_nan(friction, self.M, self._v, self.params())",
                                    "friction(self.M, self._v, self.params())"))
     proc = subprocess.run([sys.executable, "-c", FATAL, str(tmp_path / "binaries/linux64/PneumaticCylinder.so"),
-                           str(tmp_path), str(Path(__file__).parent)], capture_output=True, text=True, timeout=120)
+                           str(tmp_path), str(TESTS)], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     first, *messages, second = proc.stdout.splitlines()
     assert first == "0 0 4 3 3"  # set, enter: OK; F: fatal; then y and reset refused

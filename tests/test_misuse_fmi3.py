@@ -1,5 +1,5 @@
 """Misuse of the native FMI 3.0 FMUs: random call sequences through ctypes, in child processes
-(tests/misuse3_child.py), each call's status and log checked against an independent model of FMI
+(tests/support/misuse/fmi3.py), each call's status and log checked against an independent model of FMI
 3.0's co-simulation rules built from the model description. A crash would kill the child: none may."""
 import json
 import subprocess
@@ -11,9 +11,10 @@ import pytest
 from fmpy import read_model_description
 
 from pneucosim.fmi import build as fmus
+from support.misuse.run import child_env
 
 pytestmark = pytest.mark.integration
-CHILD = Path(__file__).with_name("misuse3_child.py")
+CHILD = "support.misuse.fmi3"
 SEQUENCES = 400
 
 
@@ -35,8 +36,8 @@ def test_random_fmi3_call_sequences_never_crash_and_follow_the_rules(native3_fmu
     binary, path = spec(native3_fmu_dir / f"{name}.fmu", tmp_path)
     discarded = 0
     for seed in (1, 2):  # two streams of SEQUENCES sequences each
-        proc = subprocess.run([sys.executable, str(CHILD), str(binary), str(path), str(seed), str(SEQUENCES)],
-                              capture_output=True, text=True, timeout=300)
+        proc = subprocess.run([sys.executable, "-m", CHILD, str(binary), str(path), str(seed), str(SEQUENCES)],
+                              capture_output=True, text=True, timeout=300, env=child_env())
         assert proc.returncode == 0, (seed, proc.returncode, proc.stdout[-2000:], proc.stderr[-2000:])
         counts = json.loads(proc.stdout.splitlines()[-1])
         assert counts["calls"] > 20 * SEQUENCES * 0.5

@@ -5,7 +5,7 @@ import jsonschema
 import pytest
 
 import pneucosim
-from conftest import SCENARIOS
+from support.paths import SCENARIOS
 from pneucosim.cli import main
 from pneucosim.config import scenario
 from pneucosim.config.yamlio import load, loads

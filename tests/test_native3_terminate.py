@@ -1,18 +1,17 @@
 """terminateSimulation from fmi3DoStep ends a run cleanly, in both loops: the steps up to the one that
 asked are recorded, every instance is terminated and freed, the run's status is stopped and the
-manifest says who ended it and when (stopped_by, as for an FMI 2.0 FMU that asks to stop). The FMU that asks is a SignalSource built with tests/c_host/stopping_source.c."""
+manifest says who ended it and when (stopped_by, as for an FMI 2.0 FMU that asks to stop). The FMU that asks is a SignalSource built with tests/support/c_host/stopping_source.c."""
 import copy
 import subprocess
 import zipfile
-from pathlib import Path
 
 import pytest
 
 import pneucosim
 from pneucosim.fmi import native, standalone
+from support.paths import C_HOST
 
 pytestmark = pytest.mark.integration
-HERE = Path(__file__).parent
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +24,7 @@ def stopping_source(native3_fmu_dir, tmp_path_factory):
     files = [str(src / f) for f in native.c_files("SignalSource", 3) if f != "signal_source.c"]
     binary = folder / "SignalSource.so"
     subprocess.run(standalone.compiler() + ["-shared", "-fPIC", "-O2", "-ffp-contract=off", f"-I{src}",
-                              "-DPC_STOP_AT=0.25", "-o", str(binary), *files, str(HERE / "c_host" / "stopping_source.c"),
+                              "-DPC_STOP_AT=0.25", "-o", str(binary), *files, str(C_HOST / "stopping_source.c"),
                               "-lm"], check=True, capture_output=True)
     fmu = folder / "SignalSource.fmu"
     with zipfile.ZipFile(original) as zin, zipfile.ZipFile(fmu, "w") as zout:

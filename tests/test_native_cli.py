@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from conftest import SCENARIOS
+from support.paths import SCENARIOS
 from pneucosim.cli import main
 from pneucosim.config import yamlio
 

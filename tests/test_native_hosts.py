@@ -1,4 +1,4 @@
-"""The native FMUs in hosts that no Python is part of: the plain C host (tests/c_host/host.c) under an
+"""The native FMUs in hosts that no Python is part of: the plain C host (tests/support/c_host/host.c) under an
 empty environment on Linux, and the same host cross-compiled with mingw-w64 running the win64 DLLs
 under wine. (Ecos runs them in tests/test_ecos.py, fmpy in tests/test_native_fmus.py.)"""
 import os
@@ -10,7 +10,8 @@ import fmpy
 import pytest
 
 from pneucosim.fmi import build as fmus, standalone
-from test_standalone import CC, STEPS, coupled_args, host, pneucosim_trace, run_host, unzip_each  # noqa: F401
+from support.paths import C_HOST
+from support.host import CC, STEPS, coupled_args, pneucosim_trace, run_host, unzip_each
 
 pytestmark = pytest.mark.integration
 HEADERS = Path(fmpy.__file__).parent / "c-code"
@@ -61,7 +62,7 @@ def wine_prefix(tmp_path_factory):
 def test_the_win64_binaries_under_wine_give_the_linux_trace(native_unzipped, linux_trace, wine_prefix, tmp_path):
     exe = tmp_path / "host.exe"
     built = subprocess.run([standalone.mingw(), "-O2", "-Wall", f"-I{HEADERS}", "-o", str(exe),
-                            str(Path(__file__).parent / "c_host" / "host.c")], capture_output=True, text=True)
+                            str(C_HOST / "host.c")], capture_output=True, text=True)
     assert built.returncode == 0, built.stderr
     args = coupled_args({name: (["Z:" + spec[0].replace("/", "\\"), *spec[1:]], vrs)
                          for name, (spec, vrs) in native_unzipped.items()})

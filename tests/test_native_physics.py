@@ -7,8 +7,8 @@ import sys
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-import native_lib
-from native_lib import (PY_ERRORS, ControllerParams, CylinderParams, History, RigParams, call, compile_library, history,
+from support import native_lib
+from support.native_lib import (PY_ERRORS, ControllerParams, CylinderParams, History, RigParams, call, compile_library, history,
                         python, same)
 from pneucosim.fmi import build as fmus
 

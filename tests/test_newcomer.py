@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 import pneucosim
-from conftest import ROOT, SCENARIOS
+from support.paths import ROOT, SCENARIOS
 from pneucosim import progress
 from pneucosim.cli import COMMANDS, main
 from pneucosim.cli.parser import parser

@@ -4,7 +4,7 @@ and where the theory predicts them (Fig. 4's step limit, Fig. 3's band) against 
 import pytest
 
 import pneucosim
-from conftest import SCENARIOS
+from support.paths import SCENARIOS
 from pneucosim.analysis.theory import band, theory
 from pneucosim.config import scenario
 

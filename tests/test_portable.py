@@ -1,7 +1,7 @@
 """FMUs that travel: the loader finds a CPython >= 3.10 on the target by itself, any such CPython runs
 the FMUs with the same results, the host never aborts, and pneucosim imports without POSIX-only modules.
 
-The C host (tests/c_host/host.c) runs the coupled loop with an empty environment. "A machine without
+The C host (tests/support/c_host/host.c) runs the coupled loop with an empty environment. "A machine without
 the build's Python" is made on this one, as root, with a private mount namespace: `unshare -m` and a
 tmpfs over the build interpreter's prefix (sys.base_prefix), which hides it from the host alone. The
 other interpreters are discovered (pyenv's versions folder, PATH, the standard folders), never named
@@ -19,11 +19,10 @@ from pathlib import Path
 import pytest
 
 from pneucosim.fmi import build as fmus, standalone
-from test_standalone import (CC, DELTA, H, STEPS, coupled_args, host, logged_python,  # noqa: F401
-                             pneucosim_trace, unzipped)
+from support.host import STEPS, coupled_args, logged_python, needs_cc, pneucosim_trace
+from support.paths import C_HOST
 
 pytestmark = pytest.mark.integration
-needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler on this machine")
 
 PROBE = ("import sys, sysconfig; g = sysconfig.get_config_var; "
          "print(sys.version_info[0], sys.version_info[1], 1 if g('Py_GIL_DISABLED') else 0); "
@@ -321,7 +320,7 @@ def wine_host(tmp_path_factory, wine_env):
     exe = folder / "win_host.exe"
     headers = Path(__import__("fmpy").__file__).parent / "c-code"
     proc = subprocess.run([MINGW, "-O2", "-Wall", f"-I{headers}", "-o", str(exe),
-                           str(Path(__file__).parent / "c_host" / "win_host.c")], capture_output=True, text=True)
+                           str(C_HOST / "win_host.c")], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     base = wine_env
 

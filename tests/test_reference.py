@@ -12,7 +12,7 @@ from pneucosim.config import scenario
 from pneucosim.errors import ScenarioError
 from pneucosim.fmu_src import cylinder, smc
 
-from conftest import SCENARIOS
+from support.paths import SCENARIOS
 
 
 def _scenario(raw, *overrides):

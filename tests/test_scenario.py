@@ -8,7 +8,7 @@ from pneucosim.fmi import system
 
 
 def test_every_shipped_scenario_parses():
-    from conftest import SCENARIOS
+    from support.paths import SCENARIOS
     for path in SCENARIOS.glob("*.yaml"):
         raw = loads(path.read_text())
         if "base" in raw:  # sweep files are checked in test_sweep
@@ -111,7 +111,7 @@ def test_boundary_scenario_starts_on_the_reference_orbit():
     import cmath
     import math
 
-    from conftest import SCENARIOS
+    from support.paths import SCENARIOS
     s = scenario.read(SCENARIOS / "boundary_paper.yaml")
     ctl, plant = dict(s.instance("controller").parameters), dict(s.instance("plant").parameters)
     w, t0 = 0.5 * math.pi, s.master.start_time

@@ -56,7 +56,7 @@ def _trace(raw, out):
 
 @pytest.fixture(scope="module")
 def paper_ssp(fmu_dir, tmp_path_factory):
-    from conftest import PAPER_RAW
+    from support.paths import PAPER_RAW
     path = tmp_path_factory.mktemp("ssp") / "paper.ssp"
     return ssp.export(scenario.parse(_scenario(PAPER_RAW, SIGNALS["sine"])), path, fmu_dir)
 
@@ -100,7 +100,7 @@ def test_validate_reports_a_broken_archive(paper_ssp, tmp_path):
 
 
 def test_the_same_scenario_gives_the_same_archive(paper_ssp, fmu_dir, tmp_path):
-    from conftest import PAPER_RAW
+    from support.paths import PAPER_RAW
     again = ssp.export(scenario.parse(_scenario(PAPER_RAW, SIGNALS["sine"])), tmp_path / "a.ssp", fmu_dir)
     assert again.read_bytes() == paper_ssp.read_bytes()
 

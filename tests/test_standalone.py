@@ -1,4 +1,4 @@
-"""The standalone FMUs in a plain C FMI host (tests/c_host/host.c) under a clean environment.
+"""The standalone FMUs in a plain C FMI host (tests/support/c_host/host.c) under a clean environment.
 
 The host is compiled here with the system C compiler against fmpy's bundled FMI 2.0 headers and
 run with env={} (no PATH, no PYTHONHOME): the FMUs' loaders must find a Python by themselves (here
@@ -7,85 +7,18 @@ the build interpreter, recorded in the FMU; tests/test_portable.py hides it and 
 import ctypes
 import json
 import shutil
-import subprocess
 import warnings
 import zipfile
 from pathlib import Path
 
-import fmpy
 import pytest
-import yaml
-from fmpy import read_model_description
 
-from pneucosim.config import scenario
-from pneucosim.cosim import runner
-from pneucosim.cosim.recorder import read_trace
 from pneucosim.errors import BuildError
 from pneucosim.fmi import build as fmus
 from pneucosim.fmi import standalone
+from support.host import STEPS, H, DELTA, coupled_args, logged_python, needs_cc, pneucosim_trace, run_host
 
 pytestmark = pytest.mark.integration
-CC = shutil.which("cc") or shutil.which("gcc")
-needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler on this machine")
-HOST_SRC = Path(__file__).parent / "c_host" / "host.c"
-QUICKSTART = Path(__file__).resolve().parent.parent / "scenarios" / "quickstart.yaml"
-H, STEPS, DELTA = 1e-3, 1000, 25.0
-
-
-@pytest.fixture(scope="module")
-def host(tmp_path_factory):
-    """The C host, compiled into a temporary folder."""
-    exe = tmp_path_factory.mktemp("c_host") / "host"
-    headers = Path(fmpy.__file__).parent / "c-code"
-    proc = subprocess.run([CC, "-std=c99", "-O2", "-Wall", f"-I{headers}", "-o", str(exe),
-                           str(HOST_SRC), "-ldl", "-lm"], capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    return exe
-
-
-@pytest.fixture(scope="module")
-def unzipped(fmu_dir, tmp_path_factory):
-    """name -> (host arguments DIR ID GUID, {variable: value reference}) of each unzipped FMU."""
-    return unzip_each(fmu_dir, tmp_path_factory)
-
-
-def unzip_each(fmu_dir, tmp_path_factory, prefix=""):
-    """unzipped's value for the FMUs in fmu_dir (any kind)."""
-    out = {}
-    for name in fmus.BUILTIN:
-        folder = tmp_path_factory.mktemp(prefix + name)
-        with zipfile.ZipFile(fmu_dir / f"{name}.fmu") as z:
-            z.extractall(folder)
-        md = read_model_description(str(folder))
-        out[name] = ([str(folder), md.coSimulation.modelIdentifier, md.guid],
-                     {v.name: str(v.valueReference) for v in md.modelVariables})
-    return out
-
-
-def run_host(host, *args):
-    """Run the host with an empty environment; returns the completed process."""
-    return subprocess.run([str(host), *map(str, args)], env={}, capture_output=True, text=True, timeout=300)
-
-
-def coupled_args(unzipped):
-    ctrl, cv = unzipped["SlidingModeController"]
-    plant, pv = unzipped["PneumaticCylinder"]
-    return [STEPS, H, DELTA, *ctrl, *(cv[n] for n in ("y", "v", "r", "u", "delta")),
-            *plant, *(pv[n] for n in ("u", "y", "v"))]
-
-
-def pneucosim_trace(fmu_dir, out_dir):
-    """(time, y, u) columns of pneucosim's own Gauss-Seidel run of the same case."""
-    raw = yaml.safe_load(QUICKSTART.read_text())
-    raw["master"].update(stop_time=STEPS * H, step=H)
-    raw["fmus"]["controller"]["parameters"] = {"delta": DELTA, "law": "sat"}
-    raw["fmus"]["plant"]["parameters"] = {}  # the C host sets no plant parameter either
-    raw["output"] = {"interval": H, "variables": ["plant.y", "controller.u"]}
-    raw["metrics"] = None
-    runner.run(scenario.parse(raw), out_dir, plot=False, fmu_dir=fmu_dir)
-    names, data = read_trace(out_dir / "trace.csv")
-    assert names == ["time", "plant.y", "controller.u"]
-    return data
 
 
 @needs_cc
@@ -98,12 +31,6 @@ def test_coupled_loop_in_c_under_env_i_matches_pneucosim(host, unzipped, fmu_dir
     for (t, y, u), (t_ref, y_ref, u_ref) in zip(c_trace, ours):
         assert abs(t - t_ref) <= 1e-12 and abs(y - y_ref) <= 1e-12 and abs(u - u_ref) <= 1e-12
     assert max(abs(row[1]) for row in c_trace) > 0.5  # the loop really tracked r = sin(0.5*pi*t)
-
-
-def logged_python(stderr):
-    """instance -> the loader's log line saying which interpreter it uses."""
-    return {line[1:].split("]")[0]: line.split("): ", 1)[1] for line in stderr.splitlines()
-            if line.startswith("[") and "pneucosim: Python" in line}
 
 
 @needs_cc

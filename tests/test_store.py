@@ -15,7 +15,7 @@ from pneucosim.config import yamlio
 from pneucosim.errors import ScenarioError
 from pneucosim.sweeps.store import Store, canonical
 
-from conftest import SCENARIOS
+from support.paths import SCENARIOS
 
 DEFINITION = {"base": {"master": {"step": 0.001}}, "grid": [["controller.delta", [1, 2]], ["master.algorithm", ["a"]]]}
 KEYS = ["controller.delta", "master.algorithm"]

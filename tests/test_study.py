@@ -8,7 +8,7 @@ from pneucosim.analysis.studies import report, study
 from pneucosim.cli import main
 from pneucosim.errors import ScenarioError
 
-from conftest import SCENARIOS
+from support.paths import SCENARIOS
 
 
 def test_parse_steps():

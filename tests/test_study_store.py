@@ -17,7 +17,7 @@ from pneucosim.cli import main
 from pneucosim.errors import ScenarioError
 from pneucosim.sweeps import executors
 
-from conftest import SCENARIOS
+from support.paths import SCENARIOS
 
 BOUNDARY = str(SCENARIOS / "boundary_paper.yaml")
 

@@ -12,7 +12,7 @@ from pneucosim.sweeps import executors
 from pneucosim.sweeps import spec as sweep
 from pneucosim.sweeps.heatmaps import heatmap
 
-from conftest import SCENARIOS
+from support.paths import SCENARIOS
 
 QUICKSTART = str(SCENARIOS / "quickstart.yaml")
 

@@ -1,9 +1,9 @@
 """Valgrind memcheck over instantiate/step/free cycles of every built-in FMU of each kind (marker
 `valgrind`: pytest -m valgrind): the native FMUs, FMI 2.0 and 3.0, 10,000 cycles each, and the pythonfmu
-FMUs through pneucosim's loader. The host (tests/c_host/cycles.c) holds nothing but the FMU's binary,
+FMUs through pneucosim's loader. The host (tests/support/c_host/cycles.c) holds nothing but the FMU's binary,
 so every error and every definitely lost block is the FMU's: none of either is allowed. The pythonfmu
 kind's known items of CPython and of pythonfmu's own binary are suppressed, each with its reason
-(tests/c_host/pythonfmu.supp); it runs PYTHON_CYCLES cycles, since each costs an embedded interpreter's
+(tests/support/c_host/pythonfmu.supp); it runs PYTHON_CYCLES cycles, since each costs an embedded interpreter's
 work under valgrind (10,000 would take hours here).
 """
 from __future__ import annotations
@@ -19,11 +19,12 @@ from pathlib import Path
 import pytest
 
 from pneucosim.fmi import native, standalone
+from support.paths import C_HOST
 
 CYCLES = 10_000
 PYTHON_CYCLES = 20
-HOST = Path(__file__).parent / "c_host" / "cycles.c"
-SUPPRESSIONS = Path(__file__).parent / "c_host" / "pythonfmu.supp"
+HOST = C_HOST / "cycles.c"
+SUPPRESSIONS = C_HOST / "pythonfmu.supp"
 VALGRIND = shutil.which("valgrind")
 pytestmark = [pytest.mark.valgrind,
               pytest.mark.skipif(VALGRIND is None, reason="needs valgrind (apt-get install valgrind)")]

@@ -49,7 +49,7 @@ def coupling_of(name: str) -> str:
 
     Gauss-Seidel has no delay in the feedback in either order: with the plant first, the controller's
     doStep(t_k) already samples y(t_k+1), so u on [t_k+1, t_k+2) is computed from y(t_k+1); only r
-    and the reference model are one step late (tests/loops.py "plant-first"), which shifts the
+    and the reference model are one step late (tests/support/loops.py "plant-first"), which shifts the
     forcing, not the loop gain. Jacobi holds the sample of t_(k−1) over [t_k, t_k+1): one step of delay.
     """
     if name in COUPLINGS:

@@ -1,14 +1,14 @@
-"""The drawn FMU state calls of a misuse sequence (tests/misuse.py), for FMUs whose model description
+"""The drawn FMU state calls of a misuse sequence (fmi2.py), for FMUs whose model description
 says canGetAndSetFMUstate and canSerializeFMUstate (the native ones): get, set, free, size, serialize
 and deserialize, legal or misused (NULL pointers, a state of another instance or any other pointer,
-a wrong size, truncated, altered or foreign bytes), each checked against misuse_oracle's rules. Only
+a wrong size, truncated, altered or foreign bytes), each checked against oracle.py's rules. Only
 in-process (ctypes): the wine bridge does not pass pointers to pointers."""
 from __future__ import annotations
 
 import ctypes
 from ctypes import byref, c_char, c_size_t, c_void_p
 
-import misuse_oracle as fmi
+from . import oracle as fmi
 
 FUNCTIONS = ("get", "get", "set", "set", "free", "serialize", "deserialize")
 

@@ -1,4 +1,4 @@
-/* A tiny FMI 2.0 co-simulation FMU in plain C for the tests (tests/cfmu.py compiles it with the
+/* A tiny FMI 2.0 co-simulation FMU in plain C for the tests (tests/support/cfmu.py compiles it with the
  * system C compiler against fmpy's FMI 2.0 headers, writes its modelDescription.xml and zips both).
  *
  * It counts its steps, with outputs of the three numeric types, and can ask to stop:

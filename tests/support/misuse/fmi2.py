@@ -1,10 +1,10 @@
-"""Random FMI 2.0 call sequences through ctypes into one FMU binary, checked against misuse_oracle.
+"""Random FMI 2.0 call sequences through ctypes into one FMU binary, checked against oracle.py.
 
 A sequence is made from its seed: random.Random(seed) draws each call from the state the oracle
 predicts, most of the time the next step of a normal run with valid arguments, else any of the 34
 functions with any arguments (unknown and mistyped value references, NULL arrays, NaN and inf,
-absurd steps, calls out of order, a NULL component). Run inside a child process (misuse_run.py):
-this module is its main program, `python misuse.py '<json>'`, and prints `start <seed>`, one
+absurd steps, calls out of order, a NULL component). Run inside a child process (run.py):
+this module is its main program, `python -m support.misuse.fmi2 '<json>'` in tests/, and prints `start <seed>`, one
 `call ...` line before every call (so a crash names its call) and `end <seed> <json>` per sequence.
 
 The sequence never passes a freed component (undefined in FMI: the host's bug) and never more
@@ -21,10 +21,11 @@ from collections import Counter
 from ctypes import CFUNCTYPE, byref, c_char_p, c_double, c_int, c_size_t, c_void_p
 from pathlib import Path
 
-import misuse_oracle as fmi
 from fmpy import read_model_description
-from misuse_calls import COST_VALUES, KNOWN_MODEL_FAILURES, NON_FINITE, DrawnCalls, array
-from misuse_states import StateCalls
+
+from . import oracle as fmi
+from .calls import COST_VALUES, KNOWN_MODEL_FAILURES, NON_FINITE, DrawnCalls, array
+from .states import StateCalls
 
 P = c_void_p
 GETSET = {f"fmi2{op}{kind}": (c_int, [P, P, c_size_t, P]) for op in ("Get", "Set")
@@ -71,8 +72,8 @@ class Host:
         self.remote = bool(wine)  # no FMU state calls there: the wine bridge passes no pointer to a pointer
         self.md = read_model_description(folder)
         self.table = fmi.variables(self.md)
-        if wine:  # the win64 loader under wine (misuse_wine.py): the same functions, another process
-            from misuse_wine import Remote, windows_uri
+        if wine:  # the win64 loader under wine (wine.py): the same functions, another process
+            from .wine import Remote, windows_uri
             self.f = Remote(wine, self.messages).functions(SIGNATURES)
             self.resources, self.empty = windows_uri(Path(folder) / "resources"), windows_uri(empty)
         else:

@@ -1,5 +1,5 @@
-"""The drawn calls of a misuse sequence (tests/misuse.py): variable access, steps, status queries,
-missing capabilities and calls with a NULL component, each checked against misuse_oracle."""
+"""The drawn calls of a misuse sequence (fmi2.py): variable access, steps, status queries,
+missing capabilities and calls with a NULL component, each checked against oracle.py."""
 from __future__ import annotations
 
 import ctypes
@@ -7,7 +7,7 @@ import math
 from collections import namedtuple
 from ctypes import byref, c_char, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
 
-import misuse_oracle as fmi
+from . import oracle as fmi
 
 # Values to draw. A variable that sets what a step costs gets only values that keep a legal step fast
 # (h / max_step <= 100) or that the model must refuse; huge legal steps only for models without one.

@@ -1,4 +1,4 @@
-"""Build the tests' tiny C FMU (tests/c_fmu/counter.c): compiled with the system C compiler against
+"""Build the tests' tiny C FMU (tests/support/c_fmu/counter.c): compiled with the system C compiler against
 fmpy's FMI 2.0 headers, a hand-written modelDescription.xml beside it, zipped into an .fmu.
 
 Its variables and behaviour are described in counter.c: Real x, y, u, stop_at; Integer counter, mode,
@@ -40,7 +40,7 @@ def _description() -> str:
                     f'variability="{variability}"{initial}><{kind}{attrs}/></ScalarVariable>')
     outputs = "".join(f'<Unknown index="{i + 1}"/>' for i, v in enumerate(VARIABLES) if v[3] == "output")
     return f"""<?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Counter" guid="{GUID}" description="tests/c_fmu/counter.c"
+<fmiModelDescription fmiVersion="2.0" modelName="Counter" guid="{GUID}" description="tests/support/c_fmu/counter.c"
   variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="counter" canHandleVariableCommunicationStepSize="true"/>
   <ModelVariables>
@@ -68,14 +68,14 @@ def _build(folder, source: Path, identifier: str, description: str, platform: st
 
 
 def build_counter(folder: Path) -> Path:
-    """folder/Counter.fmu, built from tests/c_fmu/counter.c."""
+    """folder/Counter.fmu, built from tests/support/c_fmu/counter.c."""
     return _build(folder, SOURCE, "counter", _description(), "linux64", "-I", str(Path(fmpy.__file__).parent / "c-code"))
 
 
 SOURCE3 = SOURCE.with_name("counter3.c")
 DESCRIPTION3 = """<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="3.0" modelName="Counter3" instantiationToken="{counter3}"
-  description="tests/c_fmu/counter3.c" variableNamingConvention="flat">
+  description="tests/support/c_fmu/counter3.c" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="counter3" canHandleVariableCommunicationStepSize="true"/>
   <ModelVariables>
     <Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>
@@ -92,5 +92,5 @@ DESCRIPTION3 = """<?xml version="1.0" encoding="UTF-8"?>
 
 
 def build_counter3(folder: Path) -> Path:
-    """folder/Counter3.fmu (FMI 3.0 CS), built from tests/c_fmu/counter3.c."""
+    """folder/Counter3.fmu (FMI 3.0 CS), built from tests/support/c_fmu/counter3.c."""
     return _build(folder, SOURCE3, "counter3", DESCRIPTION3, "x86_64-linux")

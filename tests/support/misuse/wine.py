@@ -1,11 +1,11 @@
-"""The misuse fuzzer's calls made under wine, into the win64 loader (tests/c_host/win_misuse_host.c).
+"""The misuse fuzzer's calls made under wine, into the win64 loader (tests/support/c_host/win_misuse_host.c).
 
 No Windows CPython can run here, so the win64 loader's guard is fuzzed in front of a stand-in for
 pythonfmu's DLL (c_host/fake_pythonfmu.c: a model that keeps its values, whose steps succeed, and
 that aborts on every call the guard must not let through) and of a python340.dll that says a Python
-runs in the process (c_host/fake_python.c). Remote gives misuse.Host the same functions as ctypes:
+runs in the process (c_host/fake_python.c). Remote gives fmi2.Host the same functions as ctypes:
 each call's arguments go as one line to the host, which answers with the log messages, the output
-arguments and the result. A host that dies ends the fuzzing child too (exit 70), so misuse_run.py
+arguments and the result. A host that dies ends the fuzzing child too (exit 70), so run.py
 blames the sequence as for any crash.
 """
 from __future__ import annotations
@@ -20,7 +20,7 @@ from pathlib import Path
 
 from pneucosim.fmi import standalone
 
-C_HOST = Path(__file__).with_name("c_host")
+C_HOST = Path(__file__).resolve().parents[1] / "c_host"
 ARRAYS = {ctypes.c_uint: "u", ctypes.c_double: "d", ctypes.c_int: "i", ctypes.c_char_p: "s", ctypes.c_char: "c"}
 SCALARS = {ctypes.c_void_p: "p", ctypes.c_size_t: "z", ctypes.c_double: "d", ctypes.c_int: "i", ctypes.c_char_p: "s"}
 NO_COMPONENT = ("fmi2Instantiate", "fmi2GetTypesPlatform", "fmi2GetVersion")

@@ -1,8 +1,8 @@
-"""Child process of test_misuse_fmi3.py: random FMI 3.0 call sequences on one native FMU binary, each
+"""Child process of tests/test_misuse.py's FMI 3.0 test: random FMI 3.0 call sequences on one native FMU binary, each
 call's status and log checked against an independent model of FMI 3.0's co-simulation rules (below,
 from the model description's variables, not from the C table).
 
-    python misuse3_child.py BINARY SPEC.json SEED SEQUENCES
+    python -m support.misuse.fmi3 BINARY SPEC.json SEED SEQUENCES   (in tests/)
 
 SPEC.json: {"token": instantiationToken, "variables": [[vr, type, causality, variability], ...],
 "time": vr of the independent variable}. Prints one JSON line of counts; exits 1 on the first

@@ -1,5 +1,5 @@
 """What an FMU must answer to each FMI 2.0 co-simulation call: a model of the state machine for the
-misuse fuzzer (tests/misuse.py), written from the FMI 2.0 specification, not from pneucosim's C.
+misuse fuzzer (fmi2.py), written from the FMI 2.0 specification, not from pneucosim's C.
 
 From FMI 2.0 (section 4.2.4, the table of functions by state; 2.1.3 on the statuses):
 

@@ -1,4 +1,4 @@
-/* A tiny FMI 3.0 co-simulation FMU in plain C for the tests (tests/cfmu.py builds it with
+/* A tiny FMI 3.0 co-simulation FMU in plain C for the tests (tests/support/cfmu.py builds it with
  * build_counter3): the FMI 3.0 twin of counter.c, counting its steps, with outputs of three types:
  *
  *   Float64  time (independent, vr 0)

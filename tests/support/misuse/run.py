@@ -1,10 +1,10 @@
-"""Run misuse sequences (tests/misuse.py) in child processes and collect what they found.
+"""Run misuse sequences (fmi2.py) in child processes and collect what they found.
 
 Each child takes a batch of seeds and says `start <seed>` before each sequence and `end <seed> <json>`
 after it, with a `call ...` line before every FMI call. A child that dies (a signal, abort, a nonzero
 exit) or stays silent past the timeout is blamed on the sequence it started last, with its last
 calls; the rest of the batch runs on in a new child. A crash is then re-run alone to see whether it
-reproduces from its seed. Also a command: `python tests/misuse_run.py BINARY FOLDER COUNT [--survey]`
+reproduces from its seed. Also a command, in tests/: `python -m support.misuse.run BINARY FOLDER COUNT [--survey]`
 prints a summary (--survey: go on after an oracle mismatch, to count crashes).
 """
 from __future__ import annotations
@@ -22,9 +22,17 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-CHILD = Path(__file__).with_name("misuse.py")
+CHILD = "support.misuse.fmi2"  # run with -m, tests/ on the path
+TESTS = str(Path(__file__).resolve().parents[2])
 BATCH = 40
 TAIL = 12  # calls kept for a crash report
+
+
+def child_env() -> dict:
+    """The environment of a fuzzing child: this one, tests/ first on the path (the children run as
+    `python -m support.misuse.<module>`), faulthandler on (a crash prints its Python stack)."""
+    path = os.pathsep.join(p for p in (TESTS, os.environ.get("PYTHONPATH", "")) if p)
+    return {**os.environ, "PYTHONPATH": path, "PYTHONFAULTHANDLER": "1"}
 
 
 @dataclass
@@ -62,8 +70,8 @@ def _lines(proc, timeout):
 def run_batch(config: dict, seeds: list[int], timeout: float, report: Report, lock) -> list[int]:
     """Run seeds in one child; returns the seeds it did not get to (after a crash or a hang)."""
     with tempfile.TemporaryFile() as err:
-        proc = subprocess.Popen([sys.executable, str(CHILD), json.dumps({**config, "seeds": seeds})],
-                                stdout=subprocess.PIPE, stderr=err, env={**os.environ, "PYTHONFAULTHANDLER": "1"})
+        proc = subprocess.Popen([sys.executable, "-m", CHILD, json.dumps({**config, "seeds": seeds})],
+                                stdout=subprocess.PIPE, stderr=err, env=child_env())
         current, calls, done, hung = None, [], set(), False
         try:
             for line in _lines(proc, timeout):
@@ -106,7 +114,7 @@ def run_batch(config: dict, seeds: list[int], timeout: float, report: Report, lo
 
 def fuzz(binary, folder, seeds, workers: int = 2, timeout: float = 30.0, strict: bool = True,
          wine: dict | None = None, batch: int = BATCH) -> Report:
-    """Run every seed's sequence against binary (folder: the unzipped FMU; wine: misuse_wine.prepare's
+    """Run every seed's sequence against binary (folder: the unzipped FMU; wine: wine.prepare's
     configuration, to call the win64 loader under wine instead); see the module docstring."""
     report, lock, work, errors = Report(), threading.Lock(), queue.Queue(), []
     seeds = list(seeds)

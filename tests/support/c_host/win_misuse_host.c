@@ -1,5 +1,5 @@
 /* A Windows FMI 2.0 host that makes the calls it reads from stdin, for the misuse fuzzer under wine
- * (tests/misuse_wine.py drives it; tests/test_misuse.py cross-compiles it with mingw-w64).
+ * (tests/support/misuse/wine.py drives it; tests/test_misuse.py cross-compiles it with mingw-w64).
  *
  *   win_misuse_host DLL [PRELOAD...]
  *       Loads each PRELOAD DLL, then DLL (LoadLibrary, as Windows FMI hosts do). Then, per stdin line

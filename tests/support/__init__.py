@@ -1,0 +1,5 @@
+"""What the tests share besides fixtures (those are in tests/conftest.py): the paths and the paper
+scenario (paths.py), the oracle loop (loops.py), the tiny C FMUs (cfmu.py, c_fmu/), the C physics as a
+ctypes library (native_lib.py), the plain C FMI hosts (host.py, c_host/), a pythonfmu slave (py_fmu/),
+the cases both SSP hosts run (ssp_hosts.py) and the misuse fuzzers (misuse/). No test module imports
+another test module: what two of them need is here."""
