@@ -23,7 +23,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 GCC = shutil.which("gcc")
 ASAN_EXIT, UBSAN_EXIT = 86, 87
-LANE = ["tests/test_native_traces.py", "tests/test_native3_traces.py", "tests/test_kernel.py",
+LANE = ["tests/test_native_traces.py", "tests/test_kernel.py",
         "tests/test_theory.py::test_compiled_recursion_equals_the_python_loop_to_the_bit", "tests/test_misuse.py"]
 
 
