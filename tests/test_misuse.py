@@ -16,17 +16,24 @@ that aborts on any call the guard should have refused, since no Windows CPython 
 
 Default run: 200 sequences per FMU (50 under wine); `pytest -m slow tests/test_misuse.py`: 2,000 more
 per FMU, under wine too. KINDS lists the FMU kinds, one line each.
+
+The native FMI 3.0 FMUs get the same treatment by their own fuzzer (tests/support/misuse/fmi3.py, a
+child process whose model of FMI 3.0's co-simulation rules is built from the model description):
+2 x 400 sequences per FMU, every status and log checked, no crash.
 """
+import json
 import subprocess
 import sys
 import zipfile
 from pathlib import Path
 
 import pytest
+from fmpy import read_model_description
 
 from pneucosim.fmi import build as fmus
 from pneucosim.fmi import standalone
 from support.misuse import run as misuse_run, wine as misuse_wine
+from support.misuse.run import child_env
 from support.paths import TESTS
 
 pytestmark = pytest.mark.integration
@@ -37,6 +44,7 @@ KINDS = {  # FMU kind -> (the folder of its three built FMUs, from a pytest requ
 DEFAULT, SLOW = 200, 2000
 WINE_DEFAULT, WINE_SLOW = 50, 2000
 FUNCTIONS = 34  # every FMI 2.0 co-simulation function must have been called (in a run of DEFAULT sequences)
+FMI3_CHILD, FMI3_SEQUENCES = "support.misuse.fmi3", 400  # per stream, two streams per FMI 3.0 FMU
 needs_wine = pytest.mark.skipif(not (standalone.mingw() and misuse_wine.WINE),
                                 reason="needs the mingw-w64 cross compiler and wine (see tests/test_portable.py)")
 
@@ -166,3 +174,33 @@ def test_after_pythonfmus_fatal_the_instance_refuses_everything_and_frees_withou
     assert messages[3].startswith("fmi2Reset: not allowed in state fatal")
     assert messages[4].startswith("fmi2FreeInstance: pythonfmu's instance is left allocated")
     assert second == "0 0 0"
+
+
+def spec(fmu: Path, folder: Path) -> tuple[Path, Path]:
+    """(binary, spec file) of an FMU, the spec read from its modelDescription.xml by fmpy."""
+    md = read_model_description(str(fmu))
+    variables = [[v.valueReference, v.type, v.causality, v.variability] for v in md.modelVariables
+                 if v.causality != "independent"]
+    time = next(v.valueReference for v in md.modelVariables if v.causality == "independent")
+    path = folder / f"{fmu.stem}.json"
+    path.write_text(json.dumps({"token": md.instantiationToken, "variables": variables, "time": time}))
+    binary = folder / f"{fmu.stem}.so"
+    binary.write_bytes(zipfile.ZipFile(fmu).read(f"binaries/x86_64-linux/{md.coSimulation.modelIdentifier}.so"))
+    return binary, path
+
+
+@pytest.mark.parametrize("name", list(fmus.BUILTIN))
+def test_random_fmi3_call_sequences_never_crash_and_follow_the_rules(native3_fmu_dir, tmp_path, name):
+    binary, path = spec(native3_fmu_dir / f"{name}.fmu", tmp_path)
+    discarded = 0
+    for seed in (1, 2):  # two streams of FMI3_SEQUENCES sequences each
+        proc = subprocess.run([sys.executable, "-m", FMI3_CHILD, str(binary), str(path), str(seed), str(FMI3_SEQUENCES)],
+                              capture_output=True, text=True, timeout=300, env=child_env())
+        assert proc.returncode == 0, (seed, proc.returncode, proc.stdout[-2000:], proc.stderr[-2000:])
+        counts = json.loads(proc.stdout.splitlines()[-1])
+        assert counts["calls"] > 20 * FMI3_SEQUENCES * 0.5
+        assert counts["illegal"] > counts["calls"] * 0.1  # the sequences really misuse the FMU
+        assert counts["steps"] > FMI3_SEQUENCES  # ... and really step it
+        discarded += counts["discarded"]
+        assert counts["restored"] > 0  # FMU states were stored, serialized and deserialized
+    assert discarded > 0  # ... up to the model's own failures (a retuned parameter it refuses)
