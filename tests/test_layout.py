@@ -120,3 +120,28 @@ def test_pure_layers_import_without_fmpy_or_scipy_integrators(module):
             "assert not bad, bad")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+TESTS = Path(__file__).resolve().parent
+
+
+def test_the_tests_keep_their_helpers_in_support_and_import_no_test_module():
+    """tests/ holds the test modules and conftest.py (the shared fixtures); helpers, data and C sources
+    are in tests/support/. No module imports a test module or conftest: what two tests share is a
+    support module or a fixture."""
+    top = sorted(p.name for p in TESTS.glob("*.py"))
+    assert all(n.startswith("test_") or n == "conftest.py" for n in top), top
+    folders = sorted(p.name for p in TESTS.iterdir() if p.is_dir() and p.name != "__pycache__")
+    assert folders == ["support"], folders
+    wrong = []
+    for path in sorted(TESTS.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and not node.level:
+                names = [node.module or ""]
+            else:
+                continue
+            wrong += [(path.relative_to(TESTS).as_posix(), n) for n in names
+                      if n.split(".")[0].startswith("test_") or n.split(".")[0] == "conftest"]
+    assert not wrong, wrong
