@@ -80,3 +80,13 @@ def unzipped(fmu_dir, tmp_path_factory):
     (the C host's arguments; a test that writes into an FMU's folder copies it first)."""
     from support.host import unzip_each
     return unzip_each(fmu_dir, tmp_path_factory)
+
+
+@pytest.fixture(scope="session")
+def stopper(tmp_path_factory):
+    """support/py_fmu/stopper.py built by pythonfmu alone (its binary is pythonfmu's, with no loader): a
+    slave whose do_step returns False at stop_at."""
+    from pythonfmu.builder import FmuBuilder
+
+    from support.paths import PY_FMU
+    return FmuBuilder.build_FMU(PY_FMU / "stopper.py", dest=tmp_path_factory.mktemp("stopper"))

@@ -1,11 +1,11 @@
 """The documentation: the generated FMU variable tables are current, the README is short, links resolve."""
 import importlib.util
 import re
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from support.paths import ROOT
+
 DOCS = ROOT / "docs"
 README_LIMIT = 15_000
 LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")

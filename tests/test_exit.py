@@ -20,7 +20,7 @@ import sys
 
 import pytest
 
-from support.paths import C_HOST, PY_FMU
+from support.paths import C_HOST
 from support.host import CC, coupled_args
 
 pytestmark = [pytest.mark.integration, pytest.mark.skipif(CC is None or not sys.platform.startswith("linux"),
@@ -53,13 +53,6 @@ def poison(tmp_path_factory):
     return out
 
 
-@pytest.fixture(scope="module")
-def plain_pythonfmu(tmp_path_factory):
-    """tests/support/py_fmu/stopper.py built by pythonfmu alone: its binary is pythonfmu's, with no loader."""
-    from pythonfmu.builder import FmuBuilder
-    return FmuBuilder.build_FMU(PY_FMU / "stopper.py", dest=tmp_path_factory.mktemp("plain"))
-
-
 def python_child(poison, code, *args):
     env = dict(os.environ, LD_PRELOAD=str(poison))
     return subprocess.run([sys.executable, "-c", code, *map(str, args)], env=env, capture_output=True, text=True,
@@ -80,15 +73,16 @@ def test_our_pythonfmu_fmus_leave_a_c_host_alive_at_exit(poison, host, unzipped)
     assert proc.returncode == 0, f"the C host exited with {proc.returncode}\n{proc.stderr[-2000:]}"
 
 
-def test_a_plain_pythonfmu_fmu_leaves_pneucosim_alive_at_exit(poison, plain_pythonfmu, tmp_path):
-    proc = python_child(poison, PNEUCOSIM_RUN, plain_pythonfmu, tmp_path / "run")
+def test_a_plain_pythonfmu_fmu_leaves_pneucosim_alive_at_exit(poison, stopper, tmp_path):
+    """stopper: support/py_fmu/stopper.py built by pythonfmu alone, its binary pythonfmu's, with no loader."""
+    proc = python_child(poison, PNEUCOSIM_RUN, stopper, tmp_path / "run")
     assert proc.stdout.split()[-2:] == ["stopped", "done"], proc.stderr
     assert proc.returncode == 0, f"pneucosim exited with {proc.returncode} after the run\n{proc.stderr[-2000:]}"
 
 
-def test_control_the_same_plain_fmu_kills_bare_fmpy_at_exit(poison, plain_pythonfmu):
+def test_control_the_same_plain_fmu_kills_bare_fmpy_at_exit(poison, stopper):
     """Without the cure the fault is there and the poison finds it (if pythonfmu stops releasing its
     state twice, this fails: then the two cures can go)."""
-    proc = python_child(poison, FMPY_RUN, plain_pythonfmu)
+    proc = python_child(poison, FMPY_RUN, stopper)
     assert proc.stdout.split()[-1:] == ["done"], proc.stderr
     assert proc.returncode == SEGV, f"bare fmpy exited with {proc.returncode}, not SIGSEGV"

@@ -25,7 +25,7 @@ from pneucosim.cosim.recorder import read_trace
 from pneucosim.errors import FMUError
 from pneucosim.fmi import native, standalone
 from support.cfmu import build_counter, needs_cc
-from support.paths import C_HOST, PY_FMU
+from support.paths import C_HOST
 
 pytestmark = [pytest.mark.integration, needs_cc]
 
@@ -126,12 +126,6 @@ def test_the_command_fails_as_before_when_the_fmu_does_not_ask_to_stop(counter, 
     assert main(["run", str(path), "--out", str(tmp_path / "o"), "--quiet"]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("pneucosim: failed: a: fmi2DoStep failed with status discard")
-
-
-@pytest.fixture(scope="module")
-def stopper(tmp_path_factory):
-    from pythonfmu.builder import FmuBuilder
-    return FmuBuilder.build_FMU(PY_FMU / "stopper.py", dest=tmp_path_factory.mktemp("stopper"))
 
 
 @pytest.mark.parametrize("loop", ["python", "c"])

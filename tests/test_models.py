@@ -5,14 +5,12 @@ import jsonschema
 import pytest
 
 import pneucosim
-from support.paths import SCENARIOS
+from support.paths import ROOT, SCENARIOS
 from pneucosim.cli import main
 from pneucosim.config import scenario
 from pneucosim.config.yamlio import load, loads
 from pneucosim.errors import ScenarioError
 from pneucosim.sweeps import spec as sweep
-
-ROOT = SCENARIOS.parent
 
 
 def _kind(path):

@@ -52,23 +52,15 @@ def test_instantiate_and_free_each_native_fmu_1000_times(host, native_unzipped):
     assert proc.stdout.strip() == "cycled 1000"
 
 
-@pytest.fixture(scope="session")
-def wine_prefix(tmp_path_factory):
-    """One wine prefix for the session (a fresh one takes about 8 s and 700 MB)."""
-    return tmp_path_factory.mktemp("wineprefix")
-
-
 @pytest.mark.skipif(standalone.mingw() is None or WINE is None, reason="needs mingw-w64 and wine64")
-def test_the_win64_binaries_under_wine_give_the_linux_trace(native_unzipped, linux_trace, wine_prefix, tmp_path):
+def test_the_win64_binaries_under_wine_give_the_linux_trace(native_unzipped, linux_trace, wine_env, tmp_path):
     exe = tmp_path / "host.exe"
     built = subprocess.run([standalone.mingw(), "-O2", "-Wall", f"-I{HEADERS}", "-o", str(exe),
                             str(C_HOST / "host.c")], capture_output=True, text=True)
     assert built.returncode == 0, built.stderr
     args = coupled_args({name: (["Z:" + spec[0].replace("/", "\\"), *spec[1:]], vrs)
                          for name, (spec, vrs) in native_unzipped.items()})
-    env = {"WINEPREFIX": str(wine_prefix), "WINEDEBUG": "-all", "WINEDLLOVERRIDES": "mscoree,mshtml=",
-           "HOME": str(tmp_path), "PATH": "/usr/bin:/bin"}
-    proc = subprocess.run([WINE, str(exe), "coupled", *map(str, args)], env=env, capture_output=True, text=True,
+    proc = subprocess.run([WINE, str(exe), "coupled", *map(str, args)], env=wine_env, capture_output=True, text=True,
                           timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     windows = rows(proc.stdout)

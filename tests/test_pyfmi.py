@@ -15,13 +15,13 @@ must equal pneucosim's run with the same coupling on the same FMUs to 1e-9 at ev
 0.0), differ from its other coupling, and every child must exit 0.
 """
 import importlib.util
-from pathlib import Path
 
 import pytest
 
+from support.paths import ROOT
+
 pytestmark = [pytest.mark.slow, pytest.mark.integration]
 
-ROOT = Path(__file__).resolve().parent.parent
 H, STOP = 1e-3, 1.0
 TOL = 1e-9
 

@@ -20,7 +20,8 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from support.paths import ROOT
+
 GCC = shutil.which("gcc")
 ASAN_EXIT, UBSAN_EXIT = 86, 87
 LANE = ["tests/test_native_traces.py", "tests/test_kernel.py",

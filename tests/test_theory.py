@@ -1,6 +1,5 @@
 """The sampled-data limit of the boundary layer: hand calculations, Jury vs roots, the bisection."""
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,6 +11,7 @@ from pneucosim.analysis.theory import theory
 from pneucosim.analysis.theory.numerics import bisect_boundary
 from pneucosim.config import scenario
 from pneucosim.fmu_src import cylinder, smc
+from support.paths import SCENARIOS as SCENARIO_DIR
 
 PLANT, CTRL = cylinder.PAPER_CYLINDER, smc.PAPER_CONTROLLER
 
@@ -246,7 +246,7 @@ def test_compiled_recursion_equals_the_python_loop_to_the_bit(n, seed, D, sign_l
         assert np.array_equal(python, compiled, equal_nan=True)
 
 
-SCENARIOS = sorted(p for p in (Path(__file__).resolve().parent.parent / "scenarios").glob("*.yaml")
+SCENARIOS = sorted(p for p in SCENARIO_DIR.glob("*.yaml")
                    if not p.stem.startswith("sweep_"))  # the sweeps are specs, not scenarios
 
 
