@@ -16,7 +16,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 import pneucosim
-from conftest import ROOT
+from support.paths import ROOT
 from pneucosim.config import scenario
 from pneucosim.cosim.metrics import RING_DECAY, OnlineMetrics, chattering
 from pneucosim.fmi import ssp

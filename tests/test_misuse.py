@@ -1,33 +1,40 @@
 """Random misuse of every FMU binary: the host never crashes or hangs, and every call is answered as
 FMI 2.0 says.
 
-Random FMI 2.0 call sequences (tests/misuse.py: all 34 functions, unknown and mistyped value
+Random FMI 2.0 call sequences (tests/support/misuse/fmi2.py: all 34 functions, unknown and mistyped value
 references, NULL arrays and components, NaN and inf, absurd steps, calls out of order, bad
 fmi2Instantiate arguments) go through ctypes into each FMU's linux64 binary, many sequences per
-child process (tests/misuse_run.py: a crash or a hang is blamed on the sequence the child started
-last). An independent model of the FMI 2.0 state machine (tests/misuse_oracle.py, from the
+child process (tests/support/misuse/run.py: a crash or a hang is blamed on the sequence the child started
+last). An independent model of the FMI 2.0 state machine (tests/support/misuse/oracle.py, from the
 specification and the modelDescription.xml as fmpy reads it) says for each call whether it is
 legal: an illegal call must return fmi2Error with a message naming the function, a legal one OK or
 Warning, a legal fmi2DoStep may also fail as the model's own Discard (with its message).
 
-The same sequences go into each win64 binary under wine (tests/misuse_wine.py: a Windows host
+The same sequences go into each win64 binary under wine (tests/support/misuse/wine.py: a Windows host
 cross-compiled with mingw-w64 makes the calls; the loader stands in front of a fake pythonfmu DLL
 that aborts on any call the guard should have refused, since no Windows CPython runs here).
 
 Default run: 200 sequences per FMU (50 under wine); `pytest -m slow tests/test_misuse.py`: 2,000 more
 per FMU, under wine too. KINDS lists the FMU kinds, one line each.
+
+The native FMI 3.0 FMUs get the same treatment by their own fuzzer (tests/support/misuse/fmi3.py, a
+child process whose model of FMI 3.0's co-simulation rules is built from the model description):
+2 x 400 sequences per FMU, every status and log checked, no crash.
 """
+import json
 import subprocess
 import sys
 import zipfile
 from pathlib import Path
 
 import pytest
+from fmpy import read_model_description
 
-import misuse_run
-import misuse_wine
 from pneucosim.fmi import build as fmus
 from pneucosim.fmi import standalone
+from support.misuse import run as misuse_run, wine as misuse_wine
+from support.misuse.run import child_env
+from support.paths import TESTS
 
 pytestmark = pytest.mark.integration
 KINDS = {  # FMU kind -> (the folder of its three built FMUs, from a pytest request; its win64 binary is the loader)
@@ -37,6 +44,7 @@ KINDS = {  # FMU kind -> (the folder of its three built FMUs, from a pytest requ
 DEFAULT, SLOW = 200, 2000
 WINE_DEFAULT, WINE_SLOW = 50, 2000
 FUNCTIONS = 34  # every FMI 2.0 co-simulation function must have been called (in a run of DEFAULT sequences)
+FMI3_CHILD, FMI3_SEQUENCES = "support.misuse.fmi3", 400  # per stream, two streams per FMI 3.0 FMU
 needs_wine = pytest.mark.skipif(not (standalone.mingw() and misuse_wine.WINE),
                                 reason="needs the mingw-w64 cross compiler and wine (see tests/test_portable.py)")
 
@@ -105,7 +113,7 @@ def under_wine(kind, unzipped, tmp_path_factory, wine_env):
 @pytest.mark.parametrize("name", sorted(fmus.BUILTIN))
 def test_random_misuse_of_the_win64_binary_under_wine(unzipped, under_wine, name):
     """The same sequences into the win64 binary (the loader, compiled with mingw-w64, in front of a stand-in
-    for pythonfmu's DLL that aborts on any call the guard should have refused: misuse_wine.py)."""
+    for pythonfmu's DLL that aborts on any call the guard should have refused: support/misuse/wine.py)."""
     report = misuse_run.fuzz(None, unzipped[name][1], range(WINE_DEFAULT), wine=under_wine[name], batch=25)
     check(report, WINE_DEFAULT, model=False)
 
@@ -123,7 +131,7 @@ FATAL = """
 import sys
 sys.path.insert(0, sys.argv[3])
 from ctypes import byref, c_double, c_uint
-from misuse import Host
+from support.misuse.fmi2 import Host
 host = Host(sys.argv[1], sys.argv[2], sys.argv[2])
 f, vr = host.f, {v.name: v.vr for v in host.table.values()}
 cb = host.callbacks(True)
@@ -156,7 +164,7 @@ def test_after_pythonfmus_fatal_the_instance_refuses_everything_and_frees_withou
     module.write_text(code.replace("_or_nan(friction, self.M, self._v, self.params())",
                                    "friction(self.M, self._v, self.params())"))
     proc = subprocess.run([sys.executable, "-c", FATAL, str(tmp_path / "binaries/linux64/PneumaticCylinder.so"),
-                           str(tmp_path), str(Path(__file__).parent)], capture_output=True, text=True, timeout=120)
+                           str(tmp_path), str(TESTS)], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     first, *messages, second = proc.stdout.splitlines()
     assert first == "0 0 4 3 3"  # set, enter: OK; F: fatal; then y and reset refused
@@ -166,3 +174,33 @@ def test_after_pythonfmus_fatal_the_instance_refuses_everything_and_frees_withou
     assert messages[3].startswith("fmi2Reset: not allowed in state fatal")
     assert messages[4].startswith("fmi2FreeInstance: pythonfmu's instance is left allocated")
     assert second == "0 0 0"
+
+
+def spec(fmu: Path, folder: Path) -> tuple[Path, Path]:
+    """(binary, spec file) of an FMU, the spec read from its modelDescription.xml by fmpy."""
+    md = read_model_description(str(fmu))
+    variables = [[v.valueReference, v.type, v.causality, v.variability] for v in md.modelVariables
+                 if v.causality != "independent"]
+    time = next(v.valueReference for v in md.modelVariables if v.causality == "independent")
+    path = folder / f"{fmu.stem}.json"
+    path.write_text(json.dumps({"token": md.instantiationToken, "variables": variables, "time": time}))
+    binary = folder / f"{fmu.stem}.so"
+    binary.write_bytes(zipfile.ZipFile(fmu).read(f"binaries/x86_64-linux/{md.coSimulation.modelIdentifier}.so"))
+    return binary, path
+
+
+@pytest.mark.parametrize("name", list(fmus.BUILTIN))
+def test_random_fmi3_call_sequences_never_crash_and_follow_the_rules(native3_fmu_dir, tmp_path, name):
+    binary, path = spec(native3_fmu_dir / f"{name}.fmu", tmp_path)
+    discarded = 0
+    for seed in (1, 2):  # two streams of FMI3_SEQUENCES sequences each
+        proc = subprocess.run([sys.executable, "-m", FMI3_CHILD, str(binary), str(path), str(seed), str(FMI3_SEQUENCES)],
+                              capture_output=True, text=True, timeout=300, env=child_env())
+        assert proc.returncode == 0, (seed, proc.returncode, proc.stdout[-2000:], proc.stderr[-2000:])
+        counts = json.loads(proc.stdout.splitlines()[-1])
+        assert counts["calls"] > 20 * FMI3_SEQUENCES * 0.5
+        assert counts["illegal"] > counts["calls"] * 0.1  # the sequences really misuse the FMU
+        assert counts["steps"] > FMI3_SEQUENCES  # ... and really step it
+        discarded += counts["discarded"]
+        assert counts["restored"] > 0  # FMU states were stored, serialized and deserialized
+    assert discarded > 0  # ... up to the model's own failures (a retuned parameter it refuses)
