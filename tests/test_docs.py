@@ -5,6 +5,7 @@ import importlib.util
 import io
 import re
 import tokenize
+from pathlib import Path
 
 import pytest
 
