@@ -68,3 +68,21 @@ def test_the_stiff_reference_of_the_rig_is_the_co_simulations_limit():
         trace = pneucosim.run(s, set={"master.step": h}).trace
         gaps.append(float(np.max(np.abs(np.interp(solution.t, trace["time"], trace["plant.y"]) - solution.y))))
     assert gaps[1] < 1e-3 and 0.9 < math.log10(gaps[0] / gaps[1]) < 1.1, gaps
+
+
+def test_the_analyses_take_a_rig_scenario_from_the_command_line(tmp_path, capsys):
+    """design prints its table with the rig's columns, boundary checks a rig scenario as the valves study
+    does (both map it onto the rig's loop, not the idealised plant's), and an analysis that knows only the
+    idealised plant refuses it in one line that names the rig's own commands."""
+    from pneucosim.cli import main
+    assert main(["design", STEP, "--steps", "1e-3", "--algorithm", "gauss-seidel"]) == 0
+    out = capsys.readouterr().out
+    assert "valve T_a [s]" in out and "static |e| [mm]" in out
+    th = rig_theory.theory_for(api.load(STEP))
+    assert f"{th['delta_min']:.5g}" in out
+    from pneucosim.api.core import checked
+    assert checked(api.load(STEP), None, analysis=True).scenario.name == api.load(STEP).name
+    assert main(["laws", STEP, "--steps", "1e-3", "--out", str(tmp_path / "laws")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "PneumaticCylinder" in err and "docs/rig.md" in err
+    assert not (tmp_path / "laws").exists()

@@ -39,7 +39,7 @@ def checked(s, fmu_dir, analysis=False):
     plan = system.plan(s, fmu_dir)
     if analysis:
         from ..analysis.theory import loop
-        loop.loop(s)
+        loop.loop(s, loop.plant_model(s))
     return plan
 
 

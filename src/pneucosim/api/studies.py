@@ -140,7 +140,7 @@ def reference(scenario, *, set=None, out=None, overwrite=False, interval=None, p
         write_resolved(folder / "scenario.resolved.yaml", plan)
         result = ref.reference_trace(s, folder / "trace.csv", interval, progress=progress)
         if plot:
-            run_figure(folder / "trace.csv", folder / "figure.png", ref.loop(s).pieces[0].controller.delta,
+            run_figure(folder / "trace.csv", folder / "figure.png", ref.loop(s, ref.plant_model(s)).pieces[0].controller.delta,
                        f"{s.name}: continuous-time reference", units_of(plan))
     return result
 

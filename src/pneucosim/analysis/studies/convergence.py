@@ -48,7 +48,7 @@ def check_steps(steps, interval=None) -> tuple[tuple, float]:
 def cosim_y(s, h, interval, fmu_dir=None):
     """(t, y) of plant.y from a co-simulation at step h, recorded every `interval` (a multiple of h)."""
     check_steps([h], interval)
-    plant = reference.loop(s).plant_name
+    plant = reference.loop(s, reference.plant_model(s)).plant_name
     trial = scenario_mod.with_values(s, {"master.step": h, "output.interval": interval,
                                          "output.variables": [f"{plant}.y"]})
     trace = runner.run(trial, None, trace=True, plot=False, fmu_dir=fmu_dir).trace

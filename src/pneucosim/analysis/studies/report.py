@@ -54,8 +54,8 @@ DEFAULT_UNITS = {"delta": "mm/s", "e": "mm"}  # the controller FMU's delta and e
 def controller_units(plan) -> dict:
     """{"delta", "e", "S"} -> the unit of the loop's controller variable, as its FMU declares it."""
     from ...cosim.results import NO_UNIT, units_of
-    from ..theory.loop import loop
-    units, ctl = units_of(plan), loop(plan.scenario).controller_name
+    from ..theory.loop import loop, plant_model
+    units, ctl = units_of(plan), loop(plan.scenario, plant_model(plan.scenario)).controller_name
     return {name: units.get(f"{ctl}.{name}", NO_UNIT) for name in ("delta", "e", "S")}
 
 

@@ -51,7 +51,8 @@ class Loop:
 def _instance(scenario, fmu):
     found = [i for i in scenario.instances if i.fmu == fmu]
     if len(found) != 1:
-        raise ScenarioError(f"reference: needs exactly one instance of the built-in {fmu}, found {len(found)}")
+        raise ScenarioError(f"the analysis needs exactly one instance of the built-in {fmu}, found {len(found)}"
+                            + ("" if fmu != PLANT else f" (the rig, {RIG}, has its own: valves, design, boundary; docs/rig.md)"))
     return found[0]
 
 
