@@ -26,10 +26,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from pneucosim.fmi import kinds
 from pneucosim import api
 from pneucosim.analysis.studies import boundary, study
 from pneucosim.analysis.theory import theory
-from pneucosim.fmi import build as fmus
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -67,7 +67,7 @@ def main():
     s = api.load(ROOT / "scenarios/boundary_paper.yaml")
     with tempfile.TemporaryDirectory() as tmp:
         fmu_dir = Path(tmp) / "fmus"
-        fmus.build_all(fmu_dir, standalone=None)
+        kinds.build_all(fmu_dir, kind="python", standalone=None)
         os.environ["PNEUCOSIM_FMU_DIR"] = str(fmu_dir)
         print(f"boundary_paper, h = {args.h:g}, fastest of {args.repeat}")
         print("| algorithm | workers | runs | one run [s] | theory [s] | pair wall [s] | pair / run |")

@@ -23,7 +23,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
-from pneucosim.fmi import native
+from pneucosim.fmi import kinds
 
 
 def open_fmu(path, name, fmi):
@@ -91,7 +91,7 @@ def main():
     deltas = [0.3 * 1.25 ** i for i in range(args.trials)]
     k0, k1 = round(args.window / args.h), round(args.stop / args.h)
     with tempfile.TemporaryDirectory() as tmp:
-        native.build_all(Path(tmp), fmi=args.fmi)
+        kinds.build_all(Path(tmp), kind="native", fmi=args.fmi)
         fresh = time.process_time()
         scratch = []
         for d in deltas:

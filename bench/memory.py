@@ -54,10 +54,10 @@ def main():
     args = ap.parse_args()
     if args.child:
         return child(args.child, args.every, args.folder, args.fmu_dir)
-    from pneucosim.fmi import build as fmus
+    from pneucosim.fmi import kinds
     with tempfile.TemporaryDirectory() as tmp:
         fmu_dir = Path(tmp) / "fmus"
-        fmus.build_all(fmu_dir, standalone=None)
+        kinds.build_all(fmu_dir, kind="python", standalone=None)
         small = measure(args.steps, args.every, Path(tmp) / "a", fmu_dir)
         large = measure(args.factor * args.steps, args.every, Path(tmp) / "b", fmu_dir)
     print(f"quickstart at h = {H:g}, metrics every step, a trace row every {args.every} steps; fresh process each")

@@ -9,7 +9,7 @@ step is the same in both couplings). Times the fastest of R interleaved repeats 
 this process, each in wall-clock and in CPU time (time.process_time, every thread of the process:
 libcosim steps its FMUs on a worker thread):
 
-    fmpy.ssp      fmpy.ssp.simulate_ssp with fmi.ssp.fmpy_options (every output recorded every step)
+    fmpy.ssp      fmpy.ssp.simulate_ssp with export.ssp.fmpy_options (every output recorded every step)
     libcosim      libcosimpy: CosimExecution.from_ssp_file(archive, step), a last-value observer (the
                   least that gives y back: it reads every variable after every step), simulate_until(stop),
                   the execution destroyed; and the same without an observer
@@ -38,7 +38,8 @@ from pathlib import Path
 from fmpy.ssp.simulation import simulate_ssp
 
 import pneucosim
-from pneucosim.fmi import native, ssp
+from pneucosim.fmi import kinds
+from pneucosim.export import ssp
 
 ROOT = Path(__file__).resolve().parent.parent
 CLOCKS = ("wall", "cpu")
@@ -204,7 +205,7 @@ def main():
     scenario_path = str(ROOT / "scenarios/quickstart.yaml")
     with tempfile.TemporaryDirectory() as tmp:
         fmu_dir = Path(tmp) / "native"
-        native.build_all(fmu_dir)
+        kinds.build_all(fmu_dir, kind="native")
         archive = pneucosim.export_ssp(scenario_path, Path(tmp) / "q.ssp", set=settings, fmu_dir=fmu_dir)
         libcosim = libcosim_runner(archive, args.h, args.stop)
         best, final = measure(scenario_path, settings, archive, fmu_dir, args.repeat, libcosim)

@@ -39,8 +39,8 @@ sys.path.insert(0, str(ROOT / "bench"))
 import pneucosim  # noqa: E402
 from pneucosim.config import scenario  # noqa: E402
 from pneucosim.fmi import build as fmus  # noqa: E402
-from pneucosim.fmi import kinds, native  # noqa: E402
-from pneucosim.fmi.standalone import compiler  # noqa: E402
+from pneucosim.fmi import kinds  # noqa: E402
+from pneucosim.toolchain import compiler  # noqa: E402
 from pneucosim.fmu_src import cylinder, smc  # noqa: E402
 
 from step_cost import cosim, quickstart  # noqa: E402
@@ -183,8 +183,8 @@ def main():
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         dirs = {"native": Path(tmp) / "native", "python": Path(tmp) / "python"}
-        native.build_all(dirs["native"])
-        fmus.build_all(dirs["python"])
+        kinds.build_all(dirs["native"], kind="native")
+        kinds.build_all(dirs["python"], kind="python")
         assert {kinds.built_kind(n, dirs["native"]) for n in fmus.BUILTIN} == {"native"}
         exe = build_plain(Path(tmp))
         rows = [(h, sub, *measure(h, args.steps, args.python_steps, exe, dirs, args.repeat)) for h, sub in CASES]

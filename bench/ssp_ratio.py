@@ -4,7 +4,7 @@
 
 Exports scenarios/quickstart.yaml (15 s at 1 ms) as an SSP (three FMUs: the reference is a
 SignalSource FMU there) and times, in this process, the fastest of R interleaved repeats of
-(a) fmpy.ssp's simulate_ssp on it with fmi.ssp.fmpy_options (every output recorded at every step),
+(a) fmpy.ssp's simulate_ssp on it with export.ssp.fmpy_options (every output recorded at every step),
 (b) pneucosim.run on the scenario, trace in memory at every step (the like-for-like figure), and
 (c) pneucosim.run with the scenario's own output interval (what `pneucosim run` records).
 Prints the ratios b/a and c/a. fmpy's loads (extracting and instantiating each FMU) are in (a),
@@ -19,8 +19,8 @@ from pathlib import Path
 from fmpy.ssp.simulation import simulate_ssp
 
 import pneucosim
-from pneucosim.fmi import build as fmus
-from pneucosim.fmi import ssp
+from pneucosim.fmi import kinds
+from pneucosim.export import ssp
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -40,7 +40,7 @@ def main():
     settings = {"master.stop_time": args.stop, "master.step": args.h}
     with tempfile.TemporaryDirectory() as tmp:
         fmu_dir = Path(tmp) / "fmus"
-        fmus.build_all(fmu_dir)
+        kinds.build_all(fmu_dir, kind="python")
         scenario = str(ROOT / "scenarios/quickstart.yaml")
         archive = pneucosim.export_ssp(scenario, Path(tmp) / "q.ssp", set=settings, fmu_dir=fmu_dir)
         options = ssp.fmpy_options(archive)

@@ -22,14 +22,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
+from pneucosim.fmi import kinds  # noqa: E402
 from pneucosim.config import scenario  # noqa: E402
 from pneucosim.cosim.events import EventApplier, SignalDriver  # noqa: E402
 from pneucosim.cosim.master import Execution  # noqa: E402
 from pneucosim.cosim.metrics import MetricsObserver  # noqa: E402
 from pneucosim.cosim.observer import Observer  # noqa: E402
 from pneucosim.cosim.recorder import Recorder, decimation  # noqa: E402
-from pneucosim.fmi import build as fmus  # noqa: E402
-from pneucosim.fmi.system import plan as make_plan  # noqa: E402
+from pneucosim.cosim.system import plan as make_plan  # noqa: E402
 from pneucosim.fmu_src import smc  # noqa: E402
 
 from support.loops import closed_loop  # noqa: E402
@@ -79,7 +79,7 @@ def main():
     h, n = args.h, args.steps
     with tempfile.TemporaryDirectory() as tmp:
         fmu_dir = Path(tmp) / "fmus"
-        fmus.build_all(fmu_dir)
+        kinds.build_all(fmu_dir, kind="python")
         s = quickstart(h, n)
         ctl = smc.PAPER_CONTROLLER._replace(delta=25.0)
         plain = untraced = traced = math.inf

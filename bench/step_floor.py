@@ -32,11 +32,11 @@ sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT / "fmu_src"))
 sys.path.insert(0, str(ROOT / "bench"))
 
+from pneucosim.fmi import kinds  # noqa: E402
 from pneucosim.cosim import kernel  # noqa: E402
 from pneucosim.cosim.blocks import BLOCK_STEPS  # noqa: E402
 from pneucosim.cosim.master import Execution  # noqa: E402
-from pneucosim.fmi import build as fmus  # noqa: E402
-from pneucosim.fmi.system import plan as make_plan  # noqa: E402
+from pneucosim.cosim.system import plan as make_plan  # noqa: E402
 from pneucosim.fmu_src import cylinder, smc  # noqa: E402
 
 from step_cost import cosim as cosim_loop  # noqa: E402
@@ -118,7 +118,7 @@ def main():
     h, n = args.h, args.steps
     with tempfile.TemporaryDirectory() as tmp:
         fmu_dir = Path(tmp) / "fmus"
-        fmus.build_all(fmu_dir)
+        kinds.build_all(fmu_dir, kind="python")
         s = quickstart(h, n)
         best = {"compiled": math.inf, "python": math.inf}
         fmu = phys = math.inf

@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 import pneucosim
-from pneucosim.fmi import build as fmus
+from pneucosim.fmi import kinds
 from pneucosim.sweeps import executors, spec
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -83,14 +83,14 @@ def main():
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--no-dask", action="store_true")
     args = ap.parse_args()
-    kinds = [None] + ([] if args.no_dask else ["local"])
+    schedulers = [None] + ([] if args.no_dask else ["local"])
     with tempfile.TemporaryDirectory() as tmp:
         fmu_dir = Path(tmp) / "fmus"
-        fmus.build_all(fmu_dir, standalone=None)
+        kinds.build_all(fmu_dir, kind="python", standalone=None)
         os.environ["PNEUCOSIM_FMU_DIR"] = str(fmu_dir)
         wall, work, longest = {}, {}, {}
         for _ in range(max(1, args.repeat)):
-            for scheduler in kinds:
+            for scheduler in schedulers:
                 for w in (1, 2):
                     t0 = time.perf_counter()
                     result = pneucosim.sweep(SWEEP, workers=w, scheduler=scheduler, fmu_dir=fmu_dir)
@@ -107,14 +107,14 @@ def main():
     print(f"sweep_quick ({len(result.rows)} points), fastest of {args.repeat}")
     print("| executor | workers | wall [s] | work [s] | ideal [s] | wall - ideal [s] | speed-up |")
     print("|---|---|---|---|---|---|---|")
-    for scheduler in kinds:
+    for scheduler in schedulers:
         for w in (1, 2):
             key = (scheduler, w)
             ideal = max(work[key] / w, longest[key])
             name = "local pool" if scheduler is None else "Dask LocalCluster"
             print(f"| {name} | {w} | {wall[key]:.2f} | {work[key]:.2f} | {ideal:.2f} | {wall[key] - ideal:.2f} | "
                   f"{wall[(scheduler, 1)] / wall[key]:.2f} |")
-    for scheduler in kinds:
+    for scheduler in schedulers:
         one, two = (scheduler, 1), (scheduler, 2)
         fixed = wall[one] - work[one]
         name = "local pool" if scheduler is None else "Dask LocalCluster"

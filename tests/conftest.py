@@ -5,32 +5,30 @@ import sys
 
 import pytest
 
-from pneucosim.fmi import build as fmus
+from pneucosim.fmi import build as fmus, kinds
 from support.paths import PAPER_RAW
 
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory):
     """A folder holding freshly built PneumaticCylinder.fmu and SlidingModeController.fmu."""
     out = tmp_path_factory.mktemp("fmus")
-    fmus.build_all(out, force=True)
+    kinds.build_all(out, kind="python", force=True)
     return out
 
 
 @pytest.fixture(scope="session")
 def native_fmu_dir(tmp_path_factory):
     """A folder holding freshly built native (C) FMUs of the three built-in models."""
-    from pneucosim.fmi import native
     out = tmp_path_factory.mktemp("native_fmus")
-    native.build_all(out, force=True)
+    kinds.build_all(out, kind="native", force=True)
     return out
 
 
 @pytest.fixture(scope="session")
 def native3_fmu_dir(tmp_path_factory):
     """A folder holding freshly built native FMI 3.0 FMUs of the three built-in models."""
-    from pneucosim.fmi import native
     out = tmp_path_factory.mktemp("native3_fmus")
-    native.build_all(out, force=True, fmi=3)
+    kinds.build_all(out, kind="native", force=True, fmi=3)
     return out
 
 

@@ -97,7 +97,7 @@ def test_connections_stay_real_and_the_envelope_too(counter):
 
 
 def scenario_plan(raw):
-    from pneucosim.fmi import system
+    from pneucosim.cosim import system
     return system.plan(scenario.parse(raw))
 
 

@@ -32,7 +32,7 @@ import numpy as np
 import pytest
 
 from pneucosim.config import scenario
-from pneucosim.fmi import ssp
+from pneucosim.export import ssp
 from support.ssp_hosts import CASES, STOP, H, case_scenario, case_trace
 
 pytestmark = pytest.mark.integration

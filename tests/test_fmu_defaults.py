@@ -19,7 +19,7 @@ import pneucosim
 from support.paths import ROOT
 from pneucosim.config import scenario
 from pneucosim.cosim.metrics import RING_DECAY, OnlineMetrics, chattering
-from pneucosim.fmi import ssp
+from pneucosim.export import ssp
 from pneucosim.fmi.build import BUILTIN, UNITS
 from pneucosim.fmu_src import cylinder, smc
 

@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from pneucosim.config import scenario
-from pneucosim.cosim import blocks, kernel, native, runner
+from pneucosim import toolchain as native
+from pneucosim.cosim import blocks, kernel, runner
 from pneucosim.cosim.recorder import read_trace
 from pneucosim.errors import PneucosimError
 

@@ -12,9 +12,10 @@ import pneucosim.fmu_src
 
 SRC = Path(pneucosim.__file__).resolve().parent
 FMU_SRC = Path(pneucosim.fmu_src.__file__).resolve().parent  # installed from the top-level fmu_src/
-# config -> fmi -> cosim -> sweeps -> analysis -> api -> cli; errors and figures are below every layer;
-# the package's face (__init__, which loads api on first use) stands beside api
-LAYERS = {"config": 1, "fmi": 2, "cosim": 3, "sweeps": 4, "analysis": 5, "api": 6, "cli": 7, "__main__": 8}
+# config -> fmi -> cosim -> export -> sweeps -> analysis -> api -> cli; errors, files, figures and the
+# toolchain are below every layer; the package's face (__init__, which loads api on first use) stands beside api
+LAYERS = {"config": 1, "fmi": 2, "cosim": 3, "export": 3.5, "sweeps": 4, "analysis": 5, "api": 6, "cli": 7,
+          "__main__": 8}
 BASE, FACE = 0, 6
 
 
@@ -55,7 +56,7 @@ def rank(name: str) -> int:
 
 def test_imports_run_one_way_between_layers():
     wrong = [(m, dep) for m, path in modules().items() for dep in imports(m, path) if rank(dep) > rank(m)]
-    assert not wrong, f"{wrong}: imports against the layer order config -> fmi -> cosim -> sweeps -> analysis -> api -> cli"
+    assert not wrong, f"{wrong}: imports against the layer order config -> fmi -> cosim -> export -> sweeps -> analysis -> api -> cli"
 
 
 def test_no_import_cycle_also_through_function_level_imports():

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from pneucosim.config import scenario
-from pneucosim.fmi import ssp
+from pneucosim.export import ssp
 from support.ssp_hosts import CASES, STOP, H, case_scenario, case_trace  # the same cases as Ecos's, run the same way
 
 pytestmark = pytest.mark.integration

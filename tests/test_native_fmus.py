@@ -201,7 +201,7 @@ def test_the_ssp_export_carries_the_native_fmus_and_runs_in_fmpy(native_fmu_dir,
     from fmpy.ssp.simulation import simulate_ssp
 
     from pneucosim.config import scenario
-    from pneucosim.fmi import ssp
+    from pneucosim.export import ssp
     paper_raw["master"].update(algorithm="jacobi", stop_time=1.0)
     paper_raw["master"].pop("order")
     path = ssp.export(scenario.parse(copy.deepcopy(paper_raw)), tmp_path / "s.ssp", native_fmu_dir)

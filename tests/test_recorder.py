@@ -37,7 +37,7 @@ def test_envelope_holds_the_extremes_of_every_step_between_rows(paper_raw, tmp_p
 
 
 def test_envelope_must_be_recorded(paper_raw):
-    from pneucosim.fmi import system
+    from pneucosim.cosim import system
     s = scenario.parse(scenario.apply_override(paper_raw, "output.envelope=[plant.M]"))
     with pytest.raises(ScenarioError, match=r"output.envelope\[0\]: plant.M is not a recorded variable"):
         system.plan(s)

@@ -4,7 +4,7 @@ import pytest
 from pneucosim.config import scenario
 from pneucosim.config.yamlio import loads
 from pneucosim.errors import ScenarioError
-from pneucosim.fmi import system
+from pneucosim.cosim import system
 
 
 def test_every_shipped_scenario_parses():

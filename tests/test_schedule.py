@@ -14,7 +14,7 @@ from pneucosim.cosim.master import Execution
 from pneucosim.cosim.schedule import DO_STEP, READ_OUTPUTS, SET_INPUTS
 from pneucosim.errors import StopRequested
 from pneucosim.fmi.model import ModelInfo, Variable
-from pneucosim.fmi.system import Plan
+from pneucosim.cosim.system import Plan
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 

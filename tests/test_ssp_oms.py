@@ -8,7 +8,7 @@ import zipfile
 from lxml import etree
 
 from pneucosim.config import scenario
-from pneucosim.fmi import ssp
+from pneucosim.export import ssp
 
 OMS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"  # OMSimulator's schema URI
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

@@ -4,7 +4,7 @@ from pathlib import Path
 
 from pneucosim.config import scenario
 from pneucosim.fmi.model import ModelInfo, Variable
-from pneucosim.fmi.system import Plan
+from pneucosim.cosim.system import Plan
 
 
 class Fake:

@@ -34,13 +34,13 @@ def schema(kind: str = "scenario") -> dict:
 
 
 def validate(scenario, *, set=None, fmu_dir=None):  # noqa: A002
-    """Check a scenario against its FMUs without running it; returns the fmi.system.Plan. Warns when a
+    """Check a scenario against its FMUs without running it; returns the cosim.system.Plan. Warns when a
     sampling-aware law's range of b/b_hat leaves its stable band (analysis.theory.laws.recommend), and when
     a rig's boundary layer lies below the rig's δ_min (analysis.theory.rig.layer_warning)."""
     import warnings
 
     from ..analysis.theory import laws as law_bands
-    from ..fmi import system
+    from ..cosim import system
     plan = system.plan(s := load(scenario, set), fmu_dir)
     advice = law_bands.recommend(s) if _is_standard_loop(s) else None
     if advice and "warning" in advice:
@@ -154,7 +154,7 @@ def sweep(sweep_file, *, out=None, overwrite=False, resume=False, workers=None, 
 def export_ssp(scenario, out, *, set=None, overwrite=False, fmu_dir=None) -> Path:  # noqa: A002
     """Write the scenario's system as an SSP 1.0 archive at `out` (an existing file is refused unless
     overwrite); returns its path (docs/ssp.md)."""
-    from ..fmi import ssp
+    from ..export import ssp
     return ssp.export(load(scenario, set), Path(out), fmu_dir, overwrite=overwrite)
 
 

@@ -33,9 +33,9 @@ def _with(raw, values, **where) -> Scenario:
 
 
 def checked(s, fmu_dir, analysis=False):
-    """The scenario's fmi.system.Plan: every job checks its input with this before it writes anything
+    """The scenario's cosim.system.Plan: every job checks its input with this before it writes anything
     (ScenarioError naming the item); analysis also maps it onto the loop that the analyses know."""
-    from ..fmi import system
+    from ..cosim import system
     plan = system.plan(s, fmu_dir)
     if analysis:
         from ..analysis.theory import loop

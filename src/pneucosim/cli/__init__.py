@@ -130,7 +130,8 @@ KIND_WORDS = {"native": "native FMUs (C, FMI {fmi}.0)",
 
 def cmd_build(args) -> int:
     from ..analysis.theory import deadtime
-    from ..cosim import kernel, native
+    from .. import toolchain
+    from ..cosim import kernel
     from ..fmi import kinds
     kind = kinds.build_kind("python" if args.pythonfmu else "native" if args.native else "auto", args.fmi)
     paths = api.build(args.out, kind=kind, force=args.force, standalone=args.standalone, fmi=args.fmi)
@@ -140,7 +141,7 @@ def cmd_build(args) -> int:
     for what, source, (compiled, why) in (("loop", kernel.SOURCE, kernel.available()),
                                           ("recursion", deadtime.RECURSION, deadtime.available())):
         if not args.quiet:
-            print(f"compiled {what}: {native.library_path(source)}" if compiled
+            print(f"compiled {what}: {toolchain.library_path(source)}" if compiled
                   else f"compiled {what} not available ({why}): the Python one is used")
     return 0
 
@@ -249,7 +250,7 @@ def cmd_export_ssp(args) -> int:
 def _controller_units(s, fmu_dir) -> dict:
     """{"delta", "e", "S"} -> the unit of the scenario's controller variable, as its FMU declares it."""
     from ..analysis.studies.report import controller_units
-    from ..fmi import system
+    from ..cosim import system
     return controller_units(system.plan(s, fmu_dir))
 
 

@@ -12,7 +12,7 @@ import csv
 from pathlib import Path
 
 from ..files import atomic_write
-from ..fmi.system import _value
+from .system import checked_value
 from .observer import Observer
 
 
@@ -62,7 +62,7 @@ class EventApplier(Observer):
         for event in self.pending.pop(k, ()):
             for ref, value in event.set:
                 info = ex.plan.infos[ref[0]]
-                ex.system.instances[ref[0]].set(ref[1], _value(info, ref[1], value, "event"))
+                ex.system.instances[ref[0]].set(ref[1], checked_value(info, ref[1], value, "event"))
                 self.log.append({"requested_time": event.time, "applied_time": t, "step": k,
                                  "target": ".".join(ref), "value": value})
 

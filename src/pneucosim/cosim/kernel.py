@@ -1,4 +1,4 @@
-"""The compiled stepping loop (kernel.c): compiled once per machine (native.py), loaded with ctypes.
+"""The compiled stepping loop (kernel.c): compiled once per machine (toolchain.py), loaded with ctypes.
 
 Each of the six FMI calls of a step costs about 0.4 µs of ctypes plus the Python loop around it
 when the master makes it from Python (docs/performance.md). kernel.c runs a whole block of steps
@@ -8,7 +8,7 @@ arrays (observer.py, block mode). The results are the same to the bit: the same
 calls with the same arguments in the same order, t_k = t0 + k·h from the integer k in both, and the
 kernel is compiled with -ffp-contract=off (no fused multiply-add).
 
-native.py builds it into the cache folder; build_fmus.py builds it with the FMUs, and the first run
+toolchain.py builds it into the cache folder; build_fmus.py builds it with the FMUs, and the first run
 builds it when it is missing. Without a compiler the master uses its Python loop (same results,
 slower). PNEUCOSIM_KERNEL=python chooses the Python loop, =c requires the compiled one.
 """
@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..fmi.protocol import LOOP_CALLS
-from . import native
+from .. import toolchain
 
 SOURCE = Path(__file__).with_name("kernel.c")
 DONE, FAILED, NOT_FINITE = 0, 1, 2
@@ -61,13 +61,13 @@ class _Failure(ctypes.Structure):
 
 
 def library_path() -> Path:
-    return native.library_path(SOURCE)
+    return toolchain.library_path(SOURCE)
 
 
 @functools.cache
 def _library():
     """(pc_run, None) or (None, why the compiled loop is not available); once per process."""
-    lib, why = native.load(SOURCE, ctypes.PyDLL)  # PyDLL: the GIL stays held; the FMUs' Python runs inside the calls
+    lib, why = toolchain.load(SOURCE, ctypes.PyDLL)  # PyDLL: the GIL stays held; the FMUs' Python runs inside the calls
     if lib is None:
         return None, why
     run = lib.pc_run
@@ -79,7 +79,7 @@ def _library():
 
 def available() -> tuple[bool, str | None]:
     """(whether runs use the compiled loop, why not); PNEUCOSIM_KERNEL=c raises when it cannot."""
-    return native.chosen(_library, "the compiled loop")
+    return toolchain.chosen(_library, "the compiled loop")
 
 
 def _address(slot) -> int:

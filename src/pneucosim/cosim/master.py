@@ -49,8 +49,9 @@ from typing import NamedTuple
 
 from ..errors import BuildError, StopRequested
 from ..fmi.protocol import Calls, FMIInstance
-from ..fmi.system import System
-from . import kernel, native
+from .system import System
+from .. import toolchain
+from . import kernel
 from .blocks import run_blocks
 from .grid import Grid
 from .observer import supports_blocks
@@ -97,9 +98,9 @@ class Execution:
         """loop: "auto" (compiled when possible), "c" (compiled, else an error) or "python";
         None reads PNEUCOSIM_KERNEL (default auto)."""
         self.plan = plan
-        self.wanted = native.choice() if loop is None else loop
-        if self.wanted not in native.CHOICES:
-            raise ValueError(f"loop: expected one of {', '.join(native.CHOICES)}, got {loop!r}")
+        self.wanted = toolchain.choice() if loop is None else loop
+        if self.wanted not in toolchain.CHOICES:
+            raise ValueError(f"loop: expected one of {', '.join(toolchain.CHOICES)}, got {loop!r}")
         self.loop = None  # "compiled" or "python" once the run has started
         m = plan.scenario.master
         self.grid = Grid(m.start_time, m.stop_time, m.step)

@@ -19,7 +19,7 @@ from datetime import datetime, timezone
 from functools import cached_property
 from pathlib import Path
 
-from ..fmi.system import plan as make_plan
+from .system import plan as make_plan
 from .events import EventApplier, SignalDriver
 from .master import Execution
 from .metrics import MetricsObserver
@@ -78,7 +78,7 @@ class Progress(Observer):
 
 def run(scenario, out_dir: Path | None, *, trace=True, plot=True, quiet=True, fmu_dir=None, plan=None) -> RunResult:
     """Run a validated scenario. With out_dir None nothing is written: the metrics (and, with trace, the
-    trace kept in memory) are returned. plan: the scenario's fmi.system.Plan when the caller made it
+    trace kept in memory) are returned. plan: the scenario's cosim.system.Plan when the caller made it
     already (to check the input before it created out_dir)."""
     plan = plan or make_plan(scenario, fmu_dir)
     if out_dir is not None:

@@ -57,7 +57,7 @@ def schedule(algorithm: str, order, connections=()) -> tuple[Op, ...]:
 
 
 def of_plan(plan) -> tuple[Op, ...]:
-    """The schedule of a plan (fmi.system.Plan): its algorithm over plan.order and its connections."""
+    """The schedule of a plan (cosim.system.Plan): its algorithm over plan.order and its connections."""
     s = plan.scenario
     return schedule(s.master.algorithm, plan.order, tuple(s.connections))
 

@@ -2,7 +2,7 @@
  * fmu_src/*.py that the native FMUs are built from, equal to the Python bit for bit,
  * tests/test_native_physics.py): the master-side signals of a block of steps (config/signals.py,
  * make_block_signal) and the perfect-tracking samples of the time-varying model
- * (analysis/theory/theory.py, samples). cosim/native.py compiles this file with fmu_src/c on the
+ * (analysis/theory/theory.py, samples). toolchain.py compiles this file with fmu_src/c on the
  * include path and -ffp-contract=off. Each function returns 0, or the py_error of the first sample
  * whose formula Python would raise on; the caller then runs its Python loop, which raises it.
  * Plain C, no Python headers.

@@ -1,4 +1,4 @@
-"""vector.c's whole-array loops, loaded with ctypes (native.py): the master-side signals of a block of
+"""vector.c's whole-array loops, loaded with ctypes (toolchain.py): the master-side signals of a block of
 steps and the time-varying model's perfect-tracking samples, computed by fmu_src/c's formulas (the C
 restatement of fmu_src/*.py, equal to it bit for bit) instead of one Python call per value.
 
@@ -16,7 +16,7 @@ import numpy as np
 
 from ..config.signals import parse_signal
 from ..fmu_src import signal_math as sm
-from . import native
+from .. import toolchain
 
 SOURCE = Path(__file__).with_name("vector.c")
 C_DIR = Path(sm.__file__).with_name("c")  # fmu_src/c: the formulas vector.c includes
@@ -24,7 +24,7 @@ C_DIR = Path(sm.__file__).with_name("c")  # fmu_src/c: the formulas vector.c inc
 
 @functools.cache
 def _library():
-    lib, why = native.load(SOURCE, ctypes.CDLL, C_DIR)
+    lib, why = toolchain.load(SOURCE, ctypes.CDLL, C_DIR)
     if lib is None:
         return None, why
     p, z = ctypes.c_void_p, ctypes.c_size_t
@@ -36,7 +36,7 @@ def _library():
 
 def available() -> tuple[bool, str | None]:
     """(whether the whole-array loops run in C, why not); PNEUCOSIM_KERNEL=c raises when they cannot."""
-    return native.chosen(_library, "the compiled array loops")
+    return toolchain.chosen(_library, "the compiled array loops")
 
 
 def _doubles(values) -> np.ndarray:

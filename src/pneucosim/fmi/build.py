@@ -228,12 +228,6 @@ def ensure_built(name: str, out_dir: Path | None = None, standalone: bool | None
         return fmu if current and fmu.exists() else _build_on_demand(name, out_dir, standalone)
 
 
-def build_all(out_dir: Path | None = None, force: bool = False, standalone: bool = True) -> list[Path]:
-    """Build every built-in model (only the stale ones unless force); standalone as in build()."""
-    return [build(n, out_dir, standalone) if force else ensure_built(n, out_dir, standalone)
-            for n in BUILTIN]
-
-
 def _rewrite(src: Path, dst: Path, digest: str, standalone_id: str | None = None,
              work: Path | None = None, warn_win64: bool = True) -> None:
     """Copy the FMU archive, replacing modelDescription.xml by its completed form.

@@ -133,6 +133,15 @@ def build_all(out=None, *, kind="auto", force=False, standalone=True, fmi=2) -> 
     folder = Path(out) if out is not None else build.default_fmu_dir()
     if out is None and (fmi == 3 or kind != preferred()):
         folder = folder / ("native-fmi3" if fmi == 3 else kind)
+    make, current = _builder(kind, standalone, fmi)
+    return [make(name, folder) if force else current(name, folder) for name in build.BUILTIN]
+
+
+def _builder(kind: str, standalone, fmi: int):
+    """The one builder interface of the two kinds: (build, ensure_built), each a function of (model name,
+    folder) -> the FMU's path; build always builds, ensure_built only when the FMU there is stale."""
     if kind == "native":
-        return native.build_all(folder, force=force, fmi=fmi)
-    return build.build_all(folder, force=force, standalone=standalone)
+        return (lambda name, folder: native.build(name, folder, fmi)), \
+            (lambda name, folder: native.ensure_built(name, folder, fmi))
+    return (lambda name, folder: build.build(name, folder, standalone)), \
+        (lambda name, folder: build.ensure_built(name, folder, standalone))

@@ -213,8 +213,3 @@ def ensure_built(name: str, out_dir: Path, fmi: int = 2) -> Path:
         except AttributeError:
             current = False
         return fmu if current and fmu.exists() else build(name, out_dir, fmi)
-
-
-def build_all(out_dir: Path, force: bool = False, fmi: int = 2) -> list[Path]:
-    """Build every built-in model as a native FMU (only the stale ones unless force)."""
-    return [build(n, out_dir, fmi) if force else ensure_built(n, out_dir, fmi) for n in BUILTIN]

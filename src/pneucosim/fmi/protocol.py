@@ -1,6 +1,6 @@
 """One co-simulation FMU instance, whatever its FMI version: FMIInstance, the abstract base class of
 FMI2Instance (fmi/instance.py) and FMI3Instance (fmi/instance3.py). The system and the master
-(fmi/system.py, cosim/) drive every instance through these operations alone; each version maps them
+(cosim/system.py, cosim/) drive every instance through these operations alone; each version maps them
 to its own FMI functions (its FUNCTIONS table) and says what it is in its fmi_version.
 
 Lifecycle, in this order (the co-simulation state machine of both versions):

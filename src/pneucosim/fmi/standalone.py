@@ -23,11 +23,8 @@ binary and passes the calls on, so the FMU behaves as a plain pythonfmu FMU ther
 from __future__ import annotations
 
 import hashlib
-import os
 import platform
 import re
-import shlex
-import shutil
 import subprocess
 import sys
 import sysconfig
@@ -37,8 +34,9 @@ from dataclasses import dataclass
 from importlib import resources as _resources
 from pathlib import Path
 
-from .. import fmu_src
+from .. import fmu_src, toolchain
 from ..errors import BuildError
+from ..toolchain import MINGW, mingw
 from . import ctable
 
 LINUX_DIR = "binaries/linux64"
@@ -46,7 +44,6 @@ WIN_DIR = "binaries/win64"
 REAL_SUFFIX = ".pythonfmu"           # pythonfmu's binary: <id>.pythonfmu.so / <id>.pythonfmu.dll
 SETTING = "resources/python.txt"      # the user's choice of interpreter (read by the loader)
 BUILD_RECORD = "resources/pneucosim_build_python.txt"  # the build interpreter (resolution step 3)
-MINGW = "x86_64-w64-mingw32-gcc"
 LOADER_SOURCES = ("core.c", "loader.h", "linux64.c", "win64.c", "fmi2_forward.h", "fmi2_guarded.h")
 GUARD_SOURCES = ("guard.c", "guard.h", "fmi2_front.h")  # shared with the native FMUs, in fmu_src/c
 
@@ -126,19 +123,12 @@ def build_record(python: Python) -> str:
 
 
 def compiler() -> list[str]:
-    """The C compiler command: $CC, else cc, else gcc."""
-    if os.environ.get("CC"):
-        return shlex.split(os.environ["CC"])
-    for name in ("cc", "gcc"):
-        if shutil.which(name):
-            return [shutil.which(name)]
-    raise BuildError("standalone FMU needs a C compiler (cc/gcc not found): install gcc "
-                     "(e.g. apt-get install gcc) or build with standalone=False")
-
-
-def mingw() -> str | None:
-    """The mingw-w64 cross compiler for the win64 loader ($PNEUCOSIM_MINGW, else on PATH), or None."""
-    return os.environ.get("PNEUCOSIM_MINGW") or shutil.which(MINGW)
+    """The C compiler command (toolchain.compiler), refused in the words of a standalone build."""
+    try:
+        return toolchain.compiler()
+    except BuildError:
+        raise BuildError("standalone FMU needs a C compiler (cc/gcc not found): install gcc "
+                         "(e.g. apt-get install gcc) or build with standalone=False") from None
 
 
 def fmi_headers() -> Path:

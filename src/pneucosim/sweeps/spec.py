@@ -31,7 +31,7 @@ from ..config.yamlio import load
 from ..cosim.metrics import OnlineMetrics
 from ..errors import ScenarioError
 from ..fmi import build as fmus
-from ..fmi import system
+from ..cosim import system
 from .store import canonical
 
 SPACINGS = ("logspace", "linspace")

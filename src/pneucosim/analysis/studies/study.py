@@ -35,7 +35,8 @@ import numpy as np
 from ...config import scenario
 from ...errors import ScenarioError, SimulationError, describe
 from ...files import atomic_write
-from ...fmi import build as fmus, kinds, system
+from ...cosim import system
+from ...fmi import build as fmus, kinds
 from ...sweeps import executors
 from ...sweeps.store import canonical
 from . import boundary

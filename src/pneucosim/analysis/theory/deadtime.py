@@ -27,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ...cosim import native
+from ... import toolchain
 
-RECURSION = Path(__file__).with_name("recursion.c")  # recursion's loop in C (cosim/native.py)
+RECURSION = Path(__file__).with_name("recursion.c")  # recursion's loop in C (toolchain.py)
 
 SPLIT_TOL = 1e-9  # D within this of an integer is that integer (τ = h, 2h, ...)
 
@@ -193,12 +193,12 @@ def recursion_burst(bK, sigma, c1, delta: float, h: float, D: float, w0: int, bu
 
 def available() -> tuple[bool, str | None]:
     """(whether recursion runs in C, why not); PNEUCOSIM_KERNEL=c raises when it cannot."""
-    return native.chosen(_compiled, "the compiled recursion")
+    return toolchain.chosen(_compiled, "the compiled recursion")
 
 
 @functools.cache
 def _compiled():
-    lib, why = native.load(RECURSION, ctypes.CDLL)
+    lib, why = toolchain.load(RECURSION, ctypes.CDLL)
     if lib is None:
         return None, why
     function = lib.pc_recursion

@@ -1,5 +1,5 @@
 /* The time-varying model's recursion (analysis/theory/deadtime.py: recursion) in C, operation for operation:
- * the same products and sums in the same order, compiled without fused multiply-add (cosim/native.py),
+ * the same products and sums in the same order, compiled without fused multiply-add (toolchain.py),
  * so that S and e equal the Python loop's to the bit. deadtime.recursion documents the model; this
  * file restates only its loop. Plain C, no Python headers.
  *

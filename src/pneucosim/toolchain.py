@@ -1,30 +1,49 @@
-"""Small C helpers compiled once per machine and loaded with ctypes: the master's stepping loop
-(kernel.c), the time-varying model's recursion (analysis/theory/recursion.c) and the whole-array
-loops over fmu_src/c's formulas (vector.c: the block signals and the model's samples).
+"""The C toolchain every part of pneucosim builds with: the C compiler ($CC, cc or gcc), the mingw-w64
+cross compiler for win64 binaries, and compile-and-cache for the small C helpers loaded with ctypes:
+the master's stepping loop (cosim/kernel.c), the time-varying model's recursion
+(analysis/theory/recursion.c) and the whole-array loops over fmu_src/c's formulas (cosim/vector.c).
+The FMU builds (fmi/native.py, fmi/standalone.py) take the compilers from here.
 
-Each source is compiled with the C compiler of the FMU loaders (fmi.standalone.compiler: $CC, cc or
-gcc) into the cache folder (files.cache_dir(): $PNEUCOSIM_CACHE, else $XDG_CACHE_HOME/pneucosim, else
-~/.cache/pneucosim), named by the hash of its source and flags, under a file lock and renamed into
-place (parallel workers build it once). -ffp-contract=off: no fused multiply-add, so the C code rounds
-exactly as the Python it restates. Every caller keeps a pure-Python path with the same results for
-machines without a compiler; PNEUCOSIM_KERNEL=python chooses it, =c makes a missing library an error,
-auto (the default) uses the library when it can be built.
+Each helper is compiled into the cache folder (files.cache_dir(): $PNEUCOSIM_CACHE, else
+$XDG_CACHE_HOME/pneucosim, else ~/.cache/pneucosim), named by the hash of its source and flags, under
+a file lock and renamed into place (parallel workers build it once). -ffp-contract=off: no fused
+multiply-add, so the C code rounds exactly as the Python it restates. Every caller keeps a pure-Python
+path with the same results for machines without a compiler; PNEUCOSIM_KERNEL=python chooses it, =c
+makes a missing library an error, auto (the default) uses the library when it can be built.
 """
 from __future__ import annotations
 
 import functools
 import hashlib
 import os
+import shlex
+import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-from .. import files
-from ..errors import BuildError, ScenarioError
+from . import files
+from .errors import BuildError, ScenarioError
 
 FLAGS = ["-shared", "-fPIC", "-O2", "-ffp-contract=off", "-fno-fast-math", "-Wall"]
 CHOICES = ("auto", "c", "python")
+MINGW = "x86_64-w64-mingw32-gcc"
+
+
+def compiler() -> list[str]:
+    """The C compiler command: $CC, else cc, else gcc."""
+    if os.environ.get("CC"):
+        return shlex.split(os.environ["CC"])
+    for name in ("cc", "gcc"):
+        if shutil.which(name):
+            return [shutil.which(name)]
+    raise BuildError("no C compiler (cc/gcc not found): install gcc (e.g. apt-get install gcc)")
+
+
+def mingw() -> str | None:
+    """The mingw-w64 cross compiler for win64 binaries ($PNEUCOSIM_MINGW, else on PATH), or None."""
+    return os.environ.get("PNEUCOSIM_MINGW") or shutil.which(MINGW)
 
 
 def cache_dir() -> Path:
@@ -57,7 +76,6 @@ def build(source: Path, include: Path | None = None) -> Path:
     when it cannot be built."""
     from filelock import FileLock
 
-    from ..fmi.standalone import compiler
     path = library_path(source, include)
     if path.exists():
         return path

@@ -33,9 +33,9 @@ from ..config.scenario import Scenario
 from ..config.signals import source_parameters
 from ..errors import BuildError, ScenarioError
 from ..files import check_target
-from . import kinds
-from .model import model_info
-from .system import plan as make_plan
+from ..cosim.system import plan as make_plan
+from ..fmi import kinds
+from ..fmi.model import model_info
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

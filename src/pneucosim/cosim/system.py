@@ -12,11 +12,11 @@ from pathlib import Path
 
 from ..config.scenario import Scenario, feedback_delay
 from ..errors import ScenarioError
-from . import build as fmus, kinds
-from .instance import FMI2Instance
-from .instance3 import FMI3Instance
-from .model import ModelInfo, model_info
-from .protocol import FMIInstance
+from ..fmi import build as fmus, kinds
+from ..fmi.instance import FMI2Instance
+from ..fmi.instance3 import FMI3Instance
+from ..fmi.model import ModelInfo, model_info
+from ..fmi.protocol import FMIInstance
 
 Ref = tuple[str, str]  # (instance, variable)
 
@@ -37,7 +37,7 @@ class Plan:
         return self.infos[ref[0]]
 
 
-def _value(info: ModelInfo, name: str, value, where: str):
+def checked_value(info: ModelInfo, name: str, value, where: str):
     """Check a value against the variable's type; names (law: sat) map through fmus.ALIASES."""
     var = info.variable(name, where)
     if var.type not in TYPES:
@@ -76,7 +76,7 @@ def plan(scenario: Scenario, fmu_dir: Path | None = None) -> Plan:
     """Resolve and check a scenario against its FMUs. Raises ScenarioError naming the key path."""
     infos = {i.name: model_info(kinds.resolve(i.fmu, scenario.base_dir, fmu_dir, i.kind, i.fmi_version))
              for i in scenario.instances}
-    parameters = {i.name: [(n, _value(infos[i.name], n, val, f"fmus.{i.name}.parameters.{n}"))
+    parameters = {i.name: [(n, checked_value(infos[i.name], n, val, f"fmus.{i.name}.parameters.{n}"))
                            for n, val in i.parameters if _settable(infos[i.name], n,
                                                                    f"fmus.{i.name}.parameters.{n}", tunable=False)]
                   for i in scenario.instances}
@@ -149,7 +149,7 @@ def _check_events(scenario, infos, driven) -> None:
             _settable(infos[ref[0]], ref[1], where, tunable=True)
             if ref in driven:
                 raise ScenarioError(f"{where}: {'.'.join(ref)} is driven by {driven[ref]}; an event cannot set it")
-            _value(infos[ref[0]], ref[1], val, where)
+            checked_value(infos[ref[0]], ref[1], val, where)
 
 
 def _recorded(scenario, infos) -> tuple:
