@@ -26,7 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from pneucosim.fmi import kinds
+from pneucosim.builtin import kinds
 from pneucosim import api
 from pneucosim.analysis.studies import boundary, study
 from pneucosim.analysis.theory import theory

@@ -23,7 +23,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
-from pneucosim.fmi import kinds
+from pneucosim.builtin import kinds
 
 
 def open_fmu(path, name, fmi):

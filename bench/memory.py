@@ -54,7 +54,7 @@ def main():
     args = ap.parse_args()
     if args.child:
         return child(args.child, args.every, args.folder, args.fmu_dir)
-    from pneucosim.fmi import kinds
+    from pneucosim.builtin import kinds
     with tempfile.TemporaryDirectory() as tmp:
         fmu_dir = Path(tmp) / "fmus"
         kinds.build_all(fmu_dir, kind="python", standalone=None)

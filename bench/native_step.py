@@ -38,8 +38,8 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 import pneucosim  # noqa: E402
 from pneucosim.config import scenario  # noqa: E402
-from pneucosim.fmi import build as fmus  # noqa: E402
-from pneucosim.fmi import kinds  # noqa: E402
+from pneucosim.builtin import build as fmus  # noqa: E402
+from pneucosim.builtin import kinds  # noqa: E402
 from pneucosim.toolchain import compiler  # noqa: E402
 from pneucosim.fmu_src import cylinder, smc  # noqa: E402
 

@@ -31,8 +31,8 @@ import numpy as np
 import yaml
 
 import pneucosim
-from pneucosim.fmi import build as fmus
-from pneucosim.fmi import native
+from pneucosim.builtin import build as fmus
+from pneucosim.builtin import native
 
 SCENARIO = {
     "name": "rig_speed",

@@ -19,7 +19,7 @@ from pathlib import Path
 from fmpy.ssp.simulation import simulate_ssp
 
 import pneucosim
-from pneucosim.fmi import kinds
+from pneucosim.builtin import kinds
 from pneucosim.export import ssp
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -22,7 +22,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-from pneucosim.fmi import kinds  # noqa: E402
+from pneucosim.builtin import kinds  # noqa: E402
 from pneucosim.config import scenario  # noqa: E402
 from pneucosim.cosim.events import EventApplier, SignalDriver  # noqa: E402
 from pneucosim.cosim.master import Execution  # noqa: E402

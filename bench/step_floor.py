@@ -32,7 +32,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT / "fmu_src"))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from pneucosim.fmi import kinds  # noqa: E402
+from pneucosim.builtin import kinds  # noqa: E402
 from pneucosim.cosim import kernel  # noqa: E402
 from pneucosim.cosim.blocks import BLOCK_STEPS  # noqa: E402
 from pneucosim.cosim.master import Execution  # noqa: E402

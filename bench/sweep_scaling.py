@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 import pneucosim
-from pneucosim.fmi import kinds
+from pneucosim.builtin import kinds
 from pneucosim.sweeps import executors, spec
 
 ROOT = Path(__file__).resolve().parent.parent

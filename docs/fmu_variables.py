@@ -3,7 +3,7 @@
     python docs/fmu_variables.py           # build the FMUs into a temporary folder, rewrite the file
     python docs/fmu_variables.py --check   # exit 1 when the committed file is stale
 
-The tables are pneucosim.fmi.documentation.variable_rows of each FMU's modelDescription.xml, in its
+The tables are pneucosim.builtin.documentation.variable_rows of each FMU's modelDescription.xml, in its
 order (vr: the value reference another FMI host addresses the variable by): the same rows as the
 documentation/index.html inside each FMU. The prose around them (what the XML does not say) is the
 constant INTRO below. This is the only variable table in the docs (tests/test_docs.py).
@@ -17,7 +17,7 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
-from pneucosim.fmi.documentation import COLUMNS, variable_rows
+from pneucosim.builtin.documentation import COLUMNS, variable_rows
 
 OUTPUT = Path(__file__).resolve().parent / "fmu-variables.md"
 FMUS = ("PneumaticCylinder", "SlidingModeController", "SignalSource", "PneumaticRig")
@@ -49,7 +49,7 @@ Gauss-Seidel, twice that with Jacobi's step of delay; [theory.md](theory.md)). E
 units ([model.md](model.md#units) says which). Inside each FMU, `documentation/index.html` says what
 the model is, its equations, the default experiment, the δ rule, the units and these variables, in
 rows generated from that FMU's own modelDescription.xml by the function that writes the tables below
-(`pneucosim.fmi.documentation`).
+(`pneucosim.builtin.documentation`).
 
 - `PneumaticCylinder` (`fmu_src/pneumatic_cylinder.py` over `fmu_src/cylinder.py`): the plant.
 - `PneumaticRig` (`fmu_src/pneumatic_rig.py` over `fmu_src/rig.py`): the rig of the paper's Sec. 5

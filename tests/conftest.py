@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from pneucosim.fmi import build as fmus, kinds
+from pneucosim.builtin import build as fmus, kinds
 from support.paths import PAPER_RAW
 
 @pytest.fixture(scope="session")

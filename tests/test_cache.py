@@ -7,7 +7,7 @@ import pytest
 
 from support.paths import SCENARIOS
 from pneucosim import files
-from pneucosim.fmi import build as fmus
+from pneucosim.builtin import build as fmus
 
 pytestmark = pytest.mark.integration
 

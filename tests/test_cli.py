@@ -8,7 +8,7 @@ import pytest
 from pneucosim.cli import main
 from pneucosim.config import yamlio
 from pneucosim.cosim.recorder import read_trace
-from pneucosim.fmi import build as fmus
+from pneucosim.builtin import build as fmus
 
 from support.paths import SCENARIOS
 

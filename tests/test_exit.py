@@ -1,5 +1,5 @@
 """No host dies when it exits after running our FMUs: pythonfmu 0.7.0's binary releases its
-interpreter state twice at process exit (fmi/loader/linux64.c says how), and the heap of a host that
+interpreter state twice at process exit (builtin/loader/linux64.c says how), and the heap of a host that
 had run a pythonfmu FMU was corrupted then. CI saw it once as "corrupted double-linked list" and exit
 134 after every test had passed.
 

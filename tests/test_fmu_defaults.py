@@ -20,7 +20,7 @@ from support.paths import ROOT
 from pneucosim.config import scenario
 from pneucosim.cosim.metrics import RING_DECAY, OnlineMetrics, chattering
 from pneucosim.export import ssp
-from pneucosim.fmi.build import BUILTIN, UNITS
+from pneucosim.builtin.build import BUILTIN, UNITS
 from pneucosim.fmu_src import cylinder, smc
 
 KINDS = ("fmu_dir", "native_fmu_dir", "native3_fmu_dir")

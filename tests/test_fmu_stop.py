@@ -23,7 +23,7 @@ from pneucosim.config import scenario
 from pneucosim.cosim import runner
 from pneucosim.cosim.recorder import read_trace
 from pneucosim.errors import FMUError
-from pneucosim.fmi import native, standalone
+from pneucosim.builtin import native, standalone
 from support.cfmu import build_counter, needs_cc
 from support.paths import C_HOST
 

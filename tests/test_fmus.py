@@ -8,8 +8,8 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from pneucosim.errors import FMUNotFoundError
-from pneucosim.fmi import build as fmus
-from pneucosim.fmi.kinds import resolve
+from pneucosim.builtin import build as fmus
+from pneucosim.builtin.kinds import resolve
 
 pytestmark = pytest.mark.integration
 NAMES = list(fmus.BUILTIN)
@@ -106,7 +106,7 @@ def test_the_pythonfmu_fmus_need_no_execution_tool(fmu_dir, name):
 def test_the_cache_follows_the_toolchain(tmp_path, monkeypatch):
     """A build made before mingw-w64 was installed keeps pythonfmu's win64 binary; once mingw-w64 is
     there it is stale and the rebuild carries the win64 loader (and the other way round)."""
-    from pneucosim.fmi import standalone
+    from pneucosim.builtin import standalone
     mingw = standalone.mingw()
     if mingw is None:
         pytest.skip("mingw-w64 is not installed")

@@ -12,10 +12,11 @@ import pneucosim.fmu_src
 
 SRC = Path(pneucosim.__file__).resolve().parent
 FMU_SRC = Path(pneucosim.fmu_src.__file__).resolve().parent  # installed from the top-level fmu_src/
-# config -> fmi -> cosim -> export -> sweeps -> analysis -> api -> cli; errors, files, figures and the
-# toolchain are below every layer; the package's face (__init__, which loads api on first use) stands beside api
-LAYERS = {"config": 1, "fmi": 2, "cosim": 3, "export": 3.5, "sweeps": 4, "analysis": 5, "api": 6, "cli": 7,
-          "__main__": 8}
+# config -> fmi | builtin -> cosim -> export -> sweeps -> analysis -> api -> cli (fmi hosts FMUs, builtin
+# produces the built-in ones: neither imports the other); errors, files, figures and the toolchain are below
+# every layer; the package's face (__init__, which loads api on first use) stands beside api
+LAYERS = {"config": 1, "fmi": 2, "builtin": 2, "cosim": 3, "export": 3.5, "sweeps": 4, "analysis": 5, "api": 6,
+          "cli": 7, "__main__": 8}
 BASE, FACE = 0, 6
 
 
@@ -56,7 +57,26 @@ def rank(name: str) -> int:
 
 def test_imports_run_one_way_between_layers():
     wrong = [(m, dep) for m, path in modules().items() for dep in imports(m, path) if rank(dep) > rank(m)]
-    assert not wrong, f"{wrong}: imports against the layer order config -> fmi -> cosim -> export -> sweeps -> analysis -> api -> cli"
+    assert not wrong, f"{wrong}: imports against the layer order config -> fmi | builtin -> cosim -> export -> sweeps -> analysis -> api -> cli"
+
+
+def test_hosting_and_producing_fmus_stay_apart():
+    """fmi/ hosts any FMU, builtin/ produces the built-in ones: neither imports the other."""
+    def top(m):
+        return m.split(".")[1] if m.count(".") else m
+    crossing = [(m, dep) for m, path in modules().items() for dep in imports(m, path)
+                if {top(m), top(dep)} == {"fmi", "builtin"}]
+    assert not crossing, crossing
+
+
+def test_every_package_is_in_the_wheel():
+    """pyproject.toml lists every package of src/pneucosim (setuptools' explicit list: a package left out
+    is missing from a wheel, while an editable install hides it)."""
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11+
+    listed = set(tomllib.loads((SRC.parent.parent / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(("pneucosim", *p.parent.relative_to(SRC).parts)) for p in SRC.rglob("__init__.py")
+             if "__pycache__" not in p.parts and p.parent != FMU_SRC and not p.is_relative_to(FMU_SRC)}
+    assert found - {"pneucosim.fmu_src", "pneucosim.schemas"} <= listed, sorted(found - listed)
 
 
 def test_no_import_cycle_also_through_function_level_imports():

@@ -30,8 +30,8 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
-from pneucosim.fmi import build as fmus
-from pneucosim.fmi import standalone
+from pneucosim.builtin import build as fmus
+from pneucosim.builtin import standalone
 from support.misuse import run as misuse_run, wine as misuse_wine
 from support.misuse.run import child_env
 from support.paths import TESTS

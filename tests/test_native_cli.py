@@ -66,7 +66,8 @@ def test_fmu_dir_holding_native_fmus_serves_the_studies(native_fmu_dir, tmp_path
     built-in name resolves into that folder; with one worker the boundary trials run in this process)."""
     import shutil
 
-    from pneucosim.fmi import kinds, model
+    from pneucosim.builtin import kinds
+    from pneucosim.fmi import model
     folder = tmp_path / "native"
     shutil.copytree(native_fmu_dir, folder)
     resolved, real = [], kinds.resolve

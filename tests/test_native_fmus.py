@@ -2,7 +2,7 @@
 C library and export every function of their version (and none of the other), on Linux and Windows.
 FMI 2.0: the same variables as the pythonfmu FMUs, no Python and no execution tool, sources that
 build them again, a build cache keyed on the sources and the platforms, and the choice between the
-two kinds (fmi/kinds.py). FMI 3.0: the same variables as the FMI 2.0 FMUs (read separately from each
+two kinds (builtin/kinds.py). FMI 3.0: the same variables as the FMI 2.0 FMUs (read separately from each
 description), a ModelStructure that lists every output, capabilities, sources/ with a
 buildDescription.xml that rebuilds the shipped binary, and the build's command line."""
 import copy
@@ -17,7 +17,7 @@ from fmpy.validation import validate_fmu
 
 import pneucosim
 from pneucosim.cli import main
-from pneucosim.fmi import build as fmus, kinds, native, standalone
+from pneucosim.builtin import build as fmus, kinds, native, standalone
 
 pytestmark = pytest.mark.integration
 NAMES = list(fmus.BUILTIN)

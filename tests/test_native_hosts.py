@@ -9,7 +9,7 @@ from pathlib import Path
 import fmpy
 import pytest
 
-from pneucosim.fmi import build as fmus, standalone
+from pneucosim.builtin import build as fmus, standalone
 from support.paths import C_HOST
 from support.host import CC, STEPS, coupled_args, pneucosim_trace, run_host, unzip_each
 

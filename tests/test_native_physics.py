@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 from support import native_lib
 from support.native_lib import (PY_ERRORS, ControllerParams, CylinderParams, History, RigParams, call, compile_library, history,
                         python, same)
-from pneucosim.fmi import build as fmus
+from pneucosim.builtin import build as fmus
 
 sys.path.insert(0, str(fmus.FMU_SRC))
 import cylinder  # noqa: E402

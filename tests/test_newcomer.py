@@ -19,7 +19,7 @@ from pneucosim.cli.parser import parser
 from pneucosim.config import yamlio
 from pneucosim.errors import ScenarioError, SimulationError
 from pneucosim.files import staged_folder
-from pneucosim.fmi import build, kinds, standalone
+from pneucosim.builtin import build, kinds, standalone
 
 pytestmark = pytest.mark.integration
 QUICK = str(SCENARIOS / "quickstart.yaml")

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from pneucosim.fmi import build as fmus, standalone
+from pneucosim.builtin import build as fmus, standalone
 from support.host import STEPS, coupled_args, logged_python, needs_cc, pneucosim_trace
 from support.paths import C_HOST
 
@@ -250,7 +250,7 @@ for name in BLOCKED:
 sys.meta_path.insert(0, Block())
 warnings.simplefilter("ignore")  # e.g. filelock: "only soft file lock is available" without fcntl
 import pneucosim
-from pneucosim.fmi import build as fmus
+from pneucosim.builtin import build as fmus
 sys.path.append(str(fmus.FMU_SRC))  # the slave scripts import their sibling modules, as inside an FMU
 done, failed, walked = {"pneucosim"}, [], set()
 while True:

@@ -1,6 +1,6 @@
 """The C under AddressSanitizer and UndefinedBehaviorSanitizer (marker `sanitize`, run by .ci/run).
 
-Every C file pneucosim compiles goes through one compiler command (fmi/standalone.py's compiler(): $CC,
+Every C file pneucosim compiles goes through one compiler command (builtin/standalone.py's compiler(): $CC,
 else cc): the native FMUs (FMI 2.0 and 3.0), the loaders of the pythonfmu FMUs, the compiled loop
 (cosim/kernel.c) and the recursion (analysis/theory/recursion.c). This lane sets CC to gcc with
 -fsanitize=address,undefined in a fresh cache and runs the native trace tests, the compiled loop's and

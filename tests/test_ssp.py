@@ -19,7 +19,7 @@ from pneucosim.config.signals import make_signal, source_parameters
 from pneucosim.cosim.recorder import read_trace
 from pneucosim.cosim.runner import run
 from pneucosim.errors import FMUError, ScenarioError
-from pneucosim.fmi import build as fmus
+from pneucosim.builtin import build as fmus
 from pneucosim.export import ssp
 from pneucosim.fmi.instance import FMUInstance
 from pneucosim.fmi.model import model_info

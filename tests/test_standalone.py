@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 
 from pneucosim.errors import BuildError
-from pneucosim.fmi import build as fmus
-from pneucosim.fmi import standalone
+from pneucosim.builtin import build as fmus
+from pneucosim.builtin import standalone
 from support.host import STEPS, H, DELTA, coupled_args, logged_python, needs_cc, pneucosim_trace, run_host
 
 pytestmark = pytest.mark.integration

@@ -206,7 +206,7 @@ def test_the_command_refuses_to_overwrite_or_mix_sweeps(tmp_path, fmu_dir, capsy
 @pytest.mark.integration
 def test_resume_refuses_results_of_a_changed_model(tmp_path, fmu_dir, capsys, monkeypatch):
     """A sweep resumed after fmu_src changed would mix two models' results: refused, one line."""
-    from pneucosim.fmi import build as fmus
+    from pneucosim.builtin import build as fmus
     path, out = _sweep_file(tmp_path, [25]), tmp_path / "out"
     out.mkdir()
     Store.create(out / "sweep.db", _definition(path), ["controller.delta"]).close()

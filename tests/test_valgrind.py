@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from pneucosim.fmi import native, standalone
+from pneucosim.builtin import native, standalone
 from support.paths import C_HOST
 
 CYCLES = 10_000

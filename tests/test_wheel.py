@@ -25,7 +25,7 @@ def test_the_wheel_carries_the_sources_a_build_needs(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     wanted = {f"pneucosim/fmu_src/{p.relative_to(ROOT / 'fmu_src')}" for p in (ROOT / "fmu_src").rglob("*")
               if p.is_file() and p.suffix in (".py", ".c", ".h")}
-    wanted |= {f"pneucosim/fmi/loader/{p.name}" for p in (ROOT / "src/pneucosim/fmi/loader").iterdir()}
+    wanted |= {f"pneucosim/builtin/loader/{p.name}" for p in (ROOT / "src/pneucosim/builtin/loader").iterdir()}
     wanted |= {"pneucosim/cosim/kernel.c", "pneucosim/analysis/theory/recursion.c"}
     wanted |= {f"pneucosim/schemas/{p.name}" for p in (ROOT / "schemas").glob("*.json")}
     assert len(wanted) >= 30 and wanted <= names, sorted(wanted - names)

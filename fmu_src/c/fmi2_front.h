@@ -1,5 +1,5 @@
 /* What both FMI 2.0 binaries (the native FMUs' fmi2_wrapper.c and the pythonfmu FMUs' loaders,
- * pneucosim/fmi/loader/fmi2_guarded.h) say the same way, once: the FMI 2.0 dialect of the guard
+ * pneucosim/builtin/loader/fmi2_guarded.h) say the same way, once: the FMI 2.0 dialect of the guard
  * (guard.h: its names, its Boolean, its logger), the status mapping, the instantiation checks, and the
  * entry points that only check and call one function: get/set (one macro for all eight), the status
  * queries, and the refused derivatives and cancel.

@@ -1,6 +1,6 @@
 /* The co-simulation state machine and the misuse checks, once and version-neutral, for every pneucosim
  * FMU binary: the native FMUs' front ends (fmi2_wrapper.c, fmi3_wrapper.c over instance.c) and the
- * pythonfmu FMUs' loaders (pneucosim/fmi/loader/) put a pc_guard at the start of their instance and run
+ * pythonfmu FMUs' loaders (pneucosim/builtin/loader/) put a pc_guard at the start of their instance and run
  * each call through it. As in the Reference FMUs (Reference-FMUs/include/model.h,
  * Reference-FMUs/src/cosimulation.c) the core has its own status, state and interface types; a front
  * end only checks, calls the core and maps the status.

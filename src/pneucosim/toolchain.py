@@ -2,7 +2,7 @@
 cross compiler for win64 binaries, and compile-and-cache for the small C helpers loaded with ctypes:
 the master's stepping loop (cosim/kernel.c), the time-varying model's recursion
 (analysis/theory/recursion.c) and the whole-array loops over fmu_src/c's formulas (cosim/vector.c).
-The FMU builds (fmi/native.py, fmi/standalone.py) take the compilers from here.
+The FMU builds (builtin/native.py, builtin/standalone.py) take the compilers from here.
 
 Each helper is compiled into the cache folder (files.cache_dir(): $PNEUCOSIM_CACHE, else
 $XDG_CACHE_HOME/pneucosim, else ~/.cache/pneucosim), named by the hash of its source and flags, under

@@ -15,7 +15,7 @@ from fmpy import read_model_description
 from pneucosim.config import scenario
 from pneucosim.cosim import runner
 from pneucosim.cosim.recorder import read_trace
-from pneucosim.fmi import build as fmus
+from pneucosim.builtin import build as fmus
 from support.paths import C_HOST, SCENARIOS
 
 CC = shutil.which("cc") or shutil.which("gcc")

@@ -7,7 +7,7 @@ import struct
 import subprocess
 from pathlib import Path
 
-from pneucosim.fmi import native, standalone
+from pneucosim.builtin import native, standalone
 
 PY_ERRORS = {0: None, 1: "ZeroDivisionError", 2: "ValueError", 3: "OverflowError", 4: "OverflowError",
              5: "ValueError"}

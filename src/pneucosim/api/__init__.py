@@ -163,8 +163,8 @@ def build(out=None, *, kind="auto", force=False, standalone=True, native=False, 
     (pythonfmu, FMI 2.0; standalone: with the loaders that non-Python hosts need) or "auto" (native where
     a C compiler exists, else python; native=True is kind="native"). out: a folder that then holds the
     FMUs alone (their build records inside them); None: the FMU cache, where runs look for that kind
-    (fmi.kinds.build_all), so an explicit build never makes `auto` runs take the slower kind."""
-    from ..fmi import kinds, stamps
+    (builtin.kinds.build_all), so an explicit build never makes `auto` runs take the slower kind."""
+    from ..builtin import kinds, stamps
     paths = kinds.build_all(out, kind="native" if native else kind, force=force, standalone=standalone, fmi=fmi)
     return stamps.seal(paths) if out is not None else paths
 

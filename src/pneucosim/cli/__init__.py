@@ -132,7 +132,7 @@ def cmd_build(args) -> int:
     from ..analysis.theory import deadtime
     from .. import toolchain
     from ..cosim import kernel
-    from ..fmi import kinds
+    from ..builtin import kinds
     kind = kinds.build_kind("python" if args.pythonfmu else "native" if args.native else "auto", args.fmi)
     paths = api.build(args.out, kind=kind, force=args.force, standalone=args.standalone, fmi=args.fmi)
     if not args.quiet:

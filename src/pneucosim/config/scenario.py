@@ -30,7 +30,7 @@ class Master:
     start_time: float = 0.0
     stop_time: float = 1.0
     fmu_kind: str = "auto"  # the built-in models' FMU kind for the whole run (instances may differ)
-    fmi_version: Any = "auto"  # the built-in models' FMI version: "auto", 2 or 3 (fmi/kinds.py)
+    fmi_version: Any = "auto"  # the built-in models' FMI version: "auto", 2 or 3 (builtin/kinds.py)
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,7 @@ class Instance:
     name: str
     fmu: str
     parameters: tuple[tuple[str, Any], ...] = ()
-    kind: str = "auto"  # of a built-in model: auto, native (C) or python (pythonfmu); see fmi/kinds.py
+    kind: str = "auto"  # of a built-in model: auto, native (C) or python (pythonfmu); see builtin/kinds.py
     fmi_version: Any = "auto"  # of a built-in model: "auto", 2 or 3 (FMI 3.0: native only)
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 from ..config.scenario import to_dict
 from ..config.yamlio import dump
 from ..files import write_text
-from ..fmi.build import file_hash
+from ..builtin.build import file_hash
 from .recorder import decimation
 
 PACKAGES = ("pneucosim", "fmpy", "pythonfmu", "numpy", "scipy", "PyYAML", "matplotlib")

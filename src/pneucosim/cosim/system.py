@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..config.scenario import Scenario, feedback_delay
 from ..errors import ScenarioError
-from ..fmi import build as fmus, kinds
+from ..builtin import build as fmus, kinds
 from ..fmi.instance import FMI2Instance
 from ..fmi.instance3 import FMI3Instance
 from ..fmi.model import ModelInfo, model_info

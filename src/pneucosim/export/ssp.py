@@ -34,7 +34,7 @@ from ..config.signals import source_parameters
 from ..errors import BuildError, ScenarioError
 from ..files import check_target
 from ..cosim.system import plan as make_plan
-from ..fmi import kinds
+from ..builtin import kinds
 from ..fmi.model import model_info
 
 NS = {

@@ -4,7 +4,7 @@ Its binary releases its global interpreter state twice when the process exits: t
 its std::shared_ptr<PyState> runs first, then its ELF destructor assigns nullptr to the destroyed
 pointer and releases the freed block again, a write into freed memory that may abort the host much
 later ("corrupted double-linked list"). pneucosim's own FMUs hide pythonfmu's binary behind their
-loader, which cures it for every host (fmi/loader/linux64.c). A plain pythonfmu binary exports
+loader, which cures it for every host (builtin/loader/linux64.c). A plain pythonfmu binary exports
 finalizePythonInterpreter (pyState = nullptr): called before the C exit handlers, here from Python's
 atexit, it leaves nothing to release twice. Instances not freed keep their own references.
 (docs/reliability.md, "At exit"; tests/test_exit.py.)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..errors import ScenarioError, SimulationError
 from ..config import scenario
-from ..fmi import build as fmus, kinds
+from ..builtin import build as fmus, kinds
 from . import executors
 from .spec import Sweep, check
 from .store import Store, canonical

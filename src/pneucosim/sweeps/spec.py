@@ -30,7 +30,7 @@ from ..config import models, scenario
 from ..config.yamlio import load
 from ..cosim.metrics import OnlineMetrics
 from ..errors import ScenarioError
-from ..fmi import build as fmus
+from ..builtin import build as fmus
 from ..cosim import system
 from .store import canonical
 

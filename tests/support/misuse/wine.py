@@ -18,7 +18,7 @@ import sys
 from functools import partial
 from pathlib import Path
 
-from pneucosim.fmi import standalone
+from pneucosim.builtin import standalone
 
 C_HOST = Path(__file__).resolve().parents[1] / "c_host"
 ARRAYS = {ctypes.c_uint: "u", ctypes.c_double: "d", ctypes.c_int: "i", ctypes.c_char_p: "s", ctypes.c_char: "c"}

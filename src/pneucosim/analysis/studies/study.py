@@ -36,7 +36,7 @@ from ...config import scenario
 from ...errors import ScenarioError, SimulationError, describe
 from ...files import atomic_write
 from ...cosim import system
-from ...fmi import build as fmus, kinds
+from ...builtin import build as fmus, kinds
 from ...sweeps import executors
 from ...sweeps.store import canonical
 from . import boundary

@@ -66,7 +66,7 @@ SETTING_TEXT = """\
 
 def loader_dir() -> Path:
     """The folder of the loaders' C sources (package data of pneucosim)."""
-    return Path(str(_resources.files("pneucosim.fmi") / "loader"))
+    return Path(str(_resources.files("pneucosim.builtin") / "loader"))
 
 
 def guard_dir() -> Path:
@@ -165,7 +165,7 @@ def run_tool(cmd: list[str], what: str, label: str = "standalone FMU") -> str:
 
 
 def model_headers(model_description: bytes, folder: Path) -> Path:
-    """Write the model's pc_variables.h (fmi/ctable.py) and pc_model_id.h (its model identifier and
+    """Write the model's pc_variables.h (builtin/ctable.py) and pc_model_id.h (its model identifier and
     GUID, which fmi2Instantiate checks) into folder, from the FMU's completed modelDescription.xml."""
     root = ET.fromstring(model_description)
     identifier, guid = root.find("CoSimulation").get("modelIdentifier"), root.get("guid")

@@ -27,7 +27,7 @@
  *   static fmi2Component pc_start_real(fmi2String name, fmi2String guid, fmi2String resource_location,
  *                                      const fmi2CallbackFunctions *callbacks, fmi2Boolean visible,
  *                                      fmi2Boolean logging_on);
- * The build (standalone.py) generates pc_variables.h (fmi/ctable.py) and pc_model_id.h per model.
+ * The build (standalone.py) generates pc_variables.h (builtin/ctable.py) and pc_model_id.h per model.
  */
 #ifndef PNEUCOSIM_FMI2_GUARDED_H
 #define PNEUCOSIM_FMI2_GUARDED_H

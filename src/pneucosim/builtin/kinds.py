@@ -2,8 +2,8 @@
 
 Two kinds hold the same variables and give the same results bit for bit:
 
-    native   C (fmi/native.py): needs nothing on the target, about 20x faster per step
-    python   pythonfmu (fmi/build.py): the model's Python runs in an embedded CPython
+    native   C (builtin/native.py): needs nothing on the target, about 20x faster per step
+    python   pythonfmu (builtin/build.py): the model's Python runs in an embedded CPython
 
 A scenario chooses with master.fmu_kind (the whole run) or fmus.<name>.kind (one instance):
 
@@ -120,8 +120,8 @@ def build_kind(kind: str = "auto", fmi: int = 2) -> str:
 
 
 def build_all(out=None, *, kind="auto", force=False, standalone=True, fmi=2) -> list[Path]:
-    """pneucosim build: every built-in model as native FMUs (fmi/native.py, FMI 2 or 3) or as pythonfmu
-    FMUs (fmi/build.py, FMI 2.0 only; standalone: with the loaders) into out. kind auto: build_kind().
+    """pneucosim build: every built-in model as native FMUs (builtin/native.py, FMI 2 or 3) or as pythonfmu
+    FMUs (builtin/build.py, FMI 2.0 only; standalone: with the loaders) into out. kind auto: build_kind().
     Without out the builds go where the runs look for that kind (builtin()): the preferred kind of FMI
     2.0 in the FMU folder itself, any other in its subfolder python/ or native-fmi3/, so an explicit
     build never changes what kind auto runs on."""
