@@ -30,8 +30,8 @@ from ..config import models, scenario
 from ..config.yamlio import load
 from ..cosim.metrics import OnlineMetrics
 from ..errors import ScenarioError
-from ..fmi import build as fmus
-from ..fmi import system
+from ..builtin import build as fmus
+from ..cosim import system
 from .store import canonical
 
 SPACINGS = ("logspace", "linspace")

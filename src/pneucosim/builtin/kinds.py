@@ -2,8 +2,8 @@
 
 Two kinds hold the same variables and give the same results bit for bit:
 
-    native   C (fmi/native.py): needs nothing on the target, about 20x faster per step
-    python   pythonfmu (fmi/build.py): the model's Python runs in an embedded CPython
+    native   C (builtin/native.py): needs nothing on the target, about 20x faster per step
+    python   pythonfmu (builtin/build.py): the model's Python runs in an embedded CPython
 
 A scenario chooses with master.fmu_kind (the whole run) or fmus.<name>.kind (one instance):
 
@@ -120,8 +120,8 @@ def build_kind(kind: str = "auto", fmi: int = 2) -> str:
 
 
 def build_all(out=None, *, kind="auto", force=False, standalone=True, fmi=2) -> list[Path]:
-    """pneucosim build: every built-in model as native FMUs (fmi/native.py, FMI 2 or 3) or as pythonfmu
-    FMUs (fmi/build.py, FMI 2.0 only; standalone: with the loaders) into out. kind auto: build_kind().
+    """pneucosim build: every built-in model as native FMUs (builtin/native.py, FMI 2 or 3) or as pythonfmu
+    FMUs (builtin/build.py, FMI 2.0 only; standalone: with the loaders) into out. kind auto: build_kind().
     Without out the builds go where the runs look for that kind (builtin()): the preferred kind of FMI
     2.0 in the FMU folder itself, any other in its subfolder python/ or native-fmi3/, so an explicit
     build never changes what kind auto runs on."""
@@ -133,6 +133,15 @@ def build_all(out=None, *, kind="auto", force=False, standalone=True, fmi=2) -> 
     folder = Path(out) if out is not None else build.default_fmu_dir()
     if out is None and (fmi == 3 or kind != preferred()):
         folder = folder / ("native-fmi3" if fmi == 3 else kind)
+    make, current = _builder(kind, standalone, fmi)
+    return [make(name, folder) if force else current(name, folder) for name in build.BUILTIN]
+
+
+def _builder(kind: str, standalone, fmi: int):
+    """The one builder interface of the two kinds: (build, ensure_built), each a function of (model name,
+    folder) -> the FMU's path; build always builds, ensure_built only when the FMU there is stale."""
     if kind == "native":
-        return native.build_all(folder, force=force, fmi=fmi)
-    return build.build_all(folder, force=force, standalone=standalone)
+        return (lambda name, folder: native.build(name, folder, fmi)), \
+            (lambda name, folder: native.ensure_built(name, folder, fmi))
+    return (lambda name, folder: build.build(name, folder, standalone)), \
+        (lambda name, folder: build.ensure_built(name, folder, standalone))
