@@ -39,41 +39,27 @@ def validate(scenario, *, set=None, fmu_dir=None):  # noqa: A002
     a rig's boundary layer lies below the rig's δ_min (analysis.theory.rig.layer_warning)."""
     import warnings
 
-    from ..analysis.theory import laws as law_bands
+    from ..analysis.theory import laws as law_bands, loop
     from ..cosim import system
     plan = system.plan(s := load(scenario, set), fmu_dir)
-    advice = law_bands.recommend(s) if _is_standard_loop(s) else None
+    advice = law_bands.recommend(s) if _maps_onto(s, loop.PLANT) else None
     if advice and "warning" in advice:
         warnings.warn(advice["warning"], stacklevel=2)
-    if _is_rig_loop(s):
+    if loop.plant_model(s) == loop.RIG and _maps_onto(s, loop.RIG):
         from ..analysis.theory import rig
         if (warning := rig.layer_warning(s)) is not None:
             warnings.warn(warning, stacklevel=2)
     return plan
 
 
-def _is_rig_loop(s) -> bool:
-    """Whether the analysis maps the scenario onto the rig and the controller."""
+def _maps_onto(s, plant: str) -> bool:
+    """Whether the analysis maps the scenario onto that built-in plant (analysis.theory.loop: PLANT or RIG)
+    and the controller; a controller the FMU would refuse is an error (validate says so)."""
     from ..analysis.theory import loop
     from ..errors import ScenarioError as Unmapped
-    if loop.plant_model(s) != loop.RIG:
-        return False
     try:
-        loop.loop(s, loop.RIG)
+        loop.loop(s, plant)
     except loop.Refused:
-        raise
-    except Unmapped:
-        return False
-    return True
-
-
-def _is_standard_loop(s) -> bool:
-    """Whether the analysis maps the scenario onto the one plant and controller it knows."""
-    from ..analysis.theory import loop
-    from ..errors import ScenarioError as Unmapped
-    try:
-        loop.loop(s)
-    except loop.Refused:  # the controller FMU would refuse the parameters: validate says so
         raise
     except Unmapped:
         return False
