@@ -82,7 +82,7 @@ def laws():
 def friction_damping(p, V, n=400):
     """The describing function [N·s/m] of LuGre's steady force less its viscous σ2·v for v = V·sin θ."""
     theta = (np.arange(n) + 0.5) * 2.0 * math.pi / n
-    force = [rig.lugre(v, math.copysign(p.F_c + (p.F_s - p.F_c) * rig.stribeck(v, p), v) / p.sigma0, p)[1]
+    force = [rig.lugre(v, math.copysign(rig.steady_friction(rig.stribeck(v, p), p), v) / p.sigma0, p)[1]
              - p.sigma2 * v for v in V * np.sin(theta)]
     return 2.0 * float(np.mean(np.array(force) * np.sin(theta))) / V
 

@@ -118,10 +118,15 @@ def stribeck(v, p):
     return exp(-q * q)
 
 
+def steady_friction(shape, p):
+    """g(v) = F_c + (F_s − F_c)·shape, shape = stribeck(v, p): the LuGre force of sliding at a steady v."""
+    return p.F_c + (p.F_s - p.F_c) * shape
+
+
 def lugre(v, z, p):
     """(ż, F_f): the bristle rate and the friction force of the LuGre model."""
     shape = stribeck(v, p)
-    g = p.F_c + (p.F_s - p.F_c) * shape
+    g = steady_friction(shape, p)
     dz = v - p.sigma0 * abs(v) * z / g
     return dz, p.sigma0 * z + p.sigma1 * shape * dz + p.sigma2 * v
 
