@@ -68,11 +68,16 @@ def _failures(failed: int, total: int, what: str, where: str) -> int:
     return 1 if failed else 0
 
 
+def _sets(args) -> dict:
+    """The --set KEY=VALUE items as {key: value} (values read as YAML)."""
+    return dict(overrides.parse_override(item) for item in args.overrides)
+
+
 def _scenario(args):
-    """The scenario file with its --set KEY=VALUE items applied (values read as YAML); a sweep file
-    given to a scenario command is named as one."""
+    """The scenario file with its --set items applied; a sweep file given to a scenario command is named
+    as one."""
     try:
-        return api.load(args.scenario, dict(overrides.parse_override(item) for item in args.overrides))
+        return api.load(args.scenario, _sets(args))
     except ScenarioError:
         from ..sweeps import spec
         if spec.is_sweep_file(args.scenario):
@@ -209,9 +214,8 @@ def cmd_laws(args) -> int:  # the study and its files: analysis/studies/lawstudy
 
 def cmd_valves(args) -> int:
     algorithms = api.ALGORITHMS if args.algorithm == "both" else (args.algorithm,)
-    sets = dict(overrides.parse_override(item) for item in args.overrides)
     out = args.out or Path("results") / "valves"
-    rows = api.valves(args.scenarios, args.steps, algorithms=algorithms, margin=args.margin, set=sets, out=out,
+    rows = api.valves(args.scenarios, args.steps, algorithms=algorithms, margin=args.margin, set=_sets(args), out=out,
                       overwrite=args.overwrite, workers=args.workers, fmu_dir=args.fmu_dir, progress=not args.quiet,
                       command=" ".join(["pneucosim", *sys.argv[1:]]))
     if not args.quiet:
