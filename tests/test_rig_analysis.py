@@ -86,3 +86,21 @@ def test_the_analyses_take_a_rig_scenario_from_the_command_line(tmp_path, capsys
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "PneumaticCylinder" in err and "docs/rig.md" in err
     assert not (tmp_path / "laws").exists()
+
+
+def test_the_valves_command_refuses_bad_input_in_one_line_before_it_runs(tmp_path, capsys):
+    from pneucosim.cli import main
+    taken = tmp_path / "taken"
+    taken.mkdir()
+    cases = [(["--margin", "0.5"], "margin"), (["--out", str(taken)], "exists already"),
+             (["--steps", "-1e-3"], "every step must be > 0")]
+    for extra, words in cases:
+        args = ["valves", STEP, "--steps", "1e-3", "--workers", "1", "--out", str(tmp_path / "v"), *extra]
+        assert main(args) == 2, extra
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and words in err, (extra, err)
+        assert not (tmp_path / "v").exists()
+    assert main(["valves", "scenarios/quickstart.yaml", "--steps", "1e-3", "--out", str(tmp_path / "v")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "PneumaticRig" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
