@@ -104,3 +104,13 @@ def test_the_valves_command_refuses_bad_input_in_one_line_before_it_runs(tmp_pat
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "PneumaticRig" in err, err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
+
+
+def test_a_rig_whose_layer_loop_has_no_stable_gain_is_said_in_words():
+    """A valve so slow (1 Hz) that the linear rig loop is unstable at every layer gain: validate warns in one
+    line, design fails that row with the same words, neither raises (the fuzzer found the traceback)."""
+    slow = {"plant.f_v": 1.0}
+    warned = _warnings(**slow)
+    assert len(warned) == 1 and "no boundary layer stops its limit cycle" in warned[0] and "\n" not in warned[0]
+    rows = pneucosim.design(STEP, [1e-3], algorithms=("gauss-seidel",), set=slow)
+    assert [r["status"] for r in rows] == ["failed"] and "no boundary layer stops" in rows[0]["error"]

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
+from ...errors import NoBoundaryError
 from ...fmu_src import rig, smc
 from . import theory
 from .loop import RIG, loop
@@ -152,7 +153,9 @@ def delta_min(lin: Linear, h: float, delay_steps: float = 0.0, rel_tol: float = 
     loop = SampledLoop(lin, h, delay_steps)
     hi = lin.bK * (1.0 + 10.0 * h)
     if not loop.stable(hi):
-        raise ArithmeticError("the linear rig loop is unstable even at a layer gain below 1/s")
+        raise NoBoundaryError(f"the linear rig loop at h = {h:g} s is unstable even at a layer gain below 1/s "
+                              f"(δ = {hi:.4g}), so no boundary layer stops its limit cycle: the rig's "
+                              f"parameters (valve, chambers, friction) leave the layer law no stable gain")
     lo = hi / SCAN_RATIO
     floor_ = lin.bK * h * 1e-3
     while loop.stable(lo):
@@ -228,11 +231,16 @@ def static_error(delta: float, K: float, p: rig.RigParams, c: smc.ControllerPara
 
 def layer_warning(scenario) -> str | None:
     """A warning when the controller's δ lies below the rig's linear δ_min at the scenario's step (the
-    valve's limit, or the sampling's where that is larger): the loop will keep a limit cycle."""
-    th = theory_for(scenario)
+    valve's limit, or the sampling's where that is larger), or when no δ is stable: the loop will keep a limit cycle."""
     lp = loop(scenario, RIG)
+    if any(pc.controller.law != smc.LAW_SAT for pc in lp.pieces):
+        return None
+    try:
+        th = theory_for(scenario)
+    except NoBoundaryError as exc:
+        return f"{exc} (docs/theory.md, the rig)"
     delta = min(pc.controller.delta for pc in lp.pieces)
-    if any(pc.controller.law != smc.LAW_SAT for pc in lp.pieces) or delta >= th["delta_min"]:
+    if delta >= th["delta_min"]:
         return None
     ideal = th["bK_worst"] * th["h"] / theory.critical_gain(0.0, th["coupling"])
     limit = "the valve's" if th["delta_min"] > 1.5 * ideal else "the sampling's"
