@@ -114,3 +114,5 @@ def test_a_rig_whose_layer_loop_has_no_stable_gain_is_said_in_words():
     assert len(warned) == 1 and "no boundary layer stops its limit cycle" in warned[0] and "\n" not in warned[0]
     rows = pneucosim.design(STEP, [1e-3], algorithms=("gauss-seidel",), set=slow)
     assert [r["status"] for r in rows] == ["failed"] and "no boundary layer stops" in rows[0]["error"]
+    overflow = _warnings(**{"controller.c1": 1e308})  # the linearisation leaves the floats
+    assert len(overflow) == 1 and "not finite" in overflow[0] and "\n" not in overflow[0]

@@ -135,7 +135,12 @@ class SampledLoop:
     def radius(self, delta: float) -> float:
         """The largest |λ| of the one-step map, leaving out the conserved modes that no command moves: λ = 1
         to 1e-9 (sticking: x − z, since both integrate v; sliding: z, which no force depends on)."""
-        lam = np.linalg.eigvals(self.step_map(delta))
+        T = self.step_map(delta)
+        if not np.isfinite(T).all():  # e.g. c1 = 1e308: the loop has left the floats
+            raise NoBoundaryError(f"the linear rig loop's one-step map is not finite at δ = {delta:.4g}: no "
+                                  f"boundary layer can be computed for these parameters (c1, the bound K or a rig "
+                                  f"parameter overflows)")
+        lam = np.linalg.eigvals(T)
         return float(np.max(np.abs(lam[np.abs(lam - 1.0) > 1e-9])))
 
     def stable(self, delta: float) -> bool:
