@@ -94,3 +94,51 @@ DESCRIPTION3 = """<?xml version="1.0" encoding="UTF-8"?>
 def build_counter3(folder: Path) -> Path:
     """folder/Counter3.fmu (FMI 3.0 CS), built from tests/support/c_fmu/counter3.c."""
     return _build(folder, SOURCE3, "counter3", DESCRIPTION3, "x86_64-linux")
+
+
+BALL_REALS = ("h", "v", "der(h)", "der(v)", "x", "der(x)", "u", "g", "e", "v_min", "kick", "t_kick", "h0")
+BALL_STARTS = {"g": "9.81", "e": "0.7", "v_min": "0.1", "kick": "1", "t_kick": "1e300", "h0": "1", "u": "0"}
+
+
+def _ball_description() -> str:
+    """tests/support/c_fmu/ball.c's model description: FMI 2.0 Model Exchange only."""
+    rows = []
+    for vr, name in enumerate(BALL_REALS):
+        if name.startswith("der("):
+            state = BALL_REALS.index(name[4:-1]) + 1
+            rows.append(f'<ScalarVariable name="{name}" valueReference="{vr}" causality="local" '
+                        f'variability="continuous"><Real derivative="{state}"/></ScalarVariable>')
+        elif name in ("h", "v", "x"):
+            rows.append(f'<ScalarVariable name="{name}" valueReference="{vr}" causality="output" '
+                        f'variability="continuous" initial="calculated"><Real/></ScalarVariable>')
+        else:
+            causality, variability = ("input", "continuous") if name == "u" else ("parameter", "fixed")
+            rows.append(f'<ScalarVariable name="{name}" valueReference="{vr}" causality="{causality}" '
+                        f'variability="{variability}"><Real start="{BALL_STARTS[name]}"/></ScalarVariable>')
+    rows += ['<ScalarVariable name="bounces" valueReference="0" causality="output" variability="discrete" '
+             'initial="exact"><Integer start="0"/></ScalarVariable>',
+             *(f'<ScalarVariable name="{n}" valueReference="{vr}" causality="parameter" variability="fixed">'
+               f'<Integer start="0"/></ScalarVariable>' for vr, n in ((1, "stop_after"), (2, "fail_after")))]
+    outputs = "".join(f'<Unknown index="{i}"/>' for i in (1, 2, 5, 14))
+    derivatives = "".join(f'<Unknown index="{i}"/>' for i in (3, 4, 6))
+    body = "\n    ".join(rows)
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Ball" guid="{{ball-0001}}" description="tests/support/c_fmu/ball.c"
+  variableNamingConvention="structured" numberOfEventIndicators="1">
+  <ModelExchange modelIdentifier="ball"/>
+  <ModelVariables>
+    {body}
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>{outputs}</Outputs>
+    <Derivatives>{derivatives}</Derivatives>
+    <InitialUnknowns>{"".join(f'<Unknown index="{i}"/>' for i in range(1, 7))}</InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def build_ball(folder: Path) -> Path:
+    """folder/Ball.fmu (FMI 2.0 Model Exchange), built from tests/support/c_fmu/ball.c."""
+    return _build(folder, SOURCE.with_name("ball.c"), "ball", _ball_description(), "linux64",
+                  "-I", str(Path(fmpy.__file__).parent / "c-code"))

@@ -21,6 +21,8 @@ from .signals import KINDS, parse_signal
 ALGORITHMS = ("gauss-seidel", "jacobi")
 FMU_KINDS = ("auto", "native", "python")
 FMI_VERSIONS = ("auto", 2, 3)
+INTERFACES = ("auto", "co-simulation", "model-exchange")
+SOLVERS = ("cvode", "euler")
 METRIC_SIGNALS = {"error": "controller.e", "command": "controller.u", "surface": "controller.S",
                   "boundary": "controller.delta"}
 FILE_NAME = r"^[^./\\\x00-\x1f\x7f][^/\\\x00-\x1f\x7f]*$"
@@ -90,6 +92,17 @@ class Master(Strict):
                                                "only) or auto (a current build in the FMU folder, else 2)")
 
 
+class Solver(Strict):
+    """The master's integrator for a Model Exchange unit (fmi/exchange.py)."""
+
+    method: Literal[SOLVERS] = Field("cvode", description="cvode (SUNDIALS CVODE through fmpy, BDF) or euler "
+                                     "(forward Euler of fixed step max_step)")
+    relative_tolerance: Positive = Field(1e-6, description="CVODE's relative tolerance (absolute: this times "
+                                         "the states' nominals)")
+    max_step: Positive | None = Field(None, description="largest internal step in s (euler: its step; default "
+                                      "the communication step)")
+
+
 class Instance(Strict):
     """One FMU instance: a built-in model name or an .fmu path, and its start values."""
 
@@ -98,6 +111,11 @@ class Instance(Strict):
     kind: Literal[FMU_KINDS] | None = Field(None, description="this instance's FMU kind (default: master.fmu_kind)")
     fmi_version: Literal[FMI_VERSIONS] | None = Field(None, description="this instance's FMI version "
                                                       "(default: master.fmi_version)")
+    interface: Literal[INTERFACES] = Field("auto", description="how the master runs the FMU: co-simulation, "
+                                           "model-exchange (the master integrates it) or auto (co-simulation "
+                                           "when the FMU has it)")
+    solver: Solver | None = Field(None, description="the integrator of a model-exchange unit (default: cvode, "
+                                  "relative_tolerance 1e-6)")
 
     @model_validator(mode="before")
     @classmethod

@@ -40,6 +40,8 @@ class Instance:
     parameters: tuple[tuple[str, Any], ...] = ()
     kind: str = "auto"  # of a built-in model: auto, native (C) or python (pythonfmu); see builtin/kinds.py
     fmi_version: Any = "auto"  # of a built-in model: "auto", 2 or 3 (FMI 3.0: native only)
+    interface: str = "auto"  # auto, co-simulation or model-exchange (cosim/system.py chooses for auto)
+    solver: tuple[tuple[str, Any], ...] | None = None  # a model-exchange unit's integrator settings (fmi.model.Solver)
 
 
 @dataclass(frozen=True)
@@ -135,7 +137,8 @@ def _instance(name: str, i, m) -> Instance:
     if kind == "python" and fmi == 3:
         where = f"fmus.{name}" if i.kind == "python" or i.fmi_version == 3 else "master"
         raise ScenarioError(f"{where}: fmi_version 3 needs kind native or auto; the pythonfmu FMUs are FMI 2.0 only")
-    return Instance(name, i.fmu, tuple(i.parameters.items()), kind, fmi)
+    solver = None if i.solver is None else tuple(i.solver.model_dump().items())
+    return Instance(name, i.fmu, tuple(i.parameters.items()), kind, fmi, i.interface, solver)
 
 
 def _scenario(model: models.ScenarioModel, default_name: str, base_dir: Path, raw) -> Scenario:

@@ -198,11 +198,12 @@ class Execution:
         """Whether this run can use the compiled loop (see the module docstring)."""
         if self.wanted == "python":
             return False
-        prepared = all(isinstance(u.fmu, FMIInstance) for u in units)
+        prepared = all(isinstance(u.fmu, FMIInstance) and u.fmu.compiled for u in units)
         blocks = all(supports_blocks(o) for o in self.observers)
         if self.wanted == "c":
             if not (prepared and blocks):
-                raise BuildError("the compiled loop needs prepared FMU instances and observers with block hooks")
+                raise BuildError("the compiled loop needs prepared co-simulation FMU instances (a Model Exchange "
+                                 "unit runs in the Python loop) and observers with block hooks")
             return kernel.available()[0]
         return prepared and blocks and kernel.available()[0]
 

@@ -5,6 +5,7 @@ import json
 import platform
 import subprocess
 import sys
+from dataclasses import asdict
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
@@ -68,12 +69,23 @@ def manifest(plan, started: datetime, execution, error: str | None, status: str 
         "units": trace_units(plan),  # trace.csv's column -> unit (as the FMUs declare them; "1": none)
         "metric_units": metric_units(plan),  # metrics.json's key -> unit  # e.g. controller.loop_delay from the coupling and dead time
         "fmus": {name: {"path": str(info.path), "kind": info.kind, "fmi_version": info.fmi_version,
-                        "sha256": file_hash(info.path), "guid": info.guid} for name, info in plan.infos.items()},
+                        "sha256": file_hash(info.path), "guid": info.guid, **hosting(name, info, execution)}
+                 for name, info in plan.infos.items()},
         "versions": versions(),
         "platform": platform.platform(),
         "command": sys.argv,
         "git_commit": git_commit(),
     }
+
+
+def hosting(name: str, info, execution) -> dict:
+    """How the run hosted the FMU: its interface and, for Model Exchange, the solver's settings and the
+    events the master handled (by kind; fmi/exchange.py)."""
+    if info.interface != "model-exchange":
+        return {"interface": info.interface}
+    instances = getattr(getattr(execution, "system", None), "instances", {})
+    events = getattr(instances.get(name), "events", None)
+    return {"interface": info.interface, "solver": asdict(info.solver), "events": events}
 
 
 NO_UNIT = "1"  # a variable whose FMU declares no unit (u, w, F, d: in command units, docs/model.md)

@@ -15,7 +15,8 @@ from ..errors import ScenarioError
 from ..builtin import build as fmus, kinds
 from ..fmi.instance import FMI2Instance
 from ..fmi.instance3 import FMI3Instance
-from ..fmi.model import ModelInfo, model_info
+from ..fmi.exchange import FMI2Exchange, FMI3Exchange
+from ..fmi.model import ModelInfo, Solver, hosted, model_info
 from ..fmi.protocol import FMIInstance
 
 Ref = tuple[str, str]  # (instance, variable)
@@ -74,7 +75,7 @@ def _settable(info, name, where, *, tunable):
 
 def plan(scenario: Scenario, fmu_dir: Path | None = None) -> Plan:
     """Resolve and check a scenario against its FMUs. Raises ScenarioError naming the key path."""
-    infos = {i.name: model_info(kinds.resolve(i.fmu, scenario.base_dir, fmu_dir, i.kind, i.fmi_version))
+    infos = {i.name: _hosted(i, model_info(kinds.resolve(i.fmu, scenario.base_dir, fmu_dir, i.kind, i.fmi_version)))
              for i in scenario.instances}
     parameters = {i.name: [(n, checked_value(infos[i.name], n, val, f"fmus.{i.name}.parameters.{n}"))
                            for n, val in i.parameters if _settable(infos[i.name], n,
@@ -87,6 +88,21 @@ def plan(scenario: Scenario, fmu_dir: Path | None = None) -> Plan:
     _check_metrics(scenario, infos)
     filled = _fill_loop_delay(scenario, infos, parameters)
     return Plan(scenario, infos, parameters, _order(scenario, infos), recorded, filled)
+
+
+def _hosted(inst, info: ModelInfo) -> ModelInfo:
+    """The instance's FMU through the interface the scenario asks for (auto: co-simulation when the FMU
+    has it, else Model Exchange), with its solver settings."""
+    wanted = inst.interface
+    if wanted == "auto":
+        wanted = "co-simulation" if "co-simulation" in info.interfaces else "model-exchange"
+    if wanted not in info.interfaces:
+        raise ScenarioError(f"fmus.{inst.name}.interface: {info.model_name} ({info.path.name}) has no {wanted} "
+                            f"interface; it has: {', '.join(info.interfaces)}")
+    if inst.solver is not None and wanted != "model-exchange":
+        raise ScenarioError(f"fmus.{inst.name}.solver: only for interface model-exchange ({inst.name} runs as "
+                            f"co-simulation)")
+    return hosted(info, wanted, None if inst.solver is None else Solver(**dict(inst.solver)))
 
 
 MODEL_LAWS = ("implicit", "equivalent", 2, 3)  # the laws that predict over loop_delay
@@ -200,7 +216,9 @@ def _order(scenario, infos):
 
 
 def instance(name: str, info: ModelInfo) -> FMIInstance:
-    """An instance of the FMU, of the class of its FMI version."""
+    """An instance of the FMU, of the class of its FMI version and hosted interface."""
+    if info.interface == "model-exchange":
+        return (FMI3Exchange if info.fmi_version == "3.0" else FMI2Exchange)(name, info)
     return (FMI3Instance if info.fmi_version == "3.0" else FMI2Instance)(name, info)
 
 

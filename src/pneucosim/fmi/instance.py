@@ -63,15 +63,16 @@ class FMI2Instance(FMIInstance):
                  "exit_initialization": "fmi2ExitInitializationMode", "get_state": "fmi2GetFMUstate",
                  "set_state": "fmi2SetFMUstate", "free_state": "fmi2FreeFMUstate", "terminate": "fmi2Terminate",
                  "free": "fmi2FreeInstance"}
+    FMPY_CLASS = FMU2Slave  # fmpy's class of the interface (fmi/exchange.py: its Model Exchange one)
     MORE_FUNCTIONS = ("fmi2SetupExperiment", "fmi2SetInteger", "fmi2SetBoolean", "fmi2GetBooleanStatus",
                       "fmi2GetRealStatus")  # the other FMI functions it calls
 
     def __init__(self, name: str, info: ModelInfo):
-        self._fmu = fmpy_adapter.open_slave(FMU2Slave, name, info)
+        self._fmu = fmpy_adapter.open_slave(self.FMPY_CLASS, name, info)
         pythonfmu_exit.keep(fmpy_adapter.library(self._fmu))
         super().__init__(name, info, fmpy_adapter.typed_functions(self._fmu))
         f = self._typed_functions
-        self._do_step, self._set_real, self._get_real = f["fmi2DoStep"], f["fmi2SetReal"], f["fmi2GetReal"]
+        self._do_step, self._set_real, self._get_real = f.get("fmi2DoStep"), f["fmi2SetReal"], f["fmi2GetReal"]
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._logger2)
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -127,7 +128,7 @@ class FMI2Instance(FMIInstance):
                 (component, vrs, ctypes.c_size_t(len(vrs)), values)
         set_real, set_args = port("set_reals", *port_in)
         get_real, get_args = port("get_reals", *port_out)
-        return Calls(set_real, set_args, fmpy_adapter.raw_function(self._fmu, "fmi2DoStep"), component,
+        return Calls(set_real, set_args, fmpy_adapter.raw_function(self._fmu, self.FUNCTIONS["do_step"]), component,
                      get_real, get_args)
 
     def compiled_step(self) -> CompiledStep:

@@ -52,13 +52,14 @@ class FMI3Instance(FMIInstance):
                  "exit_initialization": "fmi3ExitInitializationMode", "get_state": "fmi3GetFMUState",
                  "set_state": "fmi3SetFMUState", "free_state": "fmi3FreeFMUState", "terminate": "fmi3Terminate",
                  "free": "fmi3FreeInstance"}
+    FMPY_CLASS = FMU3Slave  # fmpy's class of the interface (fmi/exchange.py: its Model Exchange one)
     MORE_FUNCTIONS = ("fmi3SetInt32", "fmi3SetBoolean")  # the other FMI functions it calls
 
     def __init__(self, name: str, info: ModelInfo):
-        self._fmu = fmpy_adapter.open_slave(FMU3Slave, name, info)
+        self._fmu = fmpy_adapter.open_slave(self.FMPY_CLASS, name, info)
         super().__init__(name, info, fmpy_adapter.typed_functions(self._fmu))
         f = self._typed_functions
-        self._do_step, self._set_real, self._get_real = f["fmi3DoStep"], f["fmi3SetFloat64"], f["fmi3GetFloat64"]
+        self._do_step, self._set_real, self._get_real = f.get("fmi3DoStep"), f["fmi3SetFloat64"], f["fmi3GetFloat64"]
         self.step_outputs = DoStepOutputs()
         self._output_refs = tuple(ctypes.byref(ctype.from_buffer(self.step_outputs, getattr(DoStepOutputs, field).offset))
                                   for field, ctype in DoStepOutputs._fields_)
@@ -115,7 +116,7 @@ class FMI3Instance(FMIInstance):
     def prepared(self, port_in, port_out) -> Calls:
         """The step's call has the Python loop's signature (Calls) and sends a stop request to fail itself."""
         component = ctypes.c_void_p(self.component)
-        step, refs, yes = fmpy_adapter.raw_function(self._fmu, "fmi3DoStep"), self._output_refs, ctypes.c_bool(True)
+        step, refs, yes = fmpy_adapter.raw_function(self._fmu, self.FUNCTIONS["do_step"]), self._output_refs, ctypes.c_bool(True)
         outputs = self.step_outputs
 
         def do_step(component, t, h, no_prior_state):

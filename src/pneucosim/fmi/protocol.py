@@ -119,6 +119,8 @@ class FMIInstance(abc.ABC):
     """One instance of an FMU; see the module docstring for the call order and the rules."""
 
     fmi_version: ClassVar[int]  # 2 or 3: the FMI version, and the calling convention kernel.c uses
+    interface: ClassVar[str] = "co-simulation"  # or "model-exchange" (fmi/exchange.py)
+    compiled: ClassVar[bool] = True  # whether kernel.c can step it (a Model Exchange unit steps in Python)
     FUNCTIONS: ClassVar[dict]   # every operation (OPERATIONS) -> the FMI function that does it
 
     def __init__(self, name: str, info: ModelInfo, functions: dict):

@@ -1,0 +1,177 @@
+"""The master runs a Model Exchange FMU as a unit (fmi/exchange.py): it integrates it between
+communication points with fmpy's CVODE (or forward Euler), handles its state and time events and its
+requests to terminate, and reports its failures in one line.
+
+The FMU is tests/support/c_fmu/ball.c (tests/support/cfmu.py): a bouncing ball, whose bounce times
+and heights are known by hand, beside a lag x' = -x + u with a jump at a time event, whose values under
+the master's zero-order hold are known by hand as well; and fmpy's own ME loop (simulate_fmu), an
+independent host of the same FMU."""
+import json
+import math
+
+import fmpy
+import numpy as np
+import pytest
+
+from pneucosim.cli import main
+from pneucosim.config import scenario
+from pneucosim.cosim import runner
+from pneucosim.cosim.master import Execution
+from pneucosim.cosim.system import plan
+from pneucosim.errors import BuildError, FMUError, ScenarioError
+from support.cfmu import build_ball, build_counter, needs_cc
+
+pytestmark = [pytest.mark.integration, needs_cc]
+
+G, E, V_MIN, H0 = 9.81, 0.7, 0.1, 1.0
+H, STOP, T_KICK = 0.1, 3.0, 0.55
+
+
+@pytest.fixture(scope="module")
+def ball(tmp_path_factory):
+    return build_ball(tmp_path_factory.mktemp("ball"))
+
+
+def _raw(ball, **fmu):
+    unit = {"fmu": str(ball), "parameters": {"t_kick": T_KICK}, "solver": {"relative_tolerance": 1e-10}, **fmu}
+    return {"name": "ball", "master": {"step": H, "stop_time": STOP}, "fmus": {"b": unit},
+            "signals": {"b.u": {"type": "sine", "frequency": 0.5}}, "metrics": None,
+            "output": {"interval": H, "variables": ["b.h", "b.v", "b.x", "b.bounces"]}}
+
+
+def _run(raw, folder):
+    result = runner.run(scenario.parse(raw), folder, plot=False)
+    return result, json.loads((folder / "manifest.json").read_text())
+
+
+def bounces_by_hand():
+    """[(time, speed after)] of every bounce until the ball rests (speed after < V_MIN: 0)."""
+    t, v, out = math.sqrt(2 * H0 / G), E * math.sqrt(2 * G * H0), []
+    while True:
+        out.append((t, v if v >= V_MIN else 0.0))
+        if v < V_MIN:
+            return out
+        t, v = t + 2 * v / G, E * v
+
+
+def ball_by_hand(t):
+    """(h, v, bounces so far) at time t."""
+    t0, v0, n = 0.0, 0.0, 0
+    h0 = H0
+    for tb, vb in bounces_by_hand():
+        if tb > t:
+            break
+        t0, v0, h0, n = tb, vb, 0.0, n + 1
+    if n and v0 == 0.0:
+        return 0.0, 0.0, n
+    s = t - t0
+    return h0 + v0 * s - G * s * s / 2, v0 - G * s, n
+
+
+def lag_by_hand(times):
+    """x at the communication points: x' = -x + u_k over each step (u_k = sin(pi t_k), held), x += 1 at
+    T_KICK inside its step."""
+    x, out = 0.0, [0.0]
+    for t in times[:-1]:
+        u = math.sin(math.pi * t)
+        if t < T_KICK < t + H:
+            x = u + (x - u) * math.exp(-(T_KICK - t)) + 1.0
+            x = u + (x - u) * math.exp(-(t + H - T_KICK))
+        else:
+            x = u + (x - u) * math.exp(-H)
+        out.append(x)
+    return np.array(out)
+
+
+def test_a_model_exchange_unit_follows_the_hand_solution(ball, tmp_path):
+    result, manifest = _run(_raw(ball), tmp_path)
+    trace = result.trace
+    by_hand = np.array([ball_by_hand(t) for t in trace["time"]])
+    assert np.abs(trace["b.h"] - by_hand[:, 0]).max() < 1e-6
+    assert np.abs(trace["b.v"] - by_hand[:, 1]).max() < 1e-6
+    assert (trace["b.bounces"] == by_hand[:, 2]).all()
+    assert np.abs(trace["b.x"] - lag_by_hand(trace["time"])).max() < 1e-7
+    unit = manifest["fmus"]["b"]
+    assert manifest["loop"] == "python" and unit["interface"] == "model-exchange"
+    assert unit["solver"] == {"method": "cvode", "relative_tolerance": 1e-10, "max_step": None}
+    steps = round(STOP / H)
+    assert unit["events"] == {"state": len(bounces_by_hand()), "time": 1, "step": 0,
+                              "input": steps - 1}  # u = sin(pi t) changes at every point but t = 0
+
+
+def test_it_equals_fmpys_own_model_exchange_loop(ball, tmp_path):
+    """A constant input (no input events): fmpy's simulate_fmu with CVODE at the same tolerance."""
+    raw = _raw(ball)
+    raw["signals"] = {"b.u": {"type": "constant", "value": 0.5}}
+    result, _ = _run(raw, tmp_path)
+    theirs = fmpy.simulate_fmu(str(ball), fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-10,
+                               stop_time=STOP, output_interval=H, start_values={"t_kick": T_KICK, "u": 0.5},
+                               output=["h", "v", "x", "bounces"])
+    _, last = np.unique(theirs["time"], return_index=True)  # fmpy records both sides of an event at a point
+    rows = theirs[np.r_[last[1:] - 1, len(theirs) - 1]]  # the row after each point's event
+    rows = np.concatenate([theirs[:1], rows])
+    on_grid = [np.argmin(abs(rows["time"] - t)) for t in result.trace["time"]]
+    for name in ("h", "v", "x"):
+        assert np.abs(result.trace[f"b.{name}"] - rows[name][on_grid]).max() < 1e-6, name
+
+
+def test_forward_euler_converges_at_first_order(ball, tmp_path):
+    errors = []
+    for k, max_step in enumerate((1e-3, 5e-4)):
+        raw = _raw(ball, solver={"method": "euler", "max_step": max_step})
+        raw["master"]["stop_time"] = 0.4  # before the first bounce
+        result, manifest = _run(raw, tmp_path / str(k))
+        errors.append(np.abs(result.trace["b.h"] - [ball_by_hand(t)[0] for t in result.trace["time"]]).max())
+        assert manifest["fmus"]["b"]["solver"]["method"] == "euler"
+    assert 1.8 < errors[0] / errors[1] < 2.2  # h' = v exact in v, first order in h: G*max_step*t/2
+    assert errors[0] == pytest.approx(G * 1e-3 * 0.4 / 2, rel=0.05)
+
+
+def test_a_request_to_terminate_ends_the_run_at_that_step(ball, tmp_path):
+    raw = _raw(ball, parameters={"t_kick": T_KICK, "stop_after": 2})
+    result, manifest = _run(raw, tmp_path)
+    second = bounces_by_hand()[1][0]
+    step = math.floor(second / H)
+    assert manifest["status"] == "stopped"
+    assert manifest["stopped_by"] == {"instance": "b", "time": pytest.approx(step * H), "step": step}
+    assert result.trace["time"][-1] == pytest.approx(step * H)
+
+
+def test_a_failing_fmu_call_is_one_line_and_keeps_the_trace(ball, tmp_path, capsys):
+    raw = _raw(ball, parameters={"t_kick": T_KICK, "fail_after": 1})
+    path = tmp_path / "ball.yaml"
+    path.write_text(json.dumps(raw))
+    assert main(["run", str(path), "--out", str(tmp_path / "out"), "--no-plot"]) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "b: fmi2GetDerivatives failed with status error" in err[0] and "the ball broke" in err[0]
+    manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    assert manifest["status"] == "failed"
+    first = bounces_by_hand()[0][0]
+    rows = (tmp_path / "out" / "trace.csv").read_text().splitlines()
+    assert len(rows) - 1 == math.floor(first / H) + 1  # every point before the failing step
+
+
+def test_the_interface_is_checked_against_the_fmu(ball, tmp_path):
+    with pytest.raises(ScenarioError, match=r"^fmus\.b\.interface: Ball \(Ball\.fmu\) has no co-simulation "
+                                            r"interface; it has: model-exchange$"):
+        plan(scenario.parse(_raw(ball, interface="co-simulation")))
+    counter = build_counter(tmp_path)
+    raw = {"name": "c", "master": {"step": H, "stop_time": 1.0}, "metrics": None,
+           "fmus": {"c": {"fmu": str(counter), "solver": {"method": "euler"}}}}
+    with pytest.raises(ScenarioError, match=r"^fmus\.c\.solver: only for interface model-exchange"):
+        plan(scenario.parse(raw))
+    with pytest.raises(ScenarioError, match=r"fmus\.b\.solver\.method"):
+        scenario.parse(_raw(ball, solver={"method": "rk45"}))
+
+
+def test_the_compiled_loop_refuses_a_model_exchange_unit(ball):
+    execution = Execution(plan(scenario.parse(_raw(ball))), loop="c")
+    with pytest.raises(BuildError, match="co-simulation FMU instances"):
+        execution.run()
+
+
+def test_a_solver_failure_names_the_unit(ball, tmp_path):
+    """CVODE cannot meet a tolerance it is not allowed enough steps for: FMUError naming CVode."""
+    raw = _raw(ball, solver={"relative_tolerance": 1e-300})
+    with pytest.raises(FMUError, match=r"^b: CVode failed with status error at t="):
+        runner.run(scenario.parse(raw), tmp_path, plot=False)
