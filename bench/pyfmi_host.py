@@ -5,7 +5,7 @@ FMU kinds like pneucosim's own master.
 
 Needs a Python in which pneucosim is installed and `import pyfmi` works. PyFMI is no dependency of
 pneucosim and has no current release on PyPI: it was built by hand from its sources (PyFMI 2.21.0 over
-FMI Library 3.0.4, docs/tools.md#pyfmi). Without it the script stops with one line.
+FMI Library 3.0.4, docs/tools/pyfmi.md). Without it the script stops with one line.
 
 Builds the native FMI 2.0 FMUs and the pythonfmu FMUs into a temporary folder and prints each FMU's
 needsExecutionTool. For each kind, exports scenarios/quickstart.yaml (--h, --stop; every step
@@ -56,7 +56,7 @@ def require_pyfmi():
         import pyfmi
     except Exception as exc:  # ImportError, or a missing FMI Library behind it
         sys.exit(f"pyfmi_host.py: pyfmi is not importable ({type(exc).__name__}: {exc}); "
-                 f"run this in a Python where PyFMI is installed (docs/tools.md#pyfmi)")
+                 f"run this in a Python where PyFMI is installed (docs/tools/pyfmi.md)")
     return pyfmi
 
 

@@ -1,7 +1,7 @@
 """PyFMI (Modelon's FMI importer over FMI Library) runs the paper loop of both FMU kinds like pneucosim.
 
 Runs only where PyFMI was installed by hand: it is no dependency of pneucosim, has no current
-release on PyPI and is built from its sources over FMI Library (docs/tools.md#pyfmi), so this module is
+release on PyPI and is built from its sources over FMI Library (docs/tools/pyfmi.md), so this module is
 marked slow and skips when `import pyfmi` fails; neither the default run nor CI has PyFMI.
     pytest -q -m slow tests/test_pyfmi.py   # in a Python with both pneucosim and pyfmi
 
@@ -35,7 +35,7 @@ def _bench():
 
 @pytest.mark.parametrize("kind", ["native", "python"])
 def test_pyfmi_runs_the_loop_like_pneucosim(kind, fmu_dir, native_fmu_dir, tmp_path):
-    pytest.importorskip("pyfmi", reason="PyFMI is not installed (it is built by hand, docs/tools.md#pyfmi)")
+    pytest.importorskip("pyfmi", reason="PyFMI is not installed (it is built by hand, docs/tools/pyfmi.md)")
     folder = native_fmu_dir if kind == "native" else fmu_dir
     rows = _bench().compare(kind, folder, tmp_path, H, STOP)
     assert [r["algorithm"] for r in rows] == ["jacobi", "gauss-seidel"]
