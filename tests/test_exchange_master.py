@@ -5,7 +5,8 @@ requests to terminate, and reports its failures in one line.
 The FMU is tests/support/c_fmu/ball.c (tests/support/cfmu.py): a bouncing ball, whose bounce times
 and heights are known by hand, beside a lag x' = -x + u with a jump at a time event, whose values under
 the master's zero-order hold are known by hand as well; and fmpy's own ME loop (simulate_fmu), an
-independent host of the same FMU."""
+independent host of the same FMU. Its FMI 3.0 twin (tests/support/c_fmu/ball3.c, the same model under
+FMI 3.0's ME functions) checks the master's FMI 3.0 path against the same hand solutions."""
 import json
 import math
 
@@ -19,7 +20,7 @@ from pneucosim.cosim import runner
 from pneucosim.cosim.master import Execution
 from pneucosim.cosim.system import plan
 from pneucosim.errors import BuildError, FMUError, ScenarioError
-from support.cfmu import build_ball, build_counter, needs_cc
+from support.cfmu import build_ball, build_ball3, build_counter, needs_cc
 
 pytestmark = [pytest.mark.integration, needs_cc]
 
@@ -30,6 +31,11 @@ H, STOP, T_KICK = 0.1, 3.0, 0.55
 @pytest.fixture(scope="module")
 def ball(tmp_path_factory):
     return build_ball(tmp_path_factory.mktemp("ball"))
+
+
+@pytest.fixture(scope="module")
+def ball3(tmp_path_factory):
+    return build_ball3(tmp_path_factory.mktemp("ball3"))
 
 
 def _raw(ball, **fmu):
@@ -175,3 +181,30 @@ def test_a_solver_failure_names_the_unit(ball, tmp_path):
     raw = _raw(ball, solver={"relative_tolerance": 1e-300})
     with pytest.raises(FMUError, match=r"^b: CVode failed with status error at t="):
         runner.run(scenario.parse(raw), tmp_path, plot=False)
+
+
+def test_an_fmi3_model_exchange_unit_follows_the_hand_solution(ball3, tmp_path):
+    result, manifest = _run(_raw(ball3), tmp_path)
+    trace = result.trace
+    by_hand = np.array([ball_by_hand(t) for t in trace["time"]])
+    assert np.abs(trace["b.h"] - by_hand[:, 0]).max() < 1e-6
+    assert np.abs(trace["b.v"] - by_hand[:, 1]).max() < 1e-6
+    assert (trace["b.bounces"] == by_hand[:, 2]).all()
+    assert np.abs(trace["b.x"] - lag_by_hand(trace["time"])).max() < 1e-7
+    unit = manifest["fmus"]["b"]
+    assert unit["interface"] == "model-exchange" and unit["fmi_version"] == "3.0"
+    assert unit["events"] == {"state": len(bounces_by_hand()), "time": 1, "step": 0, "input": round(STOP / H) - 1}
+
+
+def test_an_fmi3_unit_stops_and_fails_as_an_fmi2_one(ball3, tmp_path, capsys):
+    result, manifest = _run(_raw(ball3, parameters={"t_kick": T_KICK, "stop_after": 2}), tmp_path / "stop")
+    step = math.floor(bounces_by_hand()[1][0] / H)
+    assert manifest["status"] == "stopped"
+    assert manifest["stopped_by"] == {"instance": "b", "time": pytest.approx(step * H), "step": step}
+    path = tmp_path / "ball3.yaml"
+    path.write_text(json.dumps(_raw(ball3, parameters={"t_kick": T_KICK, "fail_after": 1})))
+    assert main(["run", str(path), "--out", str(tmp_path / "out"), "--no-plot"]) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "b: fmi3GetContinuousStateDerivatives failed with status error" in err[0]
+    assert "the ball broke" in err[0]
+

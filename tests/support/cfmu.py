@@ -142,3 +142,50 @@ def build_ball(folder: Path) -> Path:
     """folder/Ball.fmu (FMI 2.0 Model Exchange), built from tests/support/c_fmu/ball.c."""
     return _build(folder, SOURCE.with_name("ball.c"), "ball", _ball_description(), "linux64",
                   "-I", str(Path(fmpy.__file__).parent / "c-code"))
+
+
+BALL3_INTEGERS = ("bounces", "stop_after", "fail_after")  # Int32, vr 20, 21, 22 (ball3.c)
+
+
+def _ball3_description() -> str:
+    """tests/support/c_fmu/ball3.c's model description: FMI 3.0 Model Exchange only, ball.c's variables
+    (Float64 vr as ball.c's Reals, Int32 from vr 20) and an independent time (vr 13)."""
+    rows = ['<Float64 name="time" valueReference="13" causality="independent" variability="continuous"/>']
+    for vr, name in enumerate(BALL_REALS):
+        if name.startswith("der("):
+            rows.append(f'<Float64 name="{name}" valueReference="{vr}" causality="local" variability="continuous" '
+                        f'derivative="{BALL_REALS.index(name[4:-1])}"/>')
+        elif name in ("h", "v", "x"):
+            rows.append(f'<Float64 name="{name}" valueReference="{vr}" causality="output" variability="continuous" '
+                        f'initial="calculated"/>')
+        else:
+            causality, variability = ("input", "continuous") if name == "u" else ("parameter", "fixed")
+            rows.append(f'<Float64 name="{name}" valueReference="{vr}" causality="{causality}" '
+                        f'variability="{variability}" start="{BALL_STARTS[name]}"/>')
+    for k, name in enumerate(BALL3_INTEGERS):
+        kind = ('causality="output" variability="discrete" initial="exact"' if k == 0 else
+                'causality="parameter" variability="fixed"')
+        rows.append(f'<Int32 name="{name}" valueReference="{20 + k}" {kind} start="0"/>')
+    outputs = "".join(f'<Output valueReference="{vr}"/>' for vr in (0, 1, 4, 20))
+    derivatives = "".join(f'<ContinuousStateDerivative valueReference="{vr}"/>' for vr in (2, 3, 5))
+    unknowns = "".join(f'<InitialUnknown valueReference="{vr}"/>' for vr in range(6))
+    body = "\n    ".join(rows)
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="Ball3" instantiationToken="{{ball-0001}}"
+  description="tests/support/c_fmu/ball3.c" variableNamingConvention="structured">
+  <ModelExchange modelIdentifier="ball3"/>
+  <ModelVariables>
+    {body}
+  </ModelVariables>
+  <ModelStructure>
+    {outputs}{derivatives}{unknowns}<EventIndicator valueReference="0"/>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def build_ball3(folder: Path) -> Path:
+    """folder/Ball3.fmu (FMI 3.0 Model Exchange), built from tests/support/c_fmu/ball3.c (which includes
+    ball.c's model)."""
+    return _build(folder, SOURCE.with_name("ball3.c"), "ball3", _ball3_description(), "x86_64-linux",
+                  "-I", str(Path(fmpy.__file__).parent / "c-code"))
