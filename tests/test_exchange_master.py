@@ -208,3 +208,13 @@ def test_an_fmi3_unit_stops_and_fails_as_an_fmi2_one(ball3, tmp_path, capsys):
     assert len(err) == 1 and "b: fmi3GetContinuousStateDerivatives failed with status error" in err[0]
     assert "the ball broke" in err[0]
 
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_forward_euler_counts_each_bounce_once(ball, ball3, tmp_path, version):
+    """After an event forward Euler starts from the FMU's indicators after it: the bounce that moved h from
+    below 0 to 0 is one state event, not a second one at the next Euler step."""
+    raw = _raw(ball if version == 2 else ball3, solver={"method": "euler", "max_step": 1e-3})
+    result, manifest = _run(raw, tmp_path)
+    bounces = int(result.trace["b.bounces"][-1])  # the FMU's own count, in its event update
+    assert bounces >= len(bounces_by_hand())
+    assert manifest["fmus"]["b"]["events"]["state"] == bounces

@@ -120,9 +120,14 @@ class _Exchange:
         return super()._call(operation, *args)
 
     def _restart(self, t: float):
-        """The solver starts again at t from the FMU's states (CVode; forward Euler keeps nothing)."""
+        """The solver starts again at t from the FMU's states: CVode is re-initialised; forward Euler, whose
+        only memory is the event indicators of its last step, is made anew and so reads them after the
+        event (fmpy's ForwardEuler.reset keeps the ones from before it, and a sign change the event
+        itself made, as a bounce's h from below 0 to 0, would be a second state event at its next step)."""
         if isinstance(self._solver, CVodeSolver):
             self._solver.reset(t)
+        else:
+            self._solver = self._new_solver(t)
         self._raise_failure(t)
 
     # --- the lifecycle
