@@ -1,6 +1,6 @@
 """The native FMUs as files, for each FMI version: valid (FMI 2.0 or 3.0), binaries that need only the
 C library and export every function of their version (and none of the other), on Linux and Windows.
-FMI 2.0: the same variables as the pythonfmu FMUs, no Python and no execution tool, sources that
+FMI 2.0: the same variables as the pythonfmu FMUs (beside what Model Exchange adds), no Python and no execution tool, sources that
 build them again, a build cache keyed on the sources and the platforms, and the choice between the
 two kinds (builtin/kinds.py). FMI 3.0: the same variables as the FMI 2.0 FMUs (read separately from each
 description), a ModelStructure that lists every output, capabilities, sources/ with a
@@ -17,7 +17,7 @@ from fmpy.validation import validate_fmu
 
 import pneucosim
 from pneucosim.cli import main
-from pneucosim.builtin import build as fmus, kinds, native, standalone
+from pneucosim.builtin import build as fmus, exchange, kinds, native, standalone
 
 pytestmark = pytest.mark.integration
 NAMES = list(fmus.BUILTIN)
@@ -68,7 +68,9 @@ def test_fmpy_validates_the_native_fmu(built, name):
     path = str(folder / f"{name}.fmu")
     assert validate_fmu(path) == []
     md = read_model_description(path)
-    assert md.fmiVersion == f"{version}.0" and md.coSimulation is not None and md.modelExchange is None
+    assert md.fmiVersion == f"{version}.0" and md.coSimulation is not None
+    # Model Exchange beside co-simulation: the FMI 2.0 plant and signal (tests/test_model_exchange.py)
+    assert (md.modelExchange is not None) == (version == 2 and name in exchange.MODELS)
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -100,8 +102,37 @@ def test_the_windows_binary_imports_only_system_dlls(built, tmp_path, name):
 
 
 @pytest.mark.parametrize("name", NAMES)
+def without_model_exchange(root, name):
+    """root without what the Model Exchange interface adds (exchange.py), checked to be only that: the
+    der(x) variables after the model's own, <Derivatives> and their InitialUnknowns."""
+    states = [state for state, _unit, _text in exchange.MODELS.get(name, ((), 0))[0]]
+    variables = root.find("ModelVariables")
+    scalars = variables.findall("ScalarVariable")
+    extra = scalars[len(scalars) - len(states):] if states else []
+    assert [v.get("name") for v in extra] == [f"der({x})" for x in states]
+    index = {v.get("name"): str(i) for i, v in enumerate(scalars, 1)}
+    assert [v.find("Real").get("derivative") for v in extra] == [index[x] for x in states]
+    for v in extra:
+        variables.remove(v)
+    structure = root.find("ModelStructure")
+    derivatives = structure.find("Derivatives")
+    assert [u.get("index") for u in ([] if derivatives is None else derivatives)] == \
+        [index[f"der({x})"] for x in states]
+    if derivatives is not None:
+        structure.remove(derivatives)
+    initial = structure.find("InitialUnknowns")
+    for unknown in list(initial if initial is not None else []):
+        if unknown.get("index") in {index[f"der({x})"] for x in states}:
+            initial.remove(unknown)
+    ET.indent(root)
+    return root
+
+
+@pytest.mark.parametrize("name", NAMES)
 def test_the_same_variables_units_and_structure_as_the_pythonfmu_fmu(native_fmu_dir, fmu_dir, name):
     ours, theirs = description(native_fmu_dir / f"{name}.fmu"), description(fmu_dir / f"{name}.fmu")
+    ours = without_model_exchange(ours, name)
+    ET.indent(theirs)
     for section in ("ModelVariables", "UnitDefinitions", "ModelStructure", "LogCategories"):
         a, b = ours.find(section), theirs.find(section)
         assert (a is None) == (b is None)
@@ -250,12 +281,16 @@ def start_value(text):
 def test_the_same_variables_as_the_fmi2_fmu(native3_fmu_dir, native_fmu_dir, name):
     """Every FMI 2.0 variable, read by fmpy from the FMI 2.0 FMU, is in the FMI 3.0 FMU with the same
     value reference, causality, variability, unit, start, minimum and description; FMI 3.0 adds only
-    the independent variable time."""
+    the independent variable time. (The FMI 2.0 Model Exchange derivatives der(x), after the model's own
+    variables, are FMI 2.0's only: the FMI 3.0 FMUs are co-simulation only, exchange.py.)"""
     two = read_model_description(str(native_fmu_dir / f"{name}.fmu"))
     three = read_model_description(str(native3_fmu_dir / f"{name}.fmu"))
     by_name = {v.name: v for v in three.modelVariables}
-    assert set(by_name) == {v.name for v in two.modelVariables} | {"time"}
-    for a in two.modelVariables:
+    derivatives = {f"der({state})" for state, _unit, _text in exchange.MODELS.get(name, ((), 0))[0]}
+    variables = [v for v in two.modelVariables if v.name not in derivatives]
+    assert variables == two.modelVariables[:len(variables)]
+    assert set(by_name) == {v.name for v in variables} | {"time"}
+    for a in variables:
         b = by_name[a.name]
         assert (b.valueReference, b.type, b.causality, b.variability, b.description, b.unit, b.min) == \
                (a.valueReference, FMI3_TYPE[a.type], a.causality, a.variability, a.description, a.unit, a.min)
@@ -264,7 +299,7 @@ def test_the_same_variables_as_the_fmi2_fmu(native3_fmu_dir, native_fmu_dir, nam
             assert start_value(a.start) == start_value(b.start)
     time = by_name["time"]
     assert (time.causality, time.variability, time.start) == ("independent", "continuous", None)
-    assert time.valueReference == len(two.modelVariables)
+    assert time.valueReference == len(variables)
     assert two.modelName == three.modelName and two.description == three.description
     assert {u.name for u in two.unitDefinitions} <= {u.name for u in three.unitDefinitions}
 

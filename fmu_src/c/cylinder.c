@@ -8,10 +8,15 @@ double pc_mass(double y, const pc_cylinder_params *p, py_error *err)
     return p->M0 + p->M1 * fabs(py_sin(y, err));
 }
 
+double pc_friction_with(double M, double speed, double direction, const pc_cylinder_params *p, py_error *err)
+{
+    double decay = py_exp(py_div(-speed, p->stribeck_velocity, err), err);
+    return (p->friction_coulomb * M + p->friction_stribeck * decay) * direction;
+}
+
 double pc_friction(double M, double v, const pc_cylinder_params *p, py_error *err)
 {
-    double decay = py_exp(py_div(-fabs(v), p->stribeck_velocity, err), err);
-    return (p->friction_coulomb * M + p->friction_stribeck * decay) * pc_sign(v);
+    return pc_friction_with(M, fabs(v), pc_sign(v), p, err);
 }
 
 double pc_disturbance(double t, double y, const pc_cylinder_params *p, py_error *err)
@@ -20,11 +25,22 @@ double pc_disturbance(double t, double y, const pc_cylinder_params *p, py_error 
     return py_div(a * py_sin(y, err), 1.0 + fabs(y), err);
 }
 
-double pc_acceleration(double t, double y, double v, double u, const pc_cylinder_params *p, py_error *err)
+double pc_drive(double t, double y, double u, const pc_cylinder_params *p, py_error *err)
+{
+    return p->gain * (u + pc_disturbance(t, y, p, err));
+}
+
+double pc_acceleration_with(double t, double y, double speed, double direction, double u,
+                            const pc_cylinder_params *p, py_error *err)
 {
     double M = pc_mass(y, p, err);
-    double drive = p->gain * (u + pc_disturbance(t, y, p, err));
-    return py_div(drive - pc_friction(M, v, p, err), M, err);
+    double drive = pc_drive(t, y, u, p, err);
+    return py_div(drive - pc_friction_with(M, speed, direction, p, err), M, err);
+}
+
+double pc_acceleration(double t, double y, double v, double u, const pc_cylinder_params *p, py_error *err)
+{
+    return pc_acceleration_with(t, y, fabs(v), pc_sign(v), u, p, err);
 }
 
 void pc_rk4_step(double t, double *y, double *v, double u, double dt, const pc_cylinder_params *p, py_error *err)

@@ -24,6 +24,13 @@ double pc_mass(double y, const pc_cylinder_params *p, py_error *err);
 double pc_friction(double M, double v, const pc_cylinder_params *p, py_error *err);
 double pc_disturbance(double t, double y, const pc_cylinder_params *p, py_error *err);
 double pc_acceleration(double t, double y, double v, double u, const pc_cylinder_params *p, py_error *err);
+/* The same formulas with the friction's sign(v) and |v| given apart (Model Exchange: the direction fixed
+ * at the last event, speed = direction*v): pc_friction(M, v) is pc_friction_with(M, |v|, sign v), and
+ * pc_acceleration likewise, operation for operation; pc_drive is the force gain*(u + d(t, y)). */
+double pc_friction_with(double M, double speed, double direction, const pc_cylinder_params *p, py_error *err);
+double pc_drive(double t, double y, double u, const pc_cylinder_params *p, py_error *err);
+double pc_acceleration_with(double t, double y, double speed, double direction, double u,
+                            const pc_cylinder_params *p, py_error *err);
 void pc_rk4_step(double t, double *y, double *v, double u, double dt, const pc_cylinder_params *p, py_error *err);
 double pc_substeps(double h, double max_step, py_error *err);
 void pc_advance(double t, double *y, double *v, double u, double h, double max_step, const pc_cylinder_params *p,

@@ -41,17 +41,21 @@ static void pc_fmi2_emit(const pc_guard *g, pc_status status, const char *catego
 }
 
 static const pc_dialect PC_FMI2_DIALECT = {
-    {"instantiated", "initializationMode", "stepComplete", "stepFailed", "terminated", "error", "fatal"},
+    {"instantiated", "initializationMode", "stepComplete", "stepFailed", "terminated", "error", "fatal", "eventMode",
+     "continuousTimeMode"},
     {"Real", "Integer", "Boolean", "String"}, "fmi2DoStep", sizeof(fmi2Boolean), 0, pc_fmi2_emit};
 
 /* The host's logger as the guard's sink (NULL: nothing is logged). */
 #define PC_FMI2_SINK(functions) ((functions) ? (void (*)(void)) (functions)->logger : NULL)
 #define PC_FMI2_ENVIRONMENT(functions) ((functions) ? (functions)->componentEnvironment : NULL)
 
-/* Why fmi2Instantiate with this type and GUID makes no instance of this binary, or NULL. */
-static const char *pc_fmi2_instantiate_problem(fmi2Type type, fmi2String guid)
+/* Why fmi2Instantiate with this type and GUID makes no instance of this binary (model_exchange: whether
+ * it has the Model Exchange interface too), or NULL. */
+static const char *pc_fmi2_instantiate_problem(fmi2Type type, fmi2String guid, int model_exchange)
 {
-    if (type != fmi2CoSimulation)
+    if (model_exchange && type != fmi2CoSimulation && type != fmi2ModelExchange)
+        return "fmuType must be fmi2ModelExchange or fmi2CoSimulation";
+    if (!model_exchange && type != fmi2CoSimulation)
         return PC_MODEL_IDENTIFIER " is a co-simulation FMU (fmuType must be fmi2CoSimulation)";
     if (!guid || strcmp(guid, PC_GUID) != 0)
         return "fmuGUID does not match " PC_GUID " of this binary (another build of " PC_MODEL_IDENTIFIER "?)";

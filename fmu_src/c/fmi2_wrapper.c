@@ -1,4 +1,5 @@
-/* The FMI 2.0 co-simulation front end of every native pneucosim FMU, once: each entry point checks the
+/* The FMI 2.0 front end of every native pneucosim FMU, once, co-simulation and (for a model with
+ * PC_MODEL_EXCHANGE) Model Exchange in the same binary: each entry point checks the
  * instance and its state through the guard (guard.h), makes one call of the instance core (instance.c,
  * model.h) and maps the status. What it shares with the loaders is in fmi2_front.h.
  * Compiled together with one model file and the model's generated pc_variables.h and pc_model_id.h.
@@ -25,9 +26,10 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
     pc_instance *m = pc_instance_new(instanceName, &PC_FMI2_DIALECT, PC_FMI2_SINK(functions),
-                                     PC_FMI2_ENVIRONMENT(functions), loggingOn);
+                                     PC_FMI2_ENVIRONMENT(functions), loggingOn, fmuType == fmi2ModelExchange);
     (void) fmuResourceLocation, (void) visible;
-    return m ? pc_instance_finish(m, "fmi2Instantiate", pc_fmi2_instantiate_problem(fmuType, fmuGUID)) : NULL;
+    return m ? pc_instance_finish(m, "fmi2Instantiate", pc_fmi2_instantiate_problem(fmuType, fmuGUID,
+                                                                                   PC_MODEL_EXCHANGE)) : NULL;
 }
 
 void fmi2FreeInstance(fmi2Component c) { pc_instance_free(c); }
@@ -100,3 +102,55 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     return FMI2(pc_state_deserialize(g, "fmi2DeSerializeFMUstate", (const unsigned char *) serializedState, size,
                                      FMUstate));
 }
+
+#if PC_MODEL_EXCHANGE
+/* ---- Model Exchange (FMI 2.0 chapter 3): the same checks through the guard, one call of the core. */
+fmi2Status fmi2EnterEventMode(fmi2Component c) { CALL(c, fmi2EnterEventMode, PC_CALL_ENTER_EVENT); }
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
+{
+    CALL(c, fmi2EnterContinuousTimeMode, PC_CALL_ENTER_CONTINUOUS);
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
+{
+    PC_FMI2_GUARD(c, g);
+    return pc_begin_time(g, "fmi2SetTime", time) ? FMI2(pc_instance_set_time(g, time)) : fmi2Error;
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo)
+{
+    pc_event_info info;
+    pc_status status;
+    PC_FMI2_GUARD(c, g);
+    status = pc_instance_event_update(g, "fmi2NewDiscreteStates", eventInfo ? &info : NULL);
+    if (status <= PC_STATUS_WARNING) {
+        eventInfo->newDiscreteStatesNeeded = info.discrete_states_needed ? fmi2True : fmi2False;
+        eventInfo->terminateSimulation = info.terminate ? fmi2True : fmi2False;
+        eventInfo->nominalsOfContinuousStatesChanged = info.nominals_changed ? fmi2True : fmi2False;
+        eventInfo->valuesOfContinuousStatesChanged = info.values_changed ? fmi2True : fmi2False;
+        eventInfo->nextEventTimeDefined = info.next_time_defined ? fmi2True : fmi2False;
+        eventInfo->nextEventTime = info.next_time;
+    }
+    return FMI2(status);
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation)
+{
+    PC_FMI2_GUARD(c, g);
+    (void) noSetFMUStatePriorToCurrentPoint;
+    return FMI2(pc_instance_completed_step(g, "fmi2CompletedIntegratorStep", enterEventMode, terminateSimulation));
+}
+
+#define VECTOR(name, which, array_type) \
+    fmi2Status name(fmi2Component c, array_type x[], size_t n) \
+    { \
+        PC_FMI2_GUARD(c, g); \
+        return FMI2(pc_instance_vector(g, #name, which, (double *) x, n)); \
+    }
+VECTOR(fmi2SetContinuousStates, PC_X_SET_STATES, const fmi2Real)
+VECTOR(fmi2GetContinuousStates, PC_X_STATES, fmi2Real)
+VECTOR(fmi2GetDerivatives, PC_X_DERIVATIVES, fmi2Real)
+VECTOR(fmi2GetEventIndicators, PC_X_EVENT_INDICATORS, fmi2Real)
+VECTOR(fmi2GetNominalsOfContinuousStates, PC_X_NOMINALS, fmi2Real)
+#endif

@@ -53,7 +53,8 @@ static void emit(const pc_guard *g, pc_status status, const char *category, cons
 }
 
 static const pc_dialect FMI3_DIALECT = {
-    {"Instantiated", "InitializationMode", "StepMode", "StepDiscarded", "Terminated", "error", "fatal"},
+    {"Instantiated", "InitializationMode", "StepMode", "StepDiscarded", "Terminated", "error", "fatal", "EventMode",
+     "ContinuousTimeMode"},
     {"Float64", "Int32", "Boolean", "String"}, "fmi3DoStep", sizeof(fmi3Boolean), 1, emit};
 
 const char *fmi3GetVersion(void) { return fmi3Version; }
@@ -84,7 +85,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
                                          fmi3IntermediateUpdateCallback intermediateUpdate)
 {
     pc_instance *m = pc_instance_new(instanceName, &FMI3_DIALECT, (void (*)(void)) logMessage, instanceEnvironment,
-                                     loggingOn);
+                                     loggingOn, 0);
     (void) resourcePath, (void) visible, (void) earlyReturnAllowed, (void) requiredIntermediateVariables;
     (void) intermediateUpdate;
     return m ? pc_instance_finish(m, "fmi3InstantiateCoSimulation", instantiate_problem(instanceName,

@@ -64,6 +64,15 @@ size_t pc_get_count(pc_reader *r, size_t item_size)
     return (size_t) x;
 }
 
+/* The state check of every FMU state call; a Model Exchange instance has no FMU state (its description
+ * says canGetAndSetFMUstate="false" under <ModelExchange>): refused as a missing capability. */
+static int allowed(pc_guard *g, const char *function, int mask)
+{
+    if (g->model_exchange)
+        return pc_unsupported(g, function, "canGetAndSetFMUstate is false for Model Exchange"), 0;
+    return pc_allowed(g, function, mask);
+}
+
 /* The instance's whole state: format, token, guard, values, model. */
 static void save(const pc_instance *m, pc_writer *w)
 {
@@ -162,7 +171,7 @@ pc_status pc_state_get(pc_guard *g, const char *function, void **state)
     pc_instance *m = (pc_instance *) g;
     pc_writer count = {NULL, 0}, w;
     pc_stored *s;
-    if (!pc_allowed(g, function, PC_MASK_STATE))
+    if (!allowed(g, function, PC_MASK_STATE))
         return PC_STATUS_ERROR;
     if (!state)
         return pc_refuse(g, "%s: the FMUState pointer is NULL", function), PC_STATUS_ERROR;
@@ -190,7 +199,7 @@ pc_status pc_state_set(pc_guard *g, const char *function, void *state)
     pc_stored *s;
     const char *why;
     void *old;
-    if (!pc_allowed(g, function, PC_MASK_STATE) || !(s = owned(g, function, state)))
+    if (!allowed(g, function, PC_MASK_STATE) || !(s = owned(g, function, state)))
         return PC_STATUS_ERROR;
     memset(&scratch, 0, sizeof scratch);
     why = restore(&scratch, s->bytes, s->size);  /* the bytes were checked when stored: only memory fails */
@@ -210,7 +219,7 @@ pc_status pc_state_free(pc_guard *g, const char *function, void **state)
 {
     pc_instance *m = (pc_instance *) g;
     pc_stored *s;
-    if (!pc_allowed(g, function, PC_MASK_FREE_STATE))
+    if (!allowed(g, function, PC_MASK_FREE_STATE))
         return PC_STATUS_ERROR;
     if (!state)
         return pc_refuse(g, "%s: the FMUState pointer is NULL", function), PC_STATUS_ERROR;
@@ -234,7 +243,7 @@ pc_status pc_state_free(pc_guard *g, const char *function, void **state)
 pc_status pc_state_size(pc_guard *g, const char *function, void *state, size_t *size)
 {
     pc_stored *s;
-    if (!pc_allowed(g, function, PC_MASK_STATE) || !(s = owned(g, function, state)))
+    if (!allowed(g, function, PC_MASK_STATE) || !(s = owned(g, function, state)))
         return PC_STATUS_ERROR;
     if (!size)
         return pc_refuse(g, "%s: the size pointer is NULL", function), PC_STATUS_ERROR;
@@ -245,7 +254,7 @@ pc_status pc_state_size(pc_guard *g, const char *function, void *state, size_t *
 pc_status pc_state_serialize(pc_guard *g, const char *function, void *state, unsigned char *bytes, size_t size)
 {
     pc_stored *s;
-    if (!pc_allowed(g, function, PC_MASK_STATE) || !(s = owned(g, function, state)))
+    if (!allowed(g, function, PC_MASK_STATE) || !(s = owned(g, function, state)))
         return PC_STATUS_ERROR;
     if (!bytes || size != s->size)
         return pc_refuse(g, "%s: %s (the state has %lu bytes)", function, bytes ? "size is not the serialized "
@@ -260,7 +269,7 @@ pc_status pc_state_deserialize(pc_guard *g, const char *function, const unsigned
     pc_instance scratch;
     const char *why;
     pc_stored *s;
-    if (!pc_allowed(g, function, PC_MASK_STATE))
+    if (!allowed(g, function, PC_MASK_STATE))
         return PC_STATUS_ERROR;
     if (!bytes || !state)
         return pc_refuse(g, "%s: the %s is NULL", function, bytes ? "FMUState pointer" : "byte array"), PC_STATUS_ERROR;

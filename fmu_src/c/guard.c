@@ -17,9 +17,10 @@
 static const char *const CAUSALITY_NAMES[] = {"parameter", "input", "output", "local"};
 static const char *const VARIABILITY_NAMES[] = {"fixed", "tunable", "discrete", "continuous"};
 
+#define ME (PC_EVENT_MODE | PC_CONTINUOUS_TIME) /* the Model Exchange modes */
 #define ANY_BUT_FATAL (PC_INSTANTIATED | PC_INITIALIZATION | PC_STEP_COMPLETE | PC_STEP_FAILED | PC_TERMINATED | \
-                       PC_ERROR)
-enum { KEEP_TIMES, START_AT, RESTART, CLEAR, STEP }; /* what a successful call does to the guard's times */
+                       PC_ERROR | ME)
+enum { KEEP_TIMES, START_AT, RESTART, CLEAR, STEP, SET_TIME }; /* what a successful call does to the times */
 
 /* Every call: the states that allow it, the state after it succeeds (0: it stays) and its effect. */
 static const struct {
@@ -31,11 +32,22 @@ static const struct {
     [PC_CALL_ENTER_INIT_AT] = {PC_INSTANTIATED, PC_INITIALIZATION, START_AT},
     [PC_CALL_EXIT_INIT] = {PC_INITIALIZATION, PC_STEP_COMPLETE, RESTART},
     [PC_CALL_DO_STEP] = {PC_STEP_COMPLETE, PC_STEP_COMPLETE, STEP},
-    [PC_CALL_TERMINATE] = {PC_STEP_COMPLETE | PC_STEP_FAILED, PC_TERMINATED, KEEP_TIMES},
+    [PC_CALL_TERMINATE] = {PC_STEP_COMPLETE | PC_STEP_FAILED | ME, PC_TERMINATED, KEEP_TIMES},
     [PC_CALL_RESET] = {ANY_BUT_FATAL, PC_INSTANTIATED, CLEAR},  /* as after instantiation */
-    [PC_CALL_GET] = {PC_INITIALIZATION | PC_STEP_COMPLETE | PC_STEP_FAILED | PC_TERMINATED | PC_ERROR, 0, KEEP_TIMES},
-    [PC_CALL_SET] = {PC_INSTANTIATED | PC_INITIALIZATION | PC_STEP_COMPLETE, 0, KEEP_TIMES},
+    [PC_CALL_GET] = {PC_INITIALIZATION | PC_STEP_COMPLETE | PC_STEP_FAILED | PC_TERMINATED | PC_ERROR | ME, 0,
+                     KEEP_TIMES},
+    [PC_CALL_SET] = {PC_INSTANTIATED | PC_INITIALIZATION | PC_STEP_COMPLETE | ME, 0, KEEP_TIMES},
     [PC_CALL_STATUS] = {PC_STEP_COMPLETE | PC_STEP_FAILED | PC_TERMINATED, 0, KEEP_TIMES},
+    /* Model Exchange: the Reference FMUs' masks (FMI 2.0 section 3.2.3) */
+    [PC_CALL_SET_TIME] = {ME, 0, SET_TIME},
+    [PC_CALL_SET_STATES] = {PC_CONTINUOUS_TIME, 0, KEEP_TIMES},
+    [PC_CALL_GET_STATES] = {PC_INITIALIZATION | ME | PC_TERMINATED, 0, KEEP_TIMES},
+    [PC_CALL_GET_DERIVATIVES] = {ME | PC_TERMINATED, 0, KEEP_TIMES},
+    [PC_CALL_GET_NOMINALS] = {PC_INSTANTIATED | ME | PC_TERMINATED, 0, KEEP_TIMES},
+    [PC_CALL_ENTER_EVENT] = {ME, PC_EVENT_MODE, KEEP_TIMES},
+    [PC_CALL_NEW_DISCRETE] = {PC_EVENT_MODE, 0, KEEP_TIMES},
+    [PC_CALL_ENTER_CONTINUOUS] = {PC_EVENT_MODE, PC_CONTINUOUS_TIME, KEEP_TIMES},
+    [PC_CALL_COMPLETED_STEP] = {PC_CONTINUOUS_TIME, 0, KEEP_TIMES},
 };
 
 static const char *state_name(const pc_guard *g, int state)
@@ -164,14 +176,17 @@ int pc_set_debug_logging(pc_guard *g, const char *function, int on, size_t n_cat
     return 1;
 }
 
-/* May variable v be set in the guard's state (FMI 2.0, section 4.2.4)? */
+/* May variable v be set in the guard's state (FMI 2.0, sections 4.2.4 and 3.2.3)? In continuousTimeMode
+ * only continuous inputs; in stepComplete and eventMode inputs and tunable parameters. */
 static int settable(const pc_guard *g, const pc_variable *v)
 {
+    if (g->state == PC_CONTINUOUS_TIME)
+        return v->causality == PC_INPUT && v->variability == PC_CONTINUOUS;
     if (v->causality == PC_INPUT)
         return 1;
     if (v->causality != PC_PARAMETER)
         return 0;
-    return g->state != PC_STEP_COMPLETE || v->variability == PC_TUNABLE;
+    return (g->state != PC_STEP_COMPLETE && g->state != PC_EVENT_MODE) || v->variability == PC_TUNABLE;
 }
 
 /* Why value i of a set is not acceptable (one message), or 1. */
@@ -231,6 +246,17 @@ int pc_begin_at(pc_guard *g, const char *function, pc_call call, double start_ti
     return 1;
 }
 
+int pc_begin_time(pc_guard *g, const char *function, double t)
+{
+    char text[40];
+    if (!pc_begin(g, function, PC_CALL_SET_TIME))
+        return 0;
+    if (!isfinite(t))
+        return pc_refuse(g, "%s: time = %s: it must be finite", function, pc_repr(t, text, sizeof text));
+    g->pending_time = t;
+    return 1;
+}
+
 int pc_begin_step(pc_guard *g, double t, double h)
 {
     char a[40], b[40];
@@ -255,7 +281,7 @@ pc_status pc_end(pc_guard *g, pc_call call, pc_status status)
 {
     if (status <= PC_STATUS_WARNING) {
         if (CALLS[call].next)
-            g->state = CALLS[call].next;
+            g->state = call == PC_CALL_EXIT_INIT && g->model_exchange ? PC_EVENT_MODE : CALLS[call].next;
         switch (CALLS[call].effect) {
         case START_AT:
             g->start_time = g->next_time = g->pending_time;
@@ -268,6 +294,7 @@ pc_status pc_end(pc_guard *g, pc_call call, pc_status status)
             g->terminate_requested = 0;
             break;
         case STEP:
+        case SET_TIME:
             g->next_time = g->pending_time;
             break;
         }

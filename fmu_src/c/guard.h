@@ -22,6 +22,24 @@
  *   reset (any state but fatal) -> instantiated
  *   free (any state)
  *
+ * Model Exchange (FMI 2.0 section 3.2.3, FMI 3.0 section 3.2; an instance made for it has
+ * g->model_exchange set, and the co-simulation calls are refused in its states as the ME ones are in
+ * the co-simulation states):
+ *
+ *   instantiate -> instantiated; setup experiment, set                  instantiated
+ *   enter initialisation -> initializationMode; set, get, get states and event indicators
+ *   exit initialisation -> eventMode [EventMode]
+ *   set time, set (inputs, tunable parameters), get, get derivatives, states, event indicators,
+ *   nominals, new discrete states (update discrete states)                eventMode
+ *   enter continuous-time mode -> continuousTimeMode [ContinuousTimeMode]
+ *   set time, set continuous states, set (continuous inputs), get, get derivatives, states, event
+ *   indicators, nominals, completed integrator step                       continuousTimeMode
+ *   enter event mode (eventMode, continuousTimeMode) -> eventMode
+ *   terminate (eventMode, continuousTimeMode) -> terminated; reset, free as above
+ *
+ * The guard's next_time is an ME instance's current time: the start time after initialisation, then
+ * what set time gave.
+ *
  * A call goes pc_begin (its state: PC_CALL_<call>'s row of the table in guard.c; pc_begin_at also
  * checks a start time, pc_begin_step a step), then the work (the model's, or pythonfmu's in a loader),
  * then pc_end with the work's status, which makes the transition: the call's next state on OK or
@@ -60,8 +78,10 @@ enum pc_state {
     PC_TERMINATED = 1 << 4,
     PC_ERROR = 1 << 5,
     PC_FATAL = 1 << 6,
+    PC_EVENT_MODE = 1 << 7,      /* Model Exchange only */
+    PC_CONTINUOUS_TIME = 1 << 8, /* Model Exchange only */
 };
-#define PC_N_STATES 7
+#define PC_N_STATES 9
 
 /* The calls the guard knows (their states and transitions: the table in guard.c). */
 typedef enum {
@@ -75,7 +95,17 @@ typedef enum {
     PC_CALL_RESET,
     PC_CALL_GET,
     PC_CALL_SET,
-    PC_CALL_STATUS              /* FMI 2.0 fmi2Get*Status */
+    PC_CALL_STATUS,             /* FMI 2.0 fmi2Get*Status */
+    /* Model Exchange */
+    PC_CALL_SET_TIME,
+    PC_CALL_SET_STATES,         /* set the continuous states */
+    PC_CALL_GET_STATES,         /* get the continuous states or the event indicators */
+    PC_CALL_GET_DERIVATIVES,
+    PC_CALL_GET_NOMINALS,
+    PC_CALL_ENTER_EVENT,
+    PC_CALL_NEW_DISCRETE,       /* FMI 2.0 fmi2NewDiscreteStates, FMI 3.0 fmi3UpdateDiscreteStates */
+    PC_CALL_ENTER_CONTINUOUS,
+    PC_CALL_COMPLETED_STEP      /* completed integrator step */
 } pc_call;
 
 typedef enum { PC_REAL, PC_INTEGER, PC_BOOLEAN, PC_STRING } pc_type;
@@ -95,7 +125,7 @@ struct pc_guard;
 
 /* What one FMI version's front end tells the guard (one static table per front end). */
 typedef struct {
-    const char *state_names[PC_N_STATES]; /* by bit of enum pc_state */
+    const char *state_names[PC_N_STATES]; /* by bit of enum pc_state (the Model Exchange ones last) */
     const char *type_names[4];            /* by pc_type */
     const char *do_step;                  /* the step function's name, for its messages */
     size_t boolean_size;                  /* sizeof the version's Boolean (int in FMI 2.0, bool in 3.0) */
@@ -107,13 +137,14 @@ typedef struct {
 typedef struct pc_guard {
     unsigned magic;             /* PC_GUARD_MAGIC while the instance lives */
     int state;                  /* one pc_state */
+    int model_exchange;         /* 1: a Model Exchange instance (its states, calls and sets are ME's) */
     char *name;                 /* the instance name (owned) */
     const pc_dialect *dialect;
     void (*sink)(void);         /* the host's logger callback, cast by dialect->emit; NULL: nothing logged */
     void *environment;          /* the host's environment pointer for sink */
     int logging_on;
     double start_time;          /* the experiment's start, 0 until set */
-    double next_time;           /* where the next step must start */
+    double next_time;           /* where the next step must start; Model Exchange: the current time */
     double pending_time;        /* pc_begin_at's start time or pc_begin_step's end, for pc_end */
     int terminate_requested;    /* the model asked to end the simulation */
     const pc_variable *variables;
@@ -155,6 +186,8 @@ int pc_begin(pc_guard *g, const char *function, pc_call call);
 int pc_allowed(pc_guard *g, const char *function, int mask);
 /* ... and a finite start time (PC_CALL_SETUP, PC_CALL_ENTER_INIT_AT), kept for pc_end. */
 int pc_begin_at(pc_guard *g, const char *function, pc_call call, double start_time);
+/* ... Model Exchange's set time: a finite time, kept for pc_end (which makes it the current time). */
+int pc_begin_time(pc_guard *g, const char *function, double t);
 /* ... and do step(t, h) is acceptable (state, finite h > 0, t where the last step ended); t + h kept. */
 int pc_begin_step(pc_guard *g, double t, double h);
 /* The end of a call that pc_begin* let through, whose work returned status: the transition. Returns status. */

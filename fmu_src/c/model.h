@@ -49,13 +49,38 @@ pc_status pc_fail_step(pc_instance *m, const char *format, ...)
 #endif
     ;
 
+/* ---- Model Exchange: the models whose description has <ModelExchange> (pc_variables.h: PC_MODEL_EXCHANGE,
+ * PC_NX continuous states, PC_NZ event indicators). An ME instance has m->guard.model_exchange set; its
+ * pc_model_exit_initialization refuses what ME cannot do (one message naming the option) and fixes the
+ * discrete state (the modes) at the start; pc_model_do_step is never called. The core keeps the time
+ * (the guard's next_time) and gives it to the model on set time. */
+typedef struct {
+    int discrete_states_needed, terminate, nominals_changed, values_changed, next_time_defined;
+    double next_time;
+} pc_event_info;
+
+#if PC_MODEL_EXCHANGE
+void pc_model_set_time(pc_instance *m, double t);
+/* An event (event mode: after initialisation, a state or time event, an input's jump): the new discrete
+ * state from the continuous one and the inputs, and what the host must know (info, zeroed on entry). */
+pc_status pc_model_event_update(pc_instance *m, pc_event_info *info);
+#if PC_NX > 0
+void pc_model_get_states(const pc_instance *m, double x[PC_NX]);
+void pc_model_set_states(pc_instance *m, const double x[PC_NX]);
+pc_status pc_model_derivatives(pc_instance *m, double dx[PC_NX]);
+#endif
+#if PC_NZ > 0
+pc_status pc_model_event_indicators(pc_instance *m, double z[PC_NZ]);
+#endif
+#endif
+
 /* ---- instance.c: the core the front ends call (each: check through the guard, one call, the status mapped) */
 
-/* A new instance (its guard set up, no model yet; NULL when memory runs out); the end of instantiation
+/* A new instance (its guard set up, for Model Exchange or co-simulation, no model yet; NULL when memory runs out); the end of instantiation
  * (the model made and started, or NULL after one error message, `problem` when the call is refused, with
  * the instance released); the end of an instance (nothing for a NULL or foreign pointer). */
 pc_instance *pc_instance_new(const char *instance_name, const pc_dialect *dialect, void (*sink)(void),
-                             void *environment, int logging_on);
+                             void *environment, int logging_on, int model_exchange);
 pc_instance *pc_instance_finish(pc_instance *m, const char *function, const char *problem);
 void pc_instance_free(void *instance);
 /* The model's part of a lifecycle call that pc_begin / pc_begin_at let through, and its transition
@@ -66,5 +91,15 @@ pc_status pc_instance_step(pc_guard *g, double t, double h);
 /* Get or set nvr values of one type (the guard's checks first); a Boolean is dialect->boolean_size bytes. */
 pc_status pc_instance_access(pc_guard *g, const char *function, pc_type type, int set, const pc_vr vr[], size_t nvr,
                              void *values);
+
+/* Model Exchange (each checks the state, then the arguments, one model call, the transition). */
+typedef enum { PC_X_SET_STATES, PC_X_STATES, PC_X_DERIVATIVES, PC_X_EVENT_INDICATORS, PC_X_NOMINALS } pc_vector;
+/* Get (or, PC_X_SET_STATES, set) one of the model's vectors: n must be PC_NX (PC_NZ for the indicators). */
+pc_status pc_instance_vector(pc_guard *g, const char *function, pc_vector which, double x[], size_t n);
+/* Set time after pc_begin_time. */
+pc_status pc_instance_set_time(pc_guard *g, double t);
+/* New discrete states (info not NULL) and completed integrator step (both flags not NULL). */
+pc_status pc_instance_event_update(pc_guard *g, const char *function, pc_event_info *info);
+pc_status pc_instance_completed_step(pc_guard *g, const char *function, int *enter_event_mode, int *terminate);
 
 #endif

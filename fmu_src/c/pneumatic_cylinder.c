@@ -2,15 +2,39 @@
  * of cylinder.c. The same lifecycle, timing contract and failures as the Python class (its
  * docstring): outputs after fmi2DoStep(t, h) are the values at t + h; M, F and d are computed when
  * read; with dead_time > 0 the delivered inputs are kept and applied tau later; the outputs y, v are the
- * state rounded to y_quantum, v_quantum and the applied u is rounded to u_quantum (0: not rounded). */
+ * state rounded to y_quantum, v_quantum and the applied u is rounded to u_quantum (0: not rounded).
+ * der(y), der(v) are the state's derivatives, computed when read.
+ *
+ * Model Exchange (a host's solver integrates y' = v, v' = a): the states are y and v, the outputs y, v
+ * are the states themselves (dead_time and the quanta are refused: they need a delay line or a held
+ * value). The friction's sign(v) is not read from the continuous v but is the mode fixed at the last
+ * event, so that the right-hand side is smooth between events (as Modelica's event semantics and the
+ * Reference FMUs' BouncingBall do). F_s = friction_coulomb*M + friction_stribeck is the friction at
+ * rest (F(M, 0+)), the drive is gain*(u + d):
+ *   sliding (mode +1 or -1): F = (friction_coulomb*M + friction_stribeck*exp(-mode*v/stribeck_velocity))*mode,
+ *     the event indicator z = v (its sign change is a velocity reversal);
+ *   STUCK (F_s > 0 holds the piston: |drive| < F_s): y' = v' = 0, v = 0, F = 0 (the formula's value at
+ *     v = 0), z = |drive| - F_s (it breaks away when z crosses 0);
+ *   FREE (at rest where there is no friction at rest, F_s <= 0, and no drive): the co-simulation formula
+ *     with sign(v) of the continuous v, z = v. The piston stays at rest while the drive is 0 and moves
+ *     off with the drive's sign; a solver sees no event there (z leaves 0 without changing sign, and
+ *     v = 0 repels, so the right-hand side is smooth along the motion): the next event fixes its direction.
+ * At an event (event_mode below): a direction that still agrees with v (mode*v > 0) stays; a piston
+ * STUCK or FREE with v != 0 takes sign(v); otherwise (v crossed 0, or at rest) it is STUCK (v set to 0)
+ * when |drive| < F_s, else it moves with sign(drive), or is FREE when the drive is 0. The
+ * co-simulation RK4 approaches the same solution as max_step -> 0 (its sign(v) chatters about v = 0
+ * where this one sticks). */
 #include <stdlib.h>
 
 #include "plant.h"
+
+enum { STUCK = 0, FREE = 2 }; /* the modes beside the directions +1 and -1 */
 
 typedef struct {
     double time; /* time of the current state, for d(t, y) */
     double y, v; /* the state; the outputs y, v are its measurement */
     pc_history history;
+    int mode;    /* Model Exchange: since the last event, the friction's direction (+1, -1), STUCK or FREE */
 } plant;
 
 static pc_cylinder_params params(const pc_instance *m)
@@ -34,16 +58,27 @@ void pc_model_reset(pc_instance *m)
     plant *s = m->model;
     s->time = 0.0;
     s->y = s->v = 0.0;
+    s->mode = FREE;
     pc_history_clear(&s->history);
 }
 
 void pc_model_setup(pc_instance *m, double start_time) { ((plant *) m->model)->time = start_time; }
+
+static int event_mode(pc_instance *m, py_error *err);
+static pc_status refuse_me_options(pc_instance *m);
 
 pc_status pc_model_exit_initialization(pc_instance *m)
 {
     plant *s = m->model;
     py_error err = PY_OK;
     s->y = m->value[PC_VR_y0], s->v = m->value[PC_VR_v0];
+    if (m->guard.model_exchange) {
+        py_error ignored = PY_OK;  /* a formula that fails fails again in the first derivatives */
+        m->value[PC_VR_y] = s->y, m->value[PC_VR_v] = s->v;
+        s->mode = FREE;
+        s->mode = event_mode(m, &ignored);
+        return refuse_me_options(m);
+    }
     m->value[PC_VR_y] = pc_quantize(s->y, m->value[PC_VR_y_quantum], &err);
     m->value[PC_VR_v] = pc_quantize(s->v, m->value[PC_VR_v_quantum], &err);
     pc_history_clear(&s->history);
@@ -98,19 +133,46 @@ pc_status pc_model_do_step(pc_instance *m, double t, double h)
     return PC_STATUS_OK;
 }
 
+static double me_friction(const pc_instance *m, const pc_cylinder_params *p, py_error *err);
+#if PC_MODEL_EXCHANGE
+static double me_acceleration(const pc_instance *m, const pc_cylinder_params *p, py_error *err);
+#endif
+
+#if PC_MODEL_EXCHANGE
+/* The input applied at the current state in co-simulation: u rounded to u_quantum, or with dead time the
+ * input delivered dead_time earlier (the one the next step starts with). */
+static double applied_input(const pc_instance *m, py_error *err)
+{
+    const plant *s = m->model;
+    double tau = m->value[PC_VR_dead_time];
+    if (tau > 0.0)
+        return pc_applied_input(&s->history, s->time - tau);
+    return pc_quantize(m->value[PC_VR_u], m->value[PC_VR_u_quantum], err);
+}
+#endif
+
 pc_status pc_model_get_real(pc_instance *m, pc_vr vr, double *value)
 {
     pc_cylinder_params p = params(m);
     plant *s = m->model;
     double y = s->y;
+    int me = m->guard.model_exchange;
     py_error err = PY_OK;
     switch (vr) {
     case PC_VR_M:
         *value = pc_mass(y, &p, &err);
         break;
     case PC_VR_F:
-        *value = pc_friction(pc_mass(y, &p, &err), s->v, &p, &err);
+        *value = me ? me_friction(m, &p, &err) : pc_friction(pc_mass(y, &p, &err), s->v, &p, &err);
         break;
+#if PC_MODEL_EXCHANGE  /* FMI 2.0: the states' derivatives (exchange.py) */
+    case PC_VR_der_y:
+        *value = s->v;
+        break;
+    case PC_VR_der_v:
+        *value = me ? me_acceleration(m, &p, &err) : pc_acceleration(s->time, y, s->v, applied_input(m, &err), &p, &err);
+        break;
+#endif
     case PC_VR_d:
         *value = pc_disturbance(s->time, y, &p, &err);
         break;
@@ -142,3 +204,128 @@ int pc_model_restore(void *model, pc_reader *r)
         return -1;
     return r->bad ? -1 : 0;
 }
+
+/* ---- Model Exchange (see the top of the file) */
+
+static pc_status refuse_me_options(pc_instance *m)
+{
+    static const char *const options[] = {"dead_time", "y_quantum", "v_quantum", "u_quantum"};
+    static const pc_vr vrs[] = {PC_VR_dead_time, PC_VR_y_quantum, PC_VR_v_quantum, PC_VR_u_quantum};
+    char a[40];
+    for (int i = 0; i < 4; i++)
+        if (m->value[vrs[i]] != 0.0) {
+            pc_log(&m->guard, PC_STATUS_ERROR, "fmi2ExitInitializationMode: %s = %s: Model Exchange has no %s (it is 0 there; use co-simulation)",
+                   options[i], pc_repr(m->value[vrs[i]], a, sizeof a), i ? "quantized values" : "delay line");
+            return PC_STATUS_ERROR;
+        }
+    return PC_STATUS_OK;
+}
+
+/* The drive gain*(u + d) and the friction at rest F_s (F(M, 0+)) at the current state. */
+static void at_rest(const pc_instance *m, const pc_cylinder_params *p, double *drive, double *rest, py_error *err)
+{
+    const plant *s = m->model;
+    *drive = pc_drive(s->time, s->y, m->value[PC_VR_u], p, err);
+    *rest = pc_friction_with(pc_mass(s->y, p, err), 0.0, 1.0, p, err);
+}
+
+/* The mode after an event (the rule at the top); may set v to 0 (the caller reports the change). */
+static int event_mode(pc_instance *m, py_error *err)
+{
+    plant *s = m->model;
+    pc_cylinder_params p = params(m);
+    double drive, rest;
+    if ((s->mode == 1 || s->mode == -1) && s->mode * s->v > 0.0)
+        return s->mode;
+    if ((s->mode == STUCK || s->mode == FREE) && s->v != 0.0)
+        return (int) pc_sign(s->v);
+    at_rest(m, &p, &drive, &rest, err);
+    if (rest > 0.0 && fabs(drive) < rest) {  /* z < 0: at z = 0 (where a solver stops) it breaks away */
+        s->v = m->value[PC_VR_v] = 0.0;
+        return STUCK;
+    }
+    return drive != 0.0 ? (int) pc_sign(drive) : FREE;  /* FREE: no friction at rest and no drive */
+}
+
+/* F with the mode's direction: 0 when stuck, as the formula's sign(0) = 0 gives at rest (so that F, as in
+ * co-simulation, never depends on u). */
+static double me_friction(const pc_instance *m, const pc_cylinder_params *p, py_error *err)
+{
+    const plant *s = m->model;
+    if (s->mode == FREE)
+        return pc_friction(pc_mass(s->y, p, err), s->v, p, err);
+    return pc_friction_with(pc_mass(s->y, p, err), s->mode * s->v, s->mode, p, err);
+}
+
+
+#if PC_MODEL_EXCHANGE
+static double me_acceleration(const pc_instance *m, const pc_cylinder_params *p, py_error *err)
+{
+    const plant *s = m->model;
+    if (s->mode == STUCK)
+        return 0.0;
+    if (s->mode == FREE)
+        return pc_acceleration(s->time, s->y, s->v, m->value[PC_VR_u], p, err);
+    return pc_acceleration_with(s->time, s->y, s->mode * s->v, s->mode, m->value[PC_VR_u], p, err);
+}
+
+void pc_model_set_time(pc_instance *m, double t) { ((plant *) m->model)->time = t; }
+
+void pc_model_get_states(const pc_instance *m, double x[PC_NX])
+{
+    const plant *s = m->model;
+    x[0] = s->y, x[1] = s->v;
+}
+
+void pc_model_set_states(pc_instance *m, const double x[PC_NX])
+{
+    plant *s = m->model;
+    s->y = m->value[PC_VR_y] = x[0];
+    s->v = m->value[PC_VR_v] = x[1];
+}
+
+/* A formula's failure at the current state: an error for a division by zero (a parameter: M = 0,
+ * stribeck_velocity = 0), else a discard (the host's step left the reals: a smaller one may do). */
+static pc_status me_failure(pc_instance *m, const char *what, py_error err)
+{
+    char a[40], b[40];
+    const plant *s = m->model;
+    pc_log(&m->guard, err == PY_ZERO_DIVISION ? PC_STATUS_ERROR : PC_STATUS_DISCARD, "%s at t = %g, y = %s, v = %s: %s",
+           what, s->time, pc_repr(s->y, a, sizeof a), pc_repr(s->v, b, sizeof b), py_error_text(err));
+    return err == PY_ZERO_DIVISION ? PC_STATUS_ERROR : PC_STATUS_DISCARD;
+}
+
+pc_status pc_model_derivatives(pc_instance *m, double dx[PC_NX])
+{
+    pc_cylinder_params p = params(m);
+    py_error err = PY_OK;
+    dx[0] = ((plant *) m->model)->v;
+    dx[1] = me_acceleration(m, &p, &err);
+    return err == PY_OK ? PC_STATUS_OK : me_failure(m, "the derivatives", err);
+}
+
+pc_status pc_model_event_indicators(pc_instance *m, double z[PC_NZ])
+{
+    const plant *s = m->model;
+    pc_cylinder_params p = params(m);
+    double drive, rest;
+    py_error err = PY_OK;
+    if (s->mode != STUCK) {
+        z[0] = s->v;
+        return PC_STATUS_OK;
+    }
+    at_rest(m, &p, &drive, &rest, &err);
+    z[0] = fabs(drive) - rest;
+    return err == PY_OK ? PC_STATUS_OK : me_failure(m, "the event indicator", err);
+}
+
+pc_status pc_model_event_update(pc_instance *m, pc_event_info *info)
+{
+    plant *s = m->model;
+    double v = s->v;
+    py_error err = PY_OK;
+    s->mode = event_mode(m, &err);
+    info->values_changed = s->v != v;
+    return err == PY_OK ? PC_STATUS_OK : me_failure(m, "the event update", err);
+}
+#endif

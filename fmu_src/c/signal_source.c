@@ -1,6 +1,13 @@
 /* SignalSource, the native model: fmu_src/signal_source.py's class in C, with the formulas of
  * signal_math.c. The same timing contract (its docstring): y after fmi2DoStep(t, h) is f(t + h),
- * t + h snapped to the grid start + k*h; after initialisation f(start time). */
+ * t + h snapped to the grid start + k*h; after initialisation f(start time).
+ *
+ * Model Exchange (no continuous states, no event indicators): y = f(t) at the time the host set, and
+ * every instant where f jumps or has a kink is a time event the host steps onto (nextEventTime): the
+ * step time, the pulse's edges start + k*period and start + k*period + width, each table time (hold and
+ * linear). Between events, at the next event's time itself, y is f's left limit: y changes at the
+ * event, as Modelica's semantics has it. Parameters that fail the checks refuse initialisation. */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -13,6 +20,9 @@ typedef char pc_table_vrs_contiguous[(PC_VR_t16 == PC_VR_t1 + 15 && PC_VR_y16 ==
 
 typedef struct {
     double start; /* fmi2SetupExperiment's start time */
+    double now;   /* Model Exchange: the current time */
+    double next;  /* Model Exchange: the next time event (the next discontinuity or kink), when next_defined */
+    int next_defined;
 } source;
 
 /* signal_source.check: why the parameters are unusable (the Python message), or NULL. */
@@ -75,13 +85,31 @@ static int evaluate(const pc_instance *m, double t, double *y, char *why, size_t
 
 void *pc_model_new(void) { return calloc(1, sizeof(source)); }
 void pc_model_free(void *model) { free(model); }
-void pc_model_reset(pc_instance *m) { ((source *) m->model)->start = 0.0; }
+void pc_model_reset(pc_instance *m)
+{
+    source *s = m->model;
+    s->start = s->now = s->next = 0.0;
+    s->next_defined = 0;
+}
 void pc_model_setup(pc_instance *m, double start_time) { ((source *) m->model)->start = start_time; }
+
+static void next_event(pc_instance *m);
 
 pc_status pc_model_exit_initialization(pc_instance *m)
 {
     char why[512];
     double y;
+    source *s = m->model;
+    if (m->guard.model_exchange) {
+        s->now = s->start;
+        if (!evaluate(m, s->now, &y, why, sizeof why)) {
+            pc_log(&m->guard, PC_STATUS_ERROR, "fmi2ExitInitializationMode: %s", why);
+            return PC_STATUS_ERROR;
+        }
+        m->value[PC_VR_y] = y;
+        next_event(m);
+        return PC_STATUS_OK;
+    }
     if (evaluate(m, ((source *) m->model)->start, &y, why, sizeof why))
         m->value[PC_VR_y] = y;
     else
@@ -105,9 +133,76 @@ pc_status pc_model_do_step(pc_instance *m, double t, double h)
 
 pc_status pc_model_get_real(pc_instance *m, pc_vr vr, double *value)
 {
-    *value = m->value[vr];
+    char why[512];
+    const source *s = m->model;
+    double t = s->now;
+    if (!m->guard.model_exchange || vr != PC_VR_y || m->guard.state == PC_INITIALIZATION) {
+        *value = m->value[vr];
+        return PC_STATUS_OK;
+    }
+    if (m->guard.state == PC_CONTINUOUS_TIME && s->next_defined && t >= s->next)
+        t = nextafter(s->next, -INFINITY);  /* the left limit: y changes at the event */
+    if (evaluate(m, t, value, why, sizeof why))
+        return PC_STATUS_OK;
+    pc_log(&m->guard, PC_STATUS_ERROR, "y at t = %g: %s", t, why);
+    return PC_STATUS_ERROR;
+}
+
+/* ---- Model Exchange */
+
+/* The first of start + k*period and start + k*period + width (k = 0, 1, ...) after t. */
+static double next_edge(double t, double period, double width, double start)
+{
+    double k;
+    if (t < start)
+        return start;
+    k = floor((t - start) / period);
+    for (int i = 0; i < 4; i++, k += 1.0) {  /* a rounded k may be one low or high */
+        double rise = start + k * period, fall = rise + width;
+        if (rise > t)
+            return rise;
+        if (fall > t)
+            return fall;
+    }
+    return start + (k + 1.0) * period;
+}
+
+/* The next time event after the current time, if any (s->next, s->next_defined). */
+static void next_event(pc_instance *m)
+{
+    source *s = m->model;
+    const double *x = m->value;
+    double t = s->now, next = INFINITY;
+    switch ((int) x[PC_VR_kind]) {
+    case PC_KIND_STEP:
+        next = x[PC_VR_step_time] > t ? x[PC_VR_step_time] : INFINITY;
+        break;
+    case PC_KIND_PULSE:
+        next = next_edge(t, x[PC_VR_period], x[PC_VR_width], x[PC_VR_start]);
+        break;
+    case PC_KIND_TABLE:
+        for (int i = 0; i < (int) x[PC_VR_points] && next == INFINITY; i++)
+            if (x[PC_VR_t1 + i] > t)
+                next = x[PC_VR_t1 + i];
+        break;
+    }
+    s->next_defined = isfinite(next) && next > t;
+    s->next = s->next_defined ? next : 0.0;
+}
+
+#if PC_MODEL_EXCHANGE
+void pc_model_set_time(pc_instance *m, double t) { ((source *) m->model)->now = t; }
+
+pc_status pc_model_event_update(pc_instance *m, pc_event_info *info)
+{
+    const source *s = m->model;
+    next_event(m);
+    info->next_time_defined = s->next_defined;
+    info->next_time = s->next;
     return PC_STATUS_OK;
 }
+
+#endif
 
 /* The FMU state: the start time of the grid (the signal is a function of time and the parameters). */
 void pc_model_save(const void *model, pc_writer *w) { pc_put_double(w, ((const source *) model)->start); }

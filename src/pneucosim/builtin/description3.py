@@ -8,8 +8,11 @@ both versions by construction; only the FMI 3.0 spelling changes:
     <Integer>, <Boolean>                                                 ->  <Int32>, <Boolean>
     guid                                                                 ->  instantiationToken
     ModelStructure/Outputs/Unknown index (position, 1-based)             ->  Output valueReference
+    ModelStructure/Derivatives/Unknown index                             ->  ContinuousStateDerivative valueReference
     ModelStructure/InitialUnknowns/Unknown index                         ->  InitialUnknown valueReference
+    <Real derivative=index of the state>                                 ->  <Float64 derivative=its value reference>
     CoSimulation/SourceFiles                                             ->  sources/buildDescription.xml
+    ModelExchange, numberOfEventIndicators                               ->  (none: FMI 3.0 is co-simulation here)
 
 and FMI 3.0 adds the independent variable `time` (it requires exactly one), with the value reference
 after the model's own (fmu_src/c/fmi3_wrapper.c's PC_VR_TIME). Dependencies keep their FMI 2.0 meaning:
@@ -33,19 +36,22 @@ COSIMULATION = {  # FMI 3.0 capability flags of the native FMUs (fmi3_wrapper.c)
 VARIABLE_ATTRIBUTES = ("name", "valueReference", "description", "causality", "variability", "initial")
 
 
-def _variable(parent: ET.Element, scalar: ET.Element) -> ET.Element:
+def _variable(parent: ET.Element, scalar: ET.Element, vr_of_index: dict[int, str]) -> ET.Element:
     kind = scalar[0]
     if kind.tag not in TYPES:
         raise ValueError(f"variable {scalar.get('name')!r}: {kind.tag} has no FMI 3.0 form here")
     attributes = {a: scalar.get(a) for a in VARIABLE_ATTRIBUTES if scalar.get(a) is not None}
     attributes.update(kind.attrib)
+    if "derivative" in attributes:  # FMI 2.0: the state's index; FMI 3.0: its value reference
+        attributes["derivative"] = vr_of_index[int(attributes["derivative"])]
     return ET.SubElement(parent, TYPES[kind.tag], attributes)
 
 
 def _structure(root: ET.Element, fmi2: ET.Element, vr_of_index: dict[int, str]) -> None:
     structure = ET.SubElement(root, "ModelStructure")
     old = fmi2.find("ModelStructure")
-    for section, tag in (("Outputs", "Output"), ("InitialUnknowns", "InitialUnknown")):
+    for section, tag in (("Outputs", "Output"), ("Derivatives", "ContinuousStateDerivative"),
+                         ("InitialUnknowns", "InitialUnknown")):
         for unknown in old.findall(f"{section}/Unknown"):
             attributes = {"valueReference": vr_of_index[int(unknown.get("index"))]}
             deps = unknown.get("dependencies")
@@ -69,8 +75,9 @@ def from_fmi2(xml: bytes, token: str) -> bytes:
         category.set("description", category.get("description", "").replace("fmi2", "fmi3"))
     variables = ET.SubElement(root, "ModelVariables")
     scalars = fmi2.find("ModelVariables").findall("ScalarVariable")
+    vr_of_index = {i: s.get("valueReference") for i, s in enumerate(scalars, 1)}
     for scalar in scalars:
-        _variable(variables, scalar)
+        _variable(variables, scalar, vr_of_index)
     ET.SubElement(variables, "Float64", name="time", valueReference=str(time_reference(xml)),
                   causality="independent", variability="continuous", description="simulation time", unit="s")
     if "s" not in {u.get("name") for u in root.findall("UnitDefinitions/Unit")}:
@@ -79,7 +86,7 @@ def from_fmi2(xml: bytes, token: str) -> bytes:
             units = ET.Element("UnitDefinitions")
             root.insert(1, units)
         ET.SubElement(ET.SubElement(units, "Unit", name="s"), "BaseUnit", s="1")
-    _structure(root, fmi2, {i: s.get("valueReference") for i, s in enumerate(scalars, 1)})
+    _structure(root, fmi2, vr_of_index)
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 

@@ -1,4 +1,5 @@
-"""Native FMUs: the built-in models as FMI 2.0 or FMI 3.0 co-simulation FMUs written in C (fmu_src/c/).
+"""Native FMUs: the built-in models as FMI 2.0 or FMI 3.0 co-simulation FMUs written in C (fmu_src/c/);
+in FMI 2.0 PneumaticCylinder and SignalSource have Model Exchange too, in the same binary (exchange.py).
 
 They need nothing on the target but the C library: no Python, no execution tool. Each FMU holds
 binaries/linux64/<id>.so (the C compiler of the other helpers), binaries/win64/<id>.dll when mingw-w64
@@ -34,7 +35,7 @@ from filelock import FileLock
 
 from ..errors import BuildError
 from ..files import write_text
-from . import ctable, description3, documentation, standalone
+from . import ctable, description3, documentation, exchange, standalone
 from .build import BUILTIN, FMU_SRC, complete_model_description
 from .stamps import read_stamp
 
@@ -86,14 +87,16 @@ def source_hash(name: str, fmi: int = 2) -> str:
     digest = hashlib.sha256(RECIPE.encode() + b"|" + (b"fmi3|" if fmi == 3 else b""))
     files = [C_DIR / f for f in (*c_files(name, fmi), *headers(name, fmi))] + BUILTIN[name].sources()
     files += [Path(description3.__file__)] if fmi == 3 else []
-    files += [Path(documentation.__file__), Path(__file__).with_name("build.py")]  # the page; UNITS, MINIMA
+    files += [Path(documentation.__file__), Path(__file__).with_name("build.py"),  # the page; UNITS, MINIMA
+              Path(exchange.__file__), Path(ctable.__file__)]
     for path in files:
         digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()
 
 
-def model_description(name: str, digest: str) -> bytes:
-    """The model description: pythonfmu's, completed as for the pythonfmu FMUs, for a C binary."""
+def model_description(name: str, digest: str, fmi: int = 2) -> bytes:
+    """The model description: pythonfmu's, completed as for the pythonfmu FMUs, for a C binary; for
+    FMI 2.0 with Model Exchange where the model has it (exchange.py; FMI 3.0 is co-simulation only)."""
     slave = _slave(name)
     xml = ET.tostring(slave.to_xml({"needsExecutionTool": False}), encoding="UTF-8", xml_declaration=True)
     root = ET.fromstring(complete_model_description(xml, digest))
@@ -107,6 +110,8 @@ def model_description(name: str, digest: str) -> bytes:
     sources = ET.SubElement(cosim, "SourceFiles")
     for file in c_files(name):
         ET.SubElement(sources, "File", name=file)
+    if fmi == 2:
+        exchange.add(root, name, c_files(name))  # Model Exchange beside co-simulation, for the models that have it
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
@@ -169,7 +174,7 @@ def build(name: str, out_dir: Path, fmi: int = 2) -> Path:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     digest = source_hash(name, fmi)
-    xml = model_description(name, digest)
+    xml = model_description(name, digest, fmi)
     token = "{%s}" % uuid.uuid5(uuid.NAMESPACE_URL, "pneucosim-native-fmi3:" + digest) if fmi == 3 else None
     with tempfile.TemporaryDirectory(prefix="pneucosim-native-") as tmp:
         src = Path(tmp) / "sources"

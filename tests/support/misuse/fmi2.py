@@ -208,7 +208,8 @@ class Sequence(DrawnCalls, StateCalls):
         logger = variant not in ("callbacks-null", "logger-null")
         cb = None if variant == "callbacks-null" else self.h.callbacks(logger)
         logging = self.rng.random() < 0.7
-        c = self.call("fmi2Instantiate", name, 0 if variant == "type" else 1, guid, resources,
+        bad_type = 2 if self.h.md.modelExchange else 0  # a type the FMU does not have (0: Model Exchange)
+        c = self.call("fmi2Instantiate", name, bad_type if variant == "type" else 1, guid, resources,
                       None if cb is None else byref(cb), self.rng.randint(0, 1), int(logging),
                       why=None if variant == "normal" else variant)
         messages = list(self.h.messages)

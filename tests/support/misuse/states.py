@@ -10,7 +10,8 @@ from ctypes import byref, c_char, c_size_t, c_void_p
 
 from . import oracle as fmi
 
-FUNCTIONS = ("get", "get", "set", "set", "free", "serialize", "deserialize")
+FUNCTIONS = ("get", "get", "set", "set", "free", "serialize", "deserialize", "deserialize")  # deserialize twice: with
+# the plant's Model Exchange variables the default run of PneumaticCylinder drew no legal one
 
 
 class StateCalls:

@@ -73,7 +73,7 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
                                           fmi2Boolean loggingOn)
 {
     pc_loaded *m = calloc(1, sizeof *m);
-    const char *problem = pc_fmi2_instantiate_problem(fmuType, fmuGUID);
+    const char *problem = pc_fmi2_instantiate_problem(fmuType, fmuGUID, 0);
     if (!m || pc_guard_init(&m->guard, instanceName, &PC_FMI2_DIALECT, PC_FMI2_SINK(functions),
                             PC_FMI2_ENVIRONMENT(functions), loggingOn, pc_variables, PC_N_VARIABLES) != 0) {
         free(m);

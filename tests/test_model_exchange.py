@@ -1,0 +1,190 @@
+"""Model Exchange of the native FMI 2.0 FMUs (PneumaticCylinder, SignalSource: one binary, one description
+with <ModelExchange> and <CoSimulation>) is the same model as their co-simulation.
+
+- The plant under a piecewise-constant u (a step and a sine, each value held over 50 ms, so that both
+  interfaces see the same input function: fmpy applies each jump as a time event in ME and as the new
+  input of the next step in co-simulation): fmpy's CVode on the ME interface against the co-simulation
+  interface's own RK4 at max_step = 1e-5 s. At CVode's rtol 1e-12 they agree to 1e-6 of the range of y
+  (the model is the same); at rtol 1e-8 to 2e-5 (CVode's own global error on this plant: its low-speed
+  friction is negative, so errors grow by about 10x a second; measured 7e-6).
+- Its state events are its velocity reversals: as many as the co-simulation trace's sign changes of v,
+  each inside the output interval where that sign changes.
+- Sticking: with the physical Stribeck sign (+250) the piston at rest stays exactly at rest until the
+  drive (here the disturbance's) reaches the friction at rest, F_s = friction_coulomb*M + friction_stribeck,
+  and breaks away at that instant (computed here from fmu_src/cylinder.py).
+- Options that need a delay line or a held value are refused at fmi2ExitInitializationMode, one message
+  naming the option.
+- The signal's steps are time events that fmpy steps onto exactly; y equals fmu_src/signal_math.py at
+  every output time, before and after each event, and the co-simulation output on its grid.
+- Random misuse of the ME calls (tests/support/misuse/me2.py, an independent model of FMI 2.0's ME state
+  machine, in a child process): no crash, every call answered as FMI 2.0 says.
+"""
+import json
+import math
+import subprocess
+import sys
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+
+from pneucosim.fmu_src import cylinder, signal_math
+from support.paths import TESTS
+
+pytestmark = pytest.mark.integration
+HOLD = 0.05  # s: the input's hold time (its jumps are time events in ME)
+REFUSED = {"PneumaticCylinder": ["dead_time", "y_quantum", "v_quantum", "u_quantum"], "SignalSource": []}
+
+
+def held_input(stop, amplitude=200.0, omega=2.0, step=3.0):
+    """u = step*(t >= 0.5) + amplitude*sin(omega*t) sampled every HOLD and held, as fmpy's input array
+    (each jump written as two rows at the same time)."""
+    times = np.arange(0.0, stop + 1e-12, HOLD)
+    values = np.where(times < 0.5, 0.0, step) + amplitude * np.sin(omega * times)
+    rows = [(times[0], values[0])]
+    for k in range(1, len(times)):
+        rows += [(times[k], values[k - 1]), (times[k], values[k])]
+    return np.array(rows, dtype=[("time", float), ("u", float)])
+
+
+def state_events(result, input_times):
+    """The times fmpy recorded twice (an event) that are no input jump."""
+    times = result["time"]
+    twice = times[1:][np.diff(times) == 0.0]
+    return [t for t in twice if not np.isclose(input_times, t, rtol=0.0, atol=1e-9).any()]
+
+
+@pytest.fixture(scope="module")
+def plant(native_fmu_dir):
+    return str(native_fmu_dir / "PneumaticCylinder.fmu")
+
+
+@pytest.fixture(scope="module")
+def reference(plant):
+    """The co-simulation run (max_step 1e-5 s) and the input."""
+    u = held_input(4.0)
+    cs = simulate_fmu(plant, fmi_type="CoSimulation", stop_time=4.0, output_interval=0.005, input=u,
+                      start_values={"max_step": 1e-5})
+    return cs, u
+
+
+def me_run(plant, u, rtol, **start):
+    return simulate_fmu(plant, fmi_type="ModelExchange", solver="CVode", relative_tolerance=rtol, stop_time=4.0,
+                        output_interval=0.005, input=u, record_events=True, start_values=start)
+
+
+@pytest.mark.parametrize("rtol, bound", [(1e-12, 1e-6), (1e-8, 2e-5)])
+def test_the_plant_in_model_exchange_is_its_co_simulation(plant, reference, rtol, bound):
+    cs, u = reference
+    me = me_run(plant, u, rtol)
+    y = np.interp(cs["time"], me["time"], me["y"])  # ME also records its event instants
+    assert np.max(np.abs(y - cs["y"])) <= bound * np.ptp(cs["y"])
+
+
+def test_the_state_events_are_the_velocity_reversals(plant, reference):
+    cs, u = reference
+    events = state_events(me_run(plant, u, 1e-8), np.unique(u["time"]))
+    sign = np.sign(cs["v"])
+    changes = [k for k in range(1, len(sign)) if sign[k] != sign[k - 1] and sign[k - 1] != 0.0]
+    assert len(changes) >= 2 and len(events) == len(changes)
+    for t, k in zip(events, changes):  # each reversal inside the output interval where v changes sign
+        assert cs["time"][k - 1] <= t <= cs["time"][k]
+
+
+def test_a_stuck_piston_breaks_away_when_the_drive_reaches_the_friction_at_rest(plant):
+    """u = 0 at y0 = 1 mm: the drive is the disturbance's, gain*d(t, y0), which grows with sin t through the
+    friction at rest F_s(M(y0)) (the physical Stribeck sign: F_s > 0 holds the piston)."""
+    params, y0 = cylinder.PAPER_CYLINDER._replace(friction_stribeck=250.0), 1.0
+    rest = cylinder.friction(cylinder.mass(y0, params), 5e-324, params)  # F(M, 0+)
+    breakaway = math.asin(rest / (params.gain * cylinder.disturbance(math.pi / 2, y0, params)))
+    start = {"friction_stribeck": 250.0, "y0": y0}
+    me = simulate_fmu(plant, fmi_type="ModelExchange", relative_tolerance=1e-10, stop_time=2.0, output_interval=0.01,
+                      start_values=start)
+    events = state_events(me, np.array([]))
+    assert events and events[0] == pytest.approx(breakaway, abs=1e-6)
+    before = me["time"] < events[0]
+    assert np.all(me["y"][before] == y0) and np.all(me["v"][before] == 0.0)  # stuck: exactly at rest
+    cs = simulate_fmu(plant, fmi_type="CoSimulation", stop_time=2.0, output_interval=0.01,
+                      start_values={**start, "max_step": 1e-5})
+    y = np.interp(cs["time"], me["time"], me["y"])
+    assert me["v"][-1] > 0.1 and np.max(np.abs(y - cs["y"])) <= 1e-3 * np.ptp(cs["y"])  # RK4's sign(v) chatters
+
+
+@pytest.mark.parametrize("option, value", [("dead_time", 0.01), ("y_quantum", 0.1), ("v_quantum", 0.5),
+                                           ("u_quantum", 0.25)])
+def test_options_without_a_model_exchange_form_are_refused_by_name(plant, option, value):
+    messages = []
+    with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
+        simulate_fmu(plant, fmi_type="ModelExchange", stop_time=0.1, start_values={option: value},
+                     logger=lambda c, name, status, category, message: messages.append(message.decode()))
+    assert len(messages) == 1 and option in messages[0] and "Model Exchange" in messages[0]
+
+
+SIGNALS = {  # kind name -> start values, and the instants where the signal jumps (within 0..1 s)
+    "step": ({"kind": 2, "step_time": 0.3, "before": -1.0, "after": 2.5}, [0.3]),
+    "pulse": ({"kind": 3, "low": 0.0, "high": 1.0, "period": 0.25, "width": 0.125, "start": 0.0625},  # exact edges
+              [0.0625, 0.1875, 0.3125, 0.4375, 0.5625, 0.6875, 0.8125, 0.9375]),
+    "table": ({"kind": 4, "points": 4, "interpolation": 0, "t1": 0.0, "t2": 0.2, "t3": 0.45, "t4": 0.7,
+               "y1": 1.0, "y2": 3.0, "y3": -2.0, "y4": 0.5}, [0.2, 0.45, 0.7]),
+}
+
+
+def signal(start, t):
+    """fmu_src/signal_math.py's value of the signal at t."""
+    if start["kind"] == 2:
+        return signal_math.step(t, start["step_time"], start["before"], start["after"])
+    if start["kind"] == 3:
+        return signal_math.pulse(t, start["low"], start["high"], start["period"], start["width"], start["start"])
+    n = start["points"]
+    return signal_math.table(t, [start[f"t{i}"] for i in range(1, n + 1)], [start[f"y{i}"] for i in range(1, n + 1)],
+                             start["interpolation"])
+
+
+@pytest.mark.parametrize("kind", sorted(SIGNALS))
+def test_the_signal_steps_are_time_events_the_host_steps_onto(native_fmu_dir, kind):
+    path = str(native_fmu_dir / "SignalSource.fmu")
+    start, jumps = SIGNALS[kind]
+    # no states: fmpy's Euler steps only from event to output point (its CVode needs a state)
+    me = simulate_fmu(path, fmi_type="ModelExchange", solver="Euler", stop_time=1.0, output_interval=0.01,
+                      start_values=start)
+    times = me["time"]
+    events = np.unique(times[1:][np.diff(times) == 0.0])
+    assert np.allclose(events, jumps, rtol=0.0, atol=1e-12)
+    for k, t in enumerate(times):
+        at_event = k + 1 < len(times) and times[k + 1] == t and (k == 0 or times[k - 1] != t)  # the first row
+        jump = min(jumps, key=lambda j: abs(j - t))
+        expected = signal(start, math.nextafter(jump, -math.inf) if at_event else t)  # before the event: the left limit
+        assert me["y"][k] == expected, (t, at_event)
+    cs = simulate_fmu(path, fmi_type="CoSimulation", stop_time=1.0, output_interval=0.01, start_values=start)
+    after = {t: y for t, y in zip(times, me["y"])}  # the value after each event (the later row)
+    assert all(after[t] == y for t, y in zip(cs["time"], cs["y"]) if t in after)
+
+
+@pytest.mark.parametrize("name", sorted(REFUSED))
+def test_random_misuse_of_the_model_exchange_calls_never_crashes_and_follows_fmi_2(native_fmu_dir, tmp_path, name):
+    fmu = native_fmu_dir / f"{name}.fmu"
+    zipfile.ZipFile(fmu).extractall(tmp_path)
+    md = read_model_description(str(fmu))
+    variables = [[v.valueReference, v.type, v.causality, v.variability, v.name,
+                  float({"true": 1, "false": 0}.get(v.start, v.start)) if v.start is not None else 0.0]
+                 for v in md.modelVariables]
+    spec = {"guid": md.guid, "nx": len(md.derivatives), "nz": md.numberOfEventIndicators, "variables": variables,
+            "refused": REFUSED[name]}
+    (tmp_path / "spec.json").write_text(json.dumps(spec))
+    binary = tmp_path / "binaries" / "linux64" / f"{name}.so"
+    for seed in (1, 2):
+        proc = subprocess.run([sys.executable, "-m", "support.misuse.me2", str(binary), str(tmp_path / "spec.json"),
+                               str(seed), "300"], cwd=TESTS, capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
+        counts = json.loads(proc.stdout.splitlines()[-1])
+        assert counts["sequences"] == 300 and counts["illegal"] > 300 and counts["events"] > 100, counts
+
+
+def test_the_description_names_the_states_and_their_derivatives(native_fmu_dir):
+    md = read_model_description(str(native_fmu_dir / "PneumaticCylinder.fmu"))
+    assert md.modelExchange.modelIdentifier == md.coSimulation.modelIdentifier == "PneumaticCylinder"
+    assert md.numberOfEventIndicators == 1
+    assert [(d.variable.name, d.variable.derivative.name) for d in md.derivatives] == [("der(y)", "y"), ("der(v)", "v")]
+    source = read_model_description(str(native_fmu_dir / "SignalSource.fmu"))
+    assert source.modelExchange is not None and source.derivatives == [] and source.numberOfEventIndicators == 0
