@@ -4,7 +4,8 @@ Every C file pneucosim compiles goes through one compiler command (builtin/stand
 else cc): the native FMUs (FMI 2.0 and 3.0), the loaders of the pythonfmu FMUs, the compiled loop
 (cosim/kernel.c) and the recursion (analysis/theory/recursion.c). This lane sets CC to gcc with
 -fsanitize=address,undefined in a fresh cache and runs the native trace tests, the compiled loop's and
-the recursion's bit-for-bit tests and the default misuse fuzz in a child pytest (not its wine cases: the
+the recursion's bit-for-bit tests, the default misuse fuzz and the Model Exchange tests (their fuzz too) in
+a child pytest (not its wine cases: the
 Windows binaries are mingw-w64's, not built with CC). The Python host loads
 the sanitized libraries through ctypes, so the runtimes are preloaded (LD_PRELOAD), leak checking is
 off for the interpreter (docs: NOTES "Sanitizers with a Python host"; leaks are valgrind's lane) and a
@@ -25,7 +26,8 @@ from support.paths import ROOT
 GCC = shutil.which("gcc")
 ASAN_EXIT, UBSAN_EXIT = 86, 87
 LANE = ["tests/test_native_traces.py", "tests/test_kernel.py",
-        "tests/test_theory.py::test_compiled_recursion_equals_the_python_loop_to_the_bit", "tests/test_misuse.py"]
+        "tests/test_theory.py::test_compiled_recursion_equals_the_python_loop_to_the_bit", "tests/test_misuse.py",
+        "tests/test_model_exchange.py"]
 
 
 def _runtime(name: str) -> str | None:

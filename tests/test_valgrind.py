@@ -1,5 +1,6 @@
 """Valgrind memcheck over instantiate/step/free cycles of every built-in FMU of each kind (marker
-`valgrind`: pytest -m valgrind): the native FMUs, FMI 2.0 and 3.0, 10,000 cycles each, and the pythonfmu
+`valgrind`: pytest -m valgrind): the native FMUs, FMI 2.0 and 3.0 (and FMI 2.0 Model Exchange where they
+have it), 10,000 cycles each, and the pythonfmu
 FMUs through pneucosim's loader. The host (tests/support/c_host/cycles.c) holds nothing but the FMU's binary,
 so every error and every definitely lost block is the FMU's: none of either is allowed. The pythonfmu
 kind's known items of CPython and of pythonfmu's own binary are suppressed, each with its reason
@@ -18,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from pneucosim.builtin import native, standalone
+from pneucosim.builtin import exchange, native, standalone
 from support.paths import C_HOST
 
 CYCLES = 10_000
@@ -38,7 +39,7 @@ def host(tmp_path_factory):
     return exe
 
 
-def memcheck(host, binary: Path, fmi: int, token: str, resources: Path, cycles: int, *options: str, env=None):
+def memcheck(host, binary: Path, fmi: int | str, token: str, resources: Path, cycles: int, *options: str, env=None):
     proc = subprocess.run([VALGRIND, "--error-exitcode=99", "--leak-check=full", "--errors-for-leak-kinds=definite",
                            *options, str(host), str(binary), str(fmi), token, resources.as_uri(), str(cycles)],
                           capture_output=True, text=True, timeout=1800, env=env)
@@ -57,6 +58,17 @@ def test_native_fmus_have_no_error_and_no_definite_leak(host, native_fmu_dir, na
     token = root.get("guid") if fmi == 2 else root.get("instantiationToken")
     binary = tmp_path / "binaries" / native.PLATFORMS[fmi][0] / f"{name}.so"
     memcheck(host, binary, fmi, token, tmp_path / "resources", CYCLES)
+
+
+@pytest.mark.parametrize("name", sorted(exchange.MODELS))
+def test_native_model_exchange_has_no_error_and_no_definite_leak(host, native_fmu_dir, tmp_path, name):
+    """The same cycles through FMI 2.0 Model Exchange (an event iteration, continuous-time steps, an event)."""
+    zipfile.ZipFile(native_fmu_dir / f"{name}.fmu").extractall(tmp_path)
+    root = ET.parse(tmp_path / "modelDescription.xml").getroot()
+    nx = len(root.findall("ModelStructure/Derivatives/Unknown"))
+    binary = tmp_path / "binaries" / "linux64" / f"{name}.so"
+    memcheck(host, binary, f"me:{nx}:{root.get('numberOfEventIndicators')}", root.get("guid"), tmp_path / "resources",
+             CYCLES)
 
 
 @pytest.mark.parametrize("name", list(native.MODEL_FILES))

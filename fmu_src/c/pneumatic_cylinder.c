@@ -35,6 +35,7 @@ typedef struct {
     double y, v; /* the state; the outputs y, v are its measurement */
     pc_history history;
     int mode;    /* Model Exchange: since the last event, the friction's direction (+1, -1), STUCK or FREE */
+    double event_u; /* Model Exchange: u at the last event */
 } plant;
 
 static pc_cylinder_params params(const pc_instance *m)
@@ -77,6 +78,7 @@ pc_status pc_model_exit_initialization(pc_instance *m)
         m->value[PC_VR_y] = s->y, m->value[PC_VR_v] = s->v;
         s->mode = FREE;
         s->mode = event_mode(m, &ignored);
+        s->event_u = m->value[PC_VR_u];
         return refuse_me_options(m);
     }
     m->value[PC_VR_y] = pc_quantize(s->y, m->value[PC_VR_y_quantum], &err);
@@ -319,13 +321,17 @@ pc_status pc_model_event_indicators(pc_instance *m, double z[PC_NZ])
     return err == PY_OK ? PC_STATUS_OK : me_failure(m, "the event indicator", err);
 }
 
+/* valuesOfContinuousStatesChanged also when the right-hand side jumped (a new mode, a new u): a solver
+ * that restarts only then (fmusim's) must not carry its history across the jump. */
 pc_status pc_model_event_update(pc_instance *m, pc_event_info *info)
 {
     plant *s = m->model;
     double v = s->v;
+    int mode = s->mode;
     py_error err = PY_OK;
     s->mode = event_mode(m, &err);
-    info->values_changed = s->v != v;
+    info->values_changed = s->v != v || s->mode != mode || m->value[PC_VR_u] != s->event_u;
+    s->event_u = m->value[PC_VR_u];
     return err == PY_OK ? PC_STATUS_OK : me_failure(m, "the event update", err);
 }
 #endif
