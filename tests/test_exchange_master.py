@@ -218,3 +218,45 @@ def test_forward_euler_counts_each_bounce_once(ball, ball3, tmp_path, version):
     bounces = int(result.trace["b.bounces"][-1])  # the FMU's own count, in its event update
     assert bounces >= len(bounces_by_hand())
     assert manifest["fmus"]["b"]["events"]["state"] == bounces
+
+
+# --- the built-in plant's Model Exchange interface in the closed loop (native FMI 2.0 PneumaticCylinder)
+
+def _quickstart(stop=3.0, **plant):
+    from support.paths import SCENARIOS
+    import yaml
+    raw = yaml.safe_load((SCENARIOS / "quickstart.yaml").read_text())
+    raw["master"]["stop_time"], raw["metrics"]["transient"], raw["output"]["interval"] = stop, 1.0, 1e-3
+    raw["fmus"]["plant"].update(plant)
+    return raw
+
+
+def test_the_model_exchange_plant_closes_the_loop_as_the_co_simulation_plant(native_fmu_dir, tmp_path):
+    """The quickstart loop, 3 s at h = 1 ms: the plant through Model Exchange (CVODE, rtol 1e-10) and the
+    co-simulation controller, against the all-co-simulation run whose plant takes RK4 substeps of 1e-5 s:
+    the same trajectory within 1e-6 of y's range (measured 4e-8), the commands within 1e-4 of u's."""
+    me = _quickstart(interface="model-exchange", solver={"relative_tolerance": 1e-10})
+    cs = _quickstart()
+    cs["fmus"]["plant"]["parameters"]["max_step"] = 1e-5
+    a = runner.run(scenario.parse(me), tmp_path / "me", plot=False, fmu_dir=native_fmu_dir)
+    b = runner.run(scenario.parse(cs), tmp_path / "cs", plot=False, fmu_dir=native_fmu_dir)
+    assert a.manifest["fmus"]["plant"]["interface"] == "model-exchange" and a.manifest["loop"] == "python"
+    assert b.manifest["fmus"]["plant"]["interface"] == "co-simulation"
+    moving = np.sign(b.trace["plant.v"])
+    reversals = int(np.sum(np.diff(moving[moving != 0]) != 0))  # sign changes of v (not the start from rest)
+    assert a.manifest["fmus"]["plant"]["events"]["state"] >= reversals >= 1
+    for name, tol in (("plant.y", 1e-6), ("plant.v", 1e-5), ("controller.u", 1e-4)):
+        assert np.abs(a.trace[name] - b.trace[name]).max() <= tol * np.ptp(b.trace[name]), name
+
+
+def test_boundary_runs_on_the_model_exchange_plant(native_fmu_dir):
+    """δ_min at h = 1 ms with the Model Exchange plant: the bracket of the co-simulation plant's study."""
+    import pneucosim
+    from support.paths import SCENARIOS
+    study = SCENARIOS / "boundary_paper.yaml"
+    me = {"fmus.plant.interface": "model-exchange", "fmus.plant.solver.relative_tolerance": 1e-10}
+    rows = [pneucosim.boundary(study, [1e-3], algorithms=["gauss-seidel"], workers=1, set=s,
+                               fmu_dir=native_fmu_dir).rows[0] for s in (me, None)]
+    assert [r["status"] for r in rows] == ["ok", "ok"]
+    assert rows[0]["delta_lo"] == rows[1]["delta_lo"] and rows[0]["delta_hi"] == rows[1]["delta_hi"]
+    assert rows[0]["best_max_abs_error"] == pytest.approx(rows[1]["best_max_abs_error"], rel=1e-3)
