@@ -3,6 +3,7 @@
     python docs/rig_tables.py changes   which changes reach the rig's reported errors (h = 1 ms, Gauss-Seidel)
     python docs/rig_tables.py laws      the sampling-aware laws on the rig against the layer law
     python docs/rig_tables.py friction  the linear δ_min with the friction's describing function added
+    python docs/rig_tables.py theory    the theory's δ_min (and each limit beside) against the study's measurement
 
 `changes` measures δ_min and the errors at 1.1·δ_min (pneucosim.valves) of the baseline step
 experiment and of variants: the fast valve, the surface slope c1, the scaling of u (κ), the friction.
@@ -11,8 +12,10 @@ equivalent lag T_a/h added to it, beside the layer law at 1.2·δ_min of the lin
 recommendation). `friction` adds to the sliding regime's linearisation (analysis/theory/rig.py) the
 equivalent damping of LuGre's steady Coulomb and Stribeck force (its describing function, from
 fmu_src/rig.lugre at the bristles' steady state) for a cycle at the layer's edge, |S| = δ at the
-critical mode's frequency, and gives δ_min with and without it (no co-simulation). Each prints a
-markdown table; native FMUs.
+critical mode's frequency, and gives δ_min with and without it (no co-simulation). `theory` reads the
+measured δ_min of rig-study/valves.csv (pneucosim valves) and sets beside it rig_theory.theory_for's
+δ_min, its binding limit and the three limits it combines (no co-simulation). Each prints a markdown
+table; native FMUs.
 """
 import argparse
 import json
@@ -27,7 +30,6 @@ from pneucosim.analysis.studies import valves
 from pneucosim.analysis.theory import rig as rig_theory
 from pneucosim.analysis.theory import theory
 from pneucosim.analysis.theory.loop import RIG, loop
-from pneucosim.fmu_src import rig
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = ROOT / "scenarios" / "rig_step_baseline.yaml"
@@ -79,21 +81,13 @@ def laws():
                       f"{m['max_abs_error_after_transient']:.3g} | {', '.join(f'{x:.3g}' for x in static)} |")
 
 
-def friction_damping(p, V, n=400):
-    """The describing function [N·s/m] of LuGre's steady force less its viscous σ2·v for v = V·sin θ."""
-    theta = (np.arange(n) + 0.5) * 2.0 * math.pi / n
-    force = [rig.lugre(v, math.copysign(rig.steady_friction(rig.stribeck(v, p), p), v) / p.sigma0, p)[1]
-             - p.sigma2 * v for v in V * np.sin(theta)]
-    return 2.0 * float(np.mean(np.array(force) * np.sin(theta))) / V
-
-
 def _stable_with_friction(lin, p, c1, h, D, delta):
     """Whether the sampled loop with the friction's damping at |S| = δ is stable (a fixed point on ω)."""
     omega = 2.0 * math.pi * 10.0
     for _ in range(6):
         V = delta / (1000.0 * math.hypot(1.0, c1 / omega))  # m/s: |S| = 1000·|jω + c1|·|x| = δ
         A = lin.A.copy()
-        A[1, 1] -= friction_damping(p, V) / p.M0
+        A[1, 1] -= rig_theory.friction_damping(p, V) / p.M0
         lam = np.linalg.eigvals(rig_theory.SampledLoop(rig_theory.Linear(A, lin.B, lin.C, lin.bK, lin.K), h, D)
                                 .step_map(delta))
         lam = lam[np.abs(lam - 1.0) > 1e-9]
@@ -125,7 +119,25 @@ def friction():
                       f"{hi / th['delta_min'] - 1:+.2%} |")
 
 
+def theory_table(path=ROOT / "docs" / "rig-study" / "valves.csv"):
+    import csv
+    print("| valve | h [s] | coupling | measured [mm/s] | theory [mm/s] | theory/measured | binds | "
+          "sliding | sticking | cycle |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    within = 0
+    rows = [r for r in csv.DictReader(path.open()) if r["status"] == "ok"]
+    for r in rows:
+        th = rig_theory.theory_for(api.load(ROOT / "scenarios" / f"{r['valve']}.yaml"), float(r["h"]), r["algorithm"])
+        obs = float(r["delta_min_observed"])
+        within += abs(th["delta_min"] / obs - 1.0) <= 0.15
+        print(f"| {r['valve'].removeprefix('rig_step_')} | {float(r['h']):g} | {r['algorithm']} | {obs:.4g} | "
+              f"{th['delta_min']:.4g} | {th['delta_min'] / obs:.3f} | {th['regime']} | "
+              + " | ".join(f"{th[k] / obs:.3f}" for k in ("delta_min_sliding", "delta_min_sticking", "delta_min_cycle"))
+              + " |")
+    print(f"\nwithin 15 %: {within} of {len(rows)} cells (the last three columns: each limit / measured)")
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("table", choices=("changes", "laws", "friction"))
-    {"changes": changes, "laws": laws, "friction": friction}[ap.parse_args().table]()
+    ap.add_argument("table", choices=("changes", "laws", "friction", "theory"))
+    {"changes": changes, "laws": laws, "friction": friction, "theory": theory_table}[ap.parse_args().table]()

@@ -20,6 +20,17 @@ exactly): δ_min is the least δ for which it is, found by bisection on log δ.
 
 The equivalent lag T_a = δ_min/(b·K) as h → 0, with b = 1000·κ/M (y in mm), is what the valve adds; the
 idealised plant has T_a = 0 and δ_min = b·K·h/(g·h)_crit (theory.py).
+
+Which limit a run sees (theory_for): a piston at rest on its bristles stays there while the *sticking*
+loop is stable, and small motions grow into sliding only where both linear loops are unstable, so the
+small-signal limit is min(sticking, sliding). Where the sticking loop holds the piston (the slow valve's
+bristle spring is far stiffer than its lag allows), a cycle can still live at a finite amplitude, which
+the step's transient reaches: harmonic balance (cycle_radius) replaces the two nonlinearities that a
+sliding cycle meets by their describing functions at the critical mode's amplitude, LuGre's Coulomb
+and Stribeck force (an equivalent damping, ≈ 4·F_c/(π·V)) and each valve's clipped pressure error
+(saturation_gain), and δ_cycle is the largest δ at which some amplitude keeps the quasi-linear sampled
+loop at |λ| ≥ 1. δ_min = max(min(sticking, sliding), δ_cycle). No constant is fitted: the amplitudes
+scanned are multiples of the one at which the valves' bands saturate.
 No FMU, no fmpy, no scipy.integrate: the physics is fmu_src's.
 """
 from __future__ import annotations
@@ -178,6 +189,105 @@ def equivalent_lag(lin: Linear, h_small: float = 1e-6, delay_steps: float = 0.0)
     return delta_min(lin, h_small, delay_steps) / lin.bK
 
 
+def saturation_gain(r: float) -> float:
+    """The describing function of clip(x, −1, 1) for x = r·sin θ: 1 for r ≤ 1, else
+    (2/π)·(asin(1/r) + √(1 − 1/r²)/r)."""
+    r = abs(r)
+    if r <= 1.0:
+        return 1.0
+    q = 1.0 / r
+    return 2.0 / math.pi * (math.asin(q) + q * math.sqrt(1.0 - q * q))
+
+
+def friction_damping(p: rig.RigParams, V: float, n: int = 400) -> float:
+    """The describing function [N·s/m] of LuGre's steady force less its viscous σ2·v for v = V·sin θ (the
+    bristles at their steady state, rig.lugre): 4·F_c/(π·V) for V ≫ v_s, more with Stribeck's rise."""
+    theta = (np.arange(n) + 0.5) * 2.0 * math.pi / n
+    force = [rig.lugre(v, math.copysign(rig.steady_friction(rig.stribeck(v, p), p), v) / p.sigma0, p)[1]
+             - p.sigma2 * v for v in V * np.sin(theta)]
+    return 2.0 * float(np.mean(np.array(force) * np.sin(theta))) / V
+
+
+def _critical_mode(T: np.ndarray):
+    """The oscillatory eigenpair of largest |λ| of a one-step map (the limit cycle's candidate)."""
+    lam, vec = np.linalg.eig(T)
+    idx = np.where((np.abs(lam - 1.0) > 1e-9) & (np.abs(np.angle(lam)) > 1e-6))[0]
+    if idx.size == 0:
+        return 0.0, None
+    i = idx[np.argmax(np.abs(lam[idx]))]
+    return lam[i], vec[:N_STATE, i]
+
+
+def _describing(lin: Linear, p: rig.RigParams, x: np.ndarray, delta: float) -> Linear:
+    """The sliding loop with the describing functions at the mode x (scaled to its amplitude): friction's
+    damping at the velocity amplitude |x[1]|, each valve's band at its pressure error's amplitude."""
+    d = rig.derived(p)
+    u = -lin.K / delta * (lin.C @ x)
+    errors = (abs(p.kappa / (2.0 * d.A1) * u - x[2]), abs(-p.kappa / (2.0 * d.A2) * u - x[3]))
+    A, B = lin.A.copy(), lin.B.copy()
+    A[1, 1] -= friction_damping(p, max(abs(x[1]), 1e-12)) / p.M0
+    for row, col, err in ((6, 2, errors[0]), (8, 3, errors[1])):  # σ̈_i's input ω²·clip((p_ci − p_i)/Δp)
+        g = saturation_gain(err / p.dp_band)
+        A[row, col] *= g
+        B[row] *= g
+    return Linear(A, B, lin.C, lin.bK, lin.K)
+
+
+def cycle_radius(lin: Linear, p: rig.RigParams, h: float, delay_steps: float, delta: float, amplitude: float,
+                 iterations: int = 12) -> tuple[float, float]:
+    """(|λ|, ω [rad/s]) of the critical mode of the sampled sliding loop (lin) made quasi-linear at a cycle of
+    |S| = amplitude [mm/s] (harmonic balance, the module docstring): a fixed point on the mode's shape,
+    from the linear loop's. |λ| ≥ 1: a cycle of that amplitude keeps or grows."""
+    lam, x = _critical_mode(SampledLoop(lin, h, delay_steps).step_map(delta))
+    for _ in range(iterations):
+        if x is None:
+            return 0.0, 0.0
+        x = x * (amplitude / abs(lin.C @ x))
+        new, x = _critical_mode(SampledLoop(_describing(lin, p, x, delta), h, delay_steps).step_map(delta))
+        done = abs(abs(new) - abs(lam)) < 1e-7
+        lam = new
+        if done:
+            break
+    return float(abs(lam)), float(abs(np.angle(lam)) / h)
+
+
+def band_amplitude(lin: Linear, p: rig.RigParams, h: float, delay_steps: float, delta: float) -> float:
+    """The |S| [mm/s] at which the linear loop's critical mode drives a valve's pressure error to its band."""
+    _, x = _critical_mode(SampledLoop(lin, h, delay_steps).step_map(delta))
+    if x is None:
+        return math.nan
+    x = x / abs(lin.C @ x)
+    d = rig.derived(p)
+    u = -lin.K / delta * (lin.C @ x)
+    err = max(abs(p.kappa / (2.0 * d.A1) * u - x[2]), abs(-p.kappa / (2.0 * d.A2) * u - x[3]))
+    return p.dp_band / err
+
+
+CYCLE_AMPLITUDES = np.geomspace(0.3, 30.0, 13)  # × band_amplitude: from linear to deep in saturation
+
+
+def cycle_exists(lin: Linear, p: rig.RigParams, h: float, delay_steps: float, delta: float) -> bool:
+    """Whether some cycle amplitude (CYCLE_AMPLITUDES × band_amplitude) keeps the quasi-linear loop at |λ| ≥ 1."""
+    a0 = band_amplitude(lin, p, h, delay_steps, delta)
+    if not math.isfinite(a0):
+        return False
+    return any(cycle_radius(lin, p, h, delay_steps, delta, a0 * k)[0] >= 1.0 for k in CYCLE_AMPLITUDES)
+
+
+def delta_min_cycle(lin: Linear, p: rig.RigParams, h: float, delay_steps: float, lo: float, hi: float,
+                    rel_tol: float = 5e-3) -> float:
+    """The largest δ in [lo, hi] at which a finite-amplitude cycle exists (cycle_exists), by bisection on
+    log δ; lo when none exists at lo, hi when one exists at hi."""
+    if not cycle_exists(lin, p, h, delay_steps, lo):
+        return lo
+    if cycle_exists(lin, p, h, delay_steps, hi):
+        return hi
+    while hi / lo > 1.0 + rel_tol:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if cycle_exists(lin, p, h, delay_steps, mid) else (lo, mid)
+    return hi
+
+
 def worst_instant(lp, window, grid: float):
     """(t, ym, piece, K) where b·K is largest over the window, on the reference orbit (y = ym, v = vm,
     e = 0) sampled every `grid` seconds from the loop's start, the reference advanced exactly (smc)."""
@@ -202,13 +312,14 @@ def worst_instant(lp, window, grid: float):
 
 
 def theory_for(scenario, h: float | None = None, coupling: str | None = None, dead_time=None) -> dict:
-    """The linear rig loop's δ_min for a validated scenario with a PneumaticRig: at the window's instant of
-    largest b·K, the sliding regime's δ_min(h, D) (D: the coupling's delay plus τ/h). A limit cycle needs
-    the piston to slide: the sticking regime's linearisation at v = 0 drops LuGre's σ0·|v|·z/g, which
-    damps the bristles as soon as they move, so its own limit (delta_min_sticking, given beside) is not
-    what a run observes (docs/rig.md compares both with the measurement).
+    """The rig's δ_min for a validated scenario with a PneumaticRig, at the window's instant of largest b·K
+    with the loop delay D (the coupling's plus τ/h): max(min(sticking, sliding), δ_cycle) (the module
+    docstring): the small-signal limit, the linear loops' δ_min(h, D) of both friction regimes, or the
+    harmonic balance's finite-amplitude cycle of the sliding loop where that lies higher. `regime` says
+    which binds ("sticking", "sliding" or "cycle"); delta_min_sliding, delta_min_sticking and
+    delta_min_cycle are given beside (docs/rig.md compares them with the measurement).
     The same keys as theory.theory_for, delta_min_model equal to delta_min (there is no time-varying
-    model of the rig), and T_a, the equivalent lag of the binding regime."""
+    model of the rig), and T_a, the equivalent lag of the sliding loop."""
     m = scenario.master
     h = m.step if h is None else h
     coupling = theory.coupling_of(coupling or m.algorithm)
@@ -220,12 +331,16 @@ def theory_for(scenario, h: float | None = None, coupling: str | None = None, de
     D = theory.delay_of(coupling, h, tau)
     found = {regime: linearise(piece.plant, piece.controller, ym, regime, lp.x0[0], K) for regime in REGIMES}
     lin = found["sliding"]
-    delta = delta_min(lin, h, D)
+    limits = {regime: delta_min(found[regime], h, D) for regime in REGIMES}
+    small = min(limits.values())
+    cycle = delta_min_cycle(lin, piece.plant, h, D, small, limits["sliding"]) if small > 0.0 else 0.0
+    regime = "cycle" if cycle > small else min(limits, key=limits.get)
+    delta = max(small, cycle)
     p, c = piece.plant, piece.controller
     return {"delta_min": delta, "delta_min_model": delta, "h": h, "coupling": coupling, "window": window,
-            "dead_time": tau, "t_worst": t, "ym_worst": ym, "bK_worst": lin.bK, "regime": "sliding",
-            "delta_min_sticking": delta_min(found["sticking"], h, D), "T_a": equivalent_lag(lin),
-            "static_error_per_delta": static_error(1.0, K, p, c)}
+            "dead_time": tau, "t_worst": t, "ym_worst": ym, "bK_worst": lin.bK, "regime": regime,
+            "delta_min_sliding": limits["sliding"], "delta_min_sticking": limits["sticking"],
+            "delta_min_cycle": cycle, "T_a": equivalent_lag(lin), "static_error_per_delta": static_error(1.0, K, p, c)}
 
 
 def static_error(delta: float, K: float, p: rig.RigParams, c: smc.ControllerParams) -> float:
