@@ -23,6 +23,23 @@ def test_the_saturations_describing_function_is_the_first_harmonic_by_quadrature
     assert theory.saturation_gain(r) == pytest.approx(first, rel=1e-6)
 
 
+@pytest.mark.parametrize("ratio", [0.5, 1.0, 1.9, 2.1, 3.0])
+def test_the_balanced_flows_gain_is_the_first_harmonic_at_zero_mean_flow_by_quadrature(ratio):
+    """f(σ) = ratio·σ (σ > 0), σ (σ < 0) for σ = b + sin θ: b by bisection on the mean flow, the first harmonic
+    by quadrature, relative to the mean slope."""
+    theta = (np.arange(200000) + 0.5) * 2.0 * math.pi / 200000
+
+    def flow(b):
+        s = b + np.sin(theta)
+        return np.where(s > 0.0, ratio * s, s)
+    lo, hi = -1.0, 1.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if flow(mid).mean() < 0.0 else (lo, mid)
+    first = 2.0 * np.mean(flow(0.5 * (lo + hi)) * np.sin(theta))
+    assert theory.balanced_flow_gain(ratio) == pytest.approx(first / (0.5 * (1.0 + ratio)), rel=1e-6)
+
+
 def test_the_frictions_describing_function_is_coulombs_4_fc_over_pi_v_by_hand():
     """Far above v_s the steady LuGre force is F_c·sign(v) + σ2·v: its damping beyond σ2 is 4·F_c/(π·V)."""
     p = rig.BASELINE_RIG

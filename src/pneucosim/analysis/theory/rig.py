@@ -4,8 +4,11 @@ friction, the sampled law and the loop delay, in one discrete-time state space.
 The rig (fmu_src/rig.py) is linearised about a hold at position y_hold (the piston at rest there, the
 chambers at their rest pressures, the poppets closed): A = ∂f/∂x by central differences of
 rig.derivatives, which at the kinks (the poppet's flow at σ = 0, the LuGre |v| at v = 0) takes the
-mean of the two one-sided slopes, the describing function of a small symmetric oscillation. Two
-friction regimes bracket the hold:
+mean of the two one-sided slopes, the describing function of a small symmetric oscillation. The
+poppet's flow is then corrected to the describing function of an oscillation that keeps the chamber's
+pressure (balanced_flow_gain): the supply side's slope is about twice the exhaust side's, so an
+opening that oscillates about the hold settles at a bias with zero mean flow, and its first harmonic
+is 8–10 % below the mean slope. Two friction regimes bracket the hold:
 
     sticking   the LuGre bristles at v = 0, z = 0: a spring σ0 with damping σ1 + σ2 (presliding)
     sliding    the bristles saturated: only the viscous σ2 (σ0 = σ1 = 0), a free mass
@@ -21,15 +24,16 @@ exactly): δ_min is the least δ for which it is, found by bisection on log δ.
 The equivalent lag T_a = δ_min/(b·K) as h → 0, with b = 1000·κ/M (y in mm), is what the valve adds; the
 idealised plant has T_a = 0 and δ_min = b·K·h/(g·h)_crit (theory.py).
 
-Which limit a run sees (theory_for): a piston at rest on its bristles stays there while the *sticking*
-loop is stable, and small motions grow into sliding only where both linear loops are unstable, so the
-small-signal limit is min(sticking, sliding). Where the sticking loop holds the piston (the slow valve's
-bristle spring is far stiffer than its lag allows), a cycle can still live at a finite amplitude, which
-the step's transient reaches: harmonic balance (cycle_radius) replaces the two nonlinearities that a
-sliding cycle meets by their describing functions at the critical mode's amplitude, LuGre's Coulomb
-and Stribeck force (an equivalent damping, ≈ 4·F_c/(π·V)) and each valve's clipped pressure error
-(saturation_gain), and δ_cycle is the largest δ at which some amplitude keeps the quasi-linear sampled
-loop at |λ| ≥ 1. δ_min = max(min(sticking, sliding), δ_cycle). No constant is fitted: the amplitudes
+Which limit a run sees (theory_for): where the *sticking* loop is stable the bristles can hold the
+piston at rest, and a cycle can still live at a finite amplitude, which the step's transient reaches:
+harmonic balance (cycle_radius) replaces the two nonlinearities that a sliding cycle meets by their
+describing functions at the critical mode's amplitude, LuGre's Coulomb and Stribeck force (an
+equivalent damping, ≈ 4·F_c/(π·V)) and each valve's clipped pressure error (saturation_gain), and a
+cycle exists at δ where some amplitude keeps the quasi-linear sampled loop at |λ| ≥ 1. If one exists
+at δ_sticking (the least δ at which the bristles hold), δ_min is the largest δ with a cycle (δ_cycle,
+the slow valve); if none does, the sliding loop's limit (the fast and baseline valves: their rings
+while the piston slides towards the hold). The choice between the two is checked against the
+measurement (docs/rig.md), the limits themselves are derived: no constant is fitted, and the amplitudes
 scanned are multiples of the one at which the valves' bands saturate.
 No FMU, no fmpy, no scipy.integrate: the physics is fmu_src's.
 """
@@ -40,6 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import expm
+from scipy.optimize import brentq
 
 from ...errors import NoBoundaryError
 from ...fmu_src import rig, smc
@@ -66,6 +71,22 @@ def hold_point(p: rig.RigParams, y_hold: float, y_offset: float = 0.0):
     d = rig.derived(p)
     x = p.x0 + (y_hold - y_offset) / 1000.0
     return np.array([x, 0.0, d.p1_rest, p.p2_rest, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+
+def balanced_flow_gain(ratio: float) -> float:
+    """The describing function of the kinked flow f(σ) = k₊·σ (σ > 0), k₋·σ (σ < 0), ratio = k₊/k₋, for
+    σ = b + a·sin θ with the bias b that makes the mean flow zero (a held chamber pressure), relative to
+    the mean slope (k₊ + k₋)/2. With b = a·sin φ the open side spans π + 2φ: zero mean flow is
+    (ratio − 1)·(sin φ·(π + 2φ) + 2·cos φ) = −2π·sin φ, and the first harmonic is
+    k₋·(1 + (ratio − 1)·H/π), H = (π + 2φ)/2 + sin φ·cos φ. 1 for ratio = 1."""
+    if abs(ratio - 1.0) < 1e-12:
+        return 1.0
+
+    def mean_flow(phi):
+        return (ratio - 1.0) * (math.sin(phi) * (math.pi + 2.0 * phi) + 2.0 * math.cos(phi)) + 2.0 * math.pi * math.sin(phi)
+    phi = brentq(mean_flow, -math.pi / 2.0, math.pi / 2.0, xtol=1e-14)
+    H = (math.pi + 2.0 * phi) / 2.0 + math.sin(phi) * math.cos(phi)
+    return 2.0 * (1.0 + (ratio - 1.0) * H / math.pi) / (1.0 + ratio)
 
 
 def linearise(p: rig.RigParams, c: smc.ControllerParams, y_hold: float, regime: str = "sticking",
@@ -95,6 +116,10 @@ def linearise(p: rig.RigParams, c: smc.ControllerParams, y_hold: float, regime: 
         e[j] = 10.0
         Bp[:, j] = (f(x0, pc0 + e) - f(x0, pc0 - e)) / 20.0
     B = Bp @ dpc
+    for row, col, pressure in ((2, 5, x0[2]), (3, 7, x0[3])):  # ∂ṗ_i/∂σ_i: the balanced flow's gain
+        eps = 1e-6
+        ratio = rig.mass_flow(eps, pressure, p) / rig.mass_flow(-eps, pressure, p) * -1.0
+        A[row, col] *= balanced_flow_gain(ratio)
     C = np.zeros(N_STATE)
     C[0], C[1] = 1000.0 * c.c1, 1000.0  # S = c1·y + ẏ − (the reference's part), y, ẏ in mm
     if K is None:
@@ -313,11 +338,11 @@ def worst_instant(lp, window, grid: float):
 
 def theory_for(scenario, h: float | None = None, coupling: str | None = None, dead_time=None) -> dict:
     """The rig's δ_min for a validated scenario with a PneumaticRig, at the window's instant of largest b·K
-    with the loop delay D (the coupling's plus τ/h): max(min(sticking, sliding), δ_cycle) (the module
-    docstring): the small-signal limit, the linear loops' δ_min(h, D) of both friction regimes, or the
-    harmonic balance's finite-amplitude cycle of the sliding loop where that lies higher. `regime` says
-    which binds ("sticking", "sliding" or "cycle"); delta_min_sliding, delta_min_sticking and
-    delta_min_cycle are given beside (docs/rig.md compares them with the measurement).
+    with the loop delay D (the coupling's plus τ/h): δ_cycle where a finite-amplitude cycle of the sliding
+    loop (harmonic balance) exists at the sticking loop's limit, else the sliding loop's δ_min(h, D) (the
+    module docstring). `regime` says which binds ("cycle" or "sliding"); delta_min_sliding,
+    delta_min_sticking and delta_min_cycle (0 where not computed) are given beside (docs/rig.md compares
+    them with the measurement).
     The same keys as theory.theory_for, delta_min_model equal to delta_min (there is no time-varying
     model of the rig), and T_a, the equivalent lag of the sliding loop."""
     m = scenario.master
@@ -332,10 +357,10 @@ def theory_for(scenario, h: float | None = None, coupling: str | None = None, de
     found = {regime: linearise(piece.plant, piece.controller, ym, regime, lp.x0[0], K) for regime in REGIMES}
     lin = found["sliding"]
     limits = {regime: delta_min(found[regime], h, D) for regime in REGIMES}
-    small = min(limits.values())
-    cycle = delta_min_cycle(lin, piece.plant, h, D, small, limits["sliding"]) if small > 0.0 else 0.0
-    regime = "cycle" if cycle > small else min(limits, key=limits.get)
-    delta = max(small, cycle)
+    held = limits["sticking"] or lin.bK * h * 1e-3  # 0: the bristles hold at every δ down to delta_min's floor
+    cycle = delta_min_cycle(lin, piece.plant, h, D, held, limits["sliding"]) if held < limits["sliding"] else 0.0
+    regime = "cycle" if cycle > held else "sliding"
+    delta = cycle if regime == "cycle" else limits["sliding"]
     p, c = piece.plant, piece.controller
     return {"delta_min": delta, "delta_min_model": delta, "h": h, "coupling": coupling, "window": window,
             "dead_time": tau, "t_worst": t, "ym_worst": ym, "bK_worst": lin.bK, "regime": regime,
