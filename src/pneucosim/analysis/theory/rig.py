@@ -235,6 +235,9 @@ def friction_damping(p: rig.RigParams, V: float, n: int = 400) -> float:
 
 def _critical_mode(T: np.ndarray):
     """The oscillatory eigenpair of largest |λ| of a one-step map (the limit cycle's candidate)."""
+    if not np.isfinite(T).all():
+        raise NoBoundaryError("the rig's harmonic balance met a one-step map that is not finite: no cycle "
+                              "boundary can be computed for these parameters")
     lam, vec = np.linalg.eig(T)
     idx = np.where((np.abs(lam - 1.0) > 1e-9) & (np.abs(np.angle(lam)) > 1e-6))[0]
     if idx.size == 0:
