@@ -50,7 +50,7 @@ def variant(s, h, algorithm, values):
 
 
 def rig_point(s, h: float, algorithm: str, dead_time: float | None, margin: float) -> dict:
-    """One row of a rig scenario: the linear rig loop's δ_min (the valve lag T_a included), the
+    """One row of a rig scenario: the rig theory's δ_min (the valve lag T_a included), the
     recommendation, and the static error it leaves at a hold (rig_theory.static_error); the rig has no
     model of the dynamic error (predicted_max_abs_error is nan)."""
     started = time.perf_counter()

@@ -103,7 +103,7 @@ def window_note(trial) -> str:
 
 def theory_task(raw: dict, base_dir: str, pair: dict) -> dict:
     """Worker task: the frozen and the model δ_min of a pair (plain data in and out); for the rig, its
-    linear loop's δ_min (rig_theory.theory_for) as both."""
+    theory's δ_min (rig_theory.theory_for) as both."""
     started = time.perf_counter()
     try:
         trial = pair_scenario(scenario.parse(raw, base_dir=Path(base_dir)), pair)

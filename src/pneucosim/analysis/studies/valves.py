@@ -5,7 +5,7 @@ crossover where the sampling takes over from the valve, and the errors just abov
                      [--margin 1.1] [--out DIR] [--overwrite] [--workers N]
 
 Each scenario is one valve class of the rig's step experiment (scenarios/rig_step_*.yaml). For each,
-the boundary study (study.run_study: the rig's linear loop as the prediction, a bracket search to 2 %
+the boundary study (study.run_study: the rig theory (rig_theory.theory_for) as the prediction, a bracket search to 2 %
 with the chattering rule) gives δ_min(h) per coupling; a run at margin·δ_min then gives max |e| after
 the transient and the static error of each hold phase: |mean e| over the last HOLD_TAIL seconds before
 each jump of r and before the end. Beside them, at the same b·K: the idealised plant's limit
@@ -92,7 +92,7 @@ def valve_rows(s, steps, algorithms, *, margin=1.1, workers=None, fmu_dir=None, 
 
 
 def figure(rows, path, title):
-    """δ_min(h) per valve class and coupling (points), the linear rig loop (lines) and the idealised plant."""
+    """δ_min(h) per valve class and coupling (points), the rig theory (lines) and the idealised plant."""
     from ...figures import save, subplots
     fig, ax = subplots(figsize=(6.8, 4.8))
     ok = [r for r in rows if r["status"] == "ok"]
@@ -120,7 +120,7 @@ def figure(rows, path, title):
 
 
 def table(rows) -> list[str]:
-    lines = ["| valve | h [s] | coupling | δ_min observed [lo, hi] [mm/s] | linear theory [mm/s] | obs/theory | "
+    lines = ["| valve | h [s] | coupling | δ_min observed [lo, hi] [mm/s] | theory [mm/s] | obs/theory | "
              "idealised [mm/s] | max \\|e\\| at run [mm] | static \\|e\\| per hold [mm] |",
              "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
