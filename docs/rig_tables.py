@@ -110,13 +110,14 @@ def friction():
                 _, ym, piece, K = rig_theory.worst_instant(lp, th["window"], min(h, 1e-3))
                 lin = rig_theory.linearise(piece.plant, piece.controller, ym, "sliding", lp.x0[0], K)
                 D = theory.delay_of(theory.coupling_of(algorithm), h, 0.0)
-                hi, lo = th["delta_min"] * 1.5, th["delta_min"] / 1.5
+                linear = th["delta_min_sliding"]  # the sliding loop's, which this table adds the friction to
+                hi, lo = linear * 1.5, linear / 1.5
                 while hi / lo > 1.001:  # bisection between a stable and an unstable δ
                     mid = math.sqrt(hi * lo)
                     hi, lo = (mid, lo) if _stable_with_friction(lin, piece.plant, piece.controller.c1, h, D, mid) \
                         else (hi, mid)
-                print(f"| {name.removeprefix('rig_step_')} | {h:g} | {algorithm} | {th['delta_min']:.5g} | {hi:.5g} | "
-                      f"{hi / th['delta_min'] - 1:+.2%} |")
+                print(f"| {name.removeprefix('rig_step_')} | {h:g} | {algorithm} | {linear:.5g} | {hi:.5g} | "
+                      f"{hi / linear - 1:+.2%} |")
 
 
 def theory_table(path=ROOT / "docs" / "rig-study" / "valves.csv"):
