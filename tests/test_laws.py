@@ -205,6 +205,17 @@ def test_validate_warns_in_one_line_when_rho_leaves_the_band_and_not_inside_it()
 
 
 @pytest.mark.integration
+def test_validate_says_in_one_line_when_the_run_is_too_long_to_analyse():
+    """A start time of -1e30 s (found by the slow document fuzzer) gave numpy's 'Maximum allowed dimension
+    exceeded' traceback from the laws' analysis; the plan stands and the analysis says why it cannot run."""
+    out = _validate("master.start_time=-1e30")
+    assert out.returncode == 0, out.stderr
+    (line,) = out.stderr.splitlines()
+    assert line == ("pneucosim: warning: the laws' analysis: the run from t = -1e+30 to 8 s holds 1e+33 steps of "
+                    "h = 0.001 s; it samples at most 1e+08")
+
+
+@pytest.mark.integration
 @pytest.mark.parametrize("scenario_name,algorithm", [("laws_equivalent.yaml", "gauss-seidel"),
                                                      ("laws_equivalent.yaml", "jacobi"),
                                                      ("laws_unknown_load.yaml", "jacobi")])

@@ -19,7 +19,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import ScenarioError
+from ..errors import NoBoundaryError, ScenarioError
 from ..files import check_target, staged_folder
 from .core import ALGORITHMS, checked, load, refuse_taken  # noqa: F401 - ALGORITHMS is part of the API
 
@@ -42,7 +42,10 @@ def validate(scenario, *, set=None, fmu_dir=None):  # noqa: A002
     from ..analysis.theory import laws as law_bands, loop
     from ..cosim import system
     plan = system.plan(s := load(scenario, set), fmu_dir)
-    advice = law_bands.recommend(s) if _maps_onto(s, loop.PLANT) else None
+    try:
+        advice = law_bands.recommend(s) if _maps_onto(s, loop.PLANT) else None
+    except NoBoundaryError as exc:  # the analysis cannot sample this run: say so, the plan stands
+        advice = {"warning": str(exc)}
     if advice and "warning" in advice:
         warnings.warn(advice["warning"], stacklevel=2)
     if loop.plant_model(s) == loop.RIG and _maps_onto(s, loop.RIG):

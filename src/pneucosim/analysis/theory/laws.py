@@ -26,8 +26,11 @@ import math
 
 import numpy as np
 
+from ...errors import NoBoundaryError
 from ...fmu_src import cylinder, smc
 from .loop import loop
+
+MAX_SAMPLES = 10**8  # disturbance_samples walks the window in Python: more samples than this are a mistake
 
 SPLIT_TOL = 1e-9
 
@@ -113,7 +116,11 @@ def error_constant(rho, D, D_model=None, lam=0.1) -> float:
 def disturbance_samples(s, h):
     """(t, φ(t_k), ρ_k, c1, window start) along the reference trajectory of scenario s (perfect tracking)."""
     lp = loop(s)
-    n = int(round((lp.t1 - lp.t0) / h))
+    n = (lp.t1 - lp.t0) / h
+    if not n <= MAX_SAMPLES:
+        raise NoBoundaryError(f"the laws' analysis: the run from t = {lp.t0:g} to {lp.t1:g} s holds {n:.3g} steps "
+                              f"of h = {h:g} s; it samples at most {MAX_SAMPLES:g}")
+    n = int(round(n))
     ym, vm = lp.x0[2], lp.x0[3]
     ts, phis, rhos = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1)
     for k in range(n + 1):
