@@ -89,7 +89,10 @@ FMI3_INTRO = """\
 The native FMI 3.0 FMUs (`pneucosim build --native --fmi 3`, [fmi3.md](fmi3.md)) hold
 the same variables, generated from the same table: names, value references, causality, variability,
 units, starts and descriptions, with FMI 3.0's types (Float64 for Real, Int32 for Integer) and the
-independent variable `time` that FMI 3.0 requires, after the model's own value references.
+independent variable `time` that FMI 3.0 requires, after the model's own value references. The plant
+and the signal also have Model Exchange there ([native-fmus.md](native-fmus.md#model-exchange)): the plant
+adds the derivatives `der(y)`, `der(v)` (as its native FMI 2.0 FMU does) and `event_indicator`, the
+variable that FMI 3.0's `<EventIndicator>` names, before `time`.
 """
 
 

@@ -249,6 +249,24 @@ def test_the_model_exchange_plant_closes_the_loop_as_the_co_simulation_plant(nat
         assert np.abs(a.trace[name] - b.trace[name]).max() <= tol * np.ptp(b.trace[name]), name
 
 
+def test_the_fmi3_model_exchange_plant_closes_the_loop_as_the_fmi2_one(native_fmu_dir, native3_fmu_dir, tmp_path):
+    """The same quickstart loop (2 s) with master.fmi_version 3: the FMI 3.0 plant through the master's FMI 3.0
+    Model Exchange path and the FMI 3.0 controller give the FMI 2.0 run's trace and event counts exactly."""
+    runs = {}
+    for version, folder in ((2, native_fmu_dir), (3, native3_fmu_dir)):
+        raw = _quickstart(stop=2.0, interface="model-exchange", solver={"relative_tolerance": 1e-10})
+        raw["master"]["fmi_version"] = version
+        runs[version] = runner.run(scenario.parse(raw), tmp_path / str(version), plot=False, fmu_dir=folder)
+    two, three = runs[2], runs[3]
+    assert [three.manifest["fmus"][u]["fmi_version"] for u in ("plant", "controller")] == ["3.0", "3.0"]
+    assert [two.manifest["fmus"][u]["fmi_version"] for u in ("plant", "controller")] == ["2.0", "2.0"]
+    assert three.manifest["fmus"]["plant"]["interface"] == "model-exchange"
+    assert three.manifest["fmus"]["plant"]["events"] == two.manifest["fmus"]["plant"]["events"]
+    assert three.manifest["fmus"]["plant"]["events"]["state"] >= 1
+    for name in ("plant.y", "plant.v", "controller.u"):
+        assert np.array_equal(three.trace[name], two.trace[name]), name
+
+
 def test_boundary_runs_on_the_model_exchange_plant(native_fmu_dir):
     """δ_min at h = 1 ms with the Model Exchange plant: the bracket of the co-simulation plant's study."""
     import pneucosim

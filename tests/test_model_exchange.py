@@ -1,5 +1,6 @@
-"""Model Exchange of the native FMI 2.0 FMUs (PneumaticCylinder, SignalSource: one binary, one description
-with <ModelExchange> and <CoSimulation>) is the same model as their co-simulation.
+"""Model Exchange of the native FMUs (PneumaticCylinder, SignalSource: one binary, one description with
+<ModelExchange> and <CoSimulation>) is the same model as their co-simulation, in FMI 2.0 and FMI 3.0 (every
+test of a plant or signal runs under both versions; the FMI 3.0 ME run equals the FMI 2.0 one bit for bit).
 
 - The plant under a piecewise-constant u (a step and a sine, each value held over 50 ms, so that both
   interfaces see the same input function: fmpy applies each jump as a time event in ME and as the new
@@ -12,12 +13,14 @@ with <ModelExchange> and <CoSimulation>) is the same model as their co-simulatio
 - Sticking: with the physical Stribeck sign (+250) the piston at rest stays exactly at rest until the
   drive (here the disturbance's) reaches the friction at rest, F_s = friction_coulomb*M + friction_stribeck,
   and breaks away at that instant (computed here from fmu_src/cylinder.py).
-- Options that need a delay line or a held value are refused at fmi2ExitInitializationMode, one message
-  naming the option.
+- Options that need a delay line or a held value are refused at fmi2ExitInitializationMode
+  (fmi3ExitInitializationMode), one message naming the option.
 - The signal's steps are time events that fmpy steps onto exactly; y equals fmu_src/signal_math.py at
   every output time, before and after each event, and the co-simulation output on its grid.
 - Random misuse of the ME calls (tests/support/misuse/me2.py, an independent model of FMI 2.0's ME state
-  machine, in a child process): no crash, every call answered as FMI 2.0 says.
+  machine, in a child process): no crash, every call answered as FMI 2.0 says (FMI 2.0 only).
+- FMI 3.0's description: <EventIndicator> names the local variable event_indicator, whose value is the
+  indicator fmi3GetEventIndicators returns.
 """
 import json
 import math
@@ -55,9 +58,20 @@ def state_events(result, input_times):
     return [t for t in twice if not np.isclose(input_times, t, rtol=0.0, atol=1e-9).any()]
 
 
+@pytest.fixture(scope="module", params=[2, 3], ids=lambda v: f"fmi{v}")
+def version(request):
+    return request.param
+
+
 @pytest.fixture(scope="module")
-def plant(native_fmu_dir):
-    return str(native_fmu_dir / "PneumaticCylinder.fmu")
+def folder(request, version):
+    """The native FMUs of that FMI version."""
+    return request.getfixturevalue("native_fmu_dir" if version == 2 else "native3_fmu_dir")
+
+
+@pytest.fixture(scope="module")
+def plant(folder):
+    return str(folder / "PneumaticCylinder.fmu")
 
 
 @pytest.fixture(scope="module")
@@ -113,11 +127,11 @@ def test_a_stuck_piston_breaks_away_when_the_drive_reaches_the_friction_at_rest(
 
 @pytest.mark.parametrize("option, value", [("dead_time", 0.01), ("y_quantum", 0.1), ("v_quantum", 0.5),
                                            ("u_quantum", 0.25)])
-def test_options_without_a_model_exchange_form_are_refused_by_name(plant, option, value):
+def test_options_without_a_model_exchange_form_are_refused_by_name(plant, version, option, value):
     messages = []
-    with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
+    with pytest.raises(Exception, match=f"fmi{version}ExitInitializationMode"):
         simulate_fmu(plant, fmi_type="ModelExchange", stop_time=0.1, start_values={option: value},
-                     logger=lambda c, name, status, category, message: messages.append(message.decode()))
+                     logger=lambda *args: messages.append(args[-1].decode()))  # the message is last in both versions
     assert len(messages) == 1 and option in messages[0] and "Model Exchange" in messages[0]
 
 
@@ -142,8 +156,8 @@ def signal(start, t):
 
 
 @pytest.mark.parametrize("kind", sorted(SIGNALS))
-def test_the_signal_steps_are_time_events_the_host_steps_onto(native_fmu_dir, kind):
-    path = str(native_fmu_dir / "SignalSource.fmu")
+def test_the_signal_steps_are_time_events_the_host_steps_onto(folder, kind):
+    path = str(folder / "SignalSource.fmu")
     start, jumps = SIGNALS[kind]
     # no states: fmpy's Euler steps only from event to output point (its CVode needs a state)
     me = simulate_fmu(path, fmi_type="ModelExchange", solver="Euler", stop_time=1.0, output_interval=0.01,
@@ -188,3 +202,23 @@ def test_the_description_names_the_states_and_their_derivatives(native_fmu_dir):
     assert [(d.variable.name, d.variable.derivative.name) for d in md.derivatives] == [("der(y)", "y"), ("der(v)", "v")]
     source = read_model_description(str(native_fmu_dir / "SignalSource.fmu"))
     assert source.modelExchange is not None and source.derivatives == [] and source.numberOfEventIndicators == 0
+
+
+def test_fmi3_names_its_event_indicator_and_time_after_the_model_variables(native_fmu_dir, native3_fmu_dir):
+    """The FMI 3.0 description: the FMI 2.0 variables with their value references, then der(y), der(v),
+    the event indicator's variable and `time`; its value over a run is the sign-changing v while sliding."""
+    md2 = read_model_description(str(native_fmu_dir / "PneumaticCylinder.fmu"))
+    md3 = read_model_description(str(native3_fmu_dir / "PneumaticCylinder.fmu"))
+    assert [(v.name, v.valueReference) for v in md3.modelVariables[:len(md2.modelVariables)]] == \
+        [(v.name, v.valueReference) for v in md2.modelVariables]
+    n = len(md2.modelVariables)
+    assert [(v.name, v.valueReference) for v in md3.modelVariables[n:]] == \
+        [("event_indicator", n), ("time", n + 1)]
+    assert md3.modelExchange.modelIdentifier == md3.coSimulation.modelIdentifier == "PneumaticCylinder"
+    assert [e.variable.name for e in md3.eventIndicators] == ["event_indicator"]
+    assert [(d.variable.name, d.variable.derivative.name) for d in md3.derivatives] == [("der(y)", "y"), ("der(v)", "v")]
+    me = simulate_fmu(str(native3_fmu_dir / "PneumaticCylinder.fmu"), fmi_type="ModelExchange", stop_time=1.0,
+                      output_interval=0.01, input=held_input(1.0), output=["v", "event_indicator"])
+    assert np.array_equal(me["event_indicator"], me["v"])  # the default friction never sticks: z = v
+    source = read_model_description(str(native3_fmu_dir / "SignalSource.fmu"))
+    assert source.modelExchange is not None and source.derivatives == [] and source.eventIndicators == []

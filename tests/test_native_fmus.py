@@ -69,8 +69,8 @@ def test_fmpy_validates_the_native_fmu(built, name):
     assert validate_fmu(path) == []
     md = read_model_description(path)
     assert md.fmiVersion == f"{version}.0" and md.coSimulation is not None
-    # Model Exchange beside co-simulation: the FMI 2.0 plant and signal (tests/test_model_exchange.py)
-    assert (md.modelExchange is not None) == (version == 2 and name in exchange.MODELS)
+    # Model Exchange beside co-simulation: the plant and signal, both versions (tests/test_model_exchange.py)
+    assert (md.modelExchange is not None) == (name in exchange.MODELS)
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -281,15 +281,15 @@ def start_value(text):
 def test_the_same_variables_as_the_fmi2_fmu(native3_fmu_dir, native_fmu_dir, name):
     """Every FMI 2.0 variable, read by fmpy from the FMI 2.0 FMU, is in the FMI 3.0 FMU with the same
     value reference, causality, variability, unit, start, minimum and description; FMI 3.0 adds only
-    the independent variable time. (The FMI 2.0 Model Exchange derivatives der(x), after the model's own
-    variables, are FMI 2.0's only: the FMI 3.0 FMUs are co-simulation only, exchange.py.)"""
+    the independent variable time and, for a model with Model Exchange, its event indicators' variables
+    between the FMI 2.0 ones (the der(x) last) and time (exchange.INDICATORS: FMI 3.0's <EventIndicator>
+    names a variable)."""
     two = read_model_description(str(native_fmu_dir / f"{name}.fmu"))
     three = read_model_description(str(native3_fmu_dir / f"{name}.fmu"))
     by_name = {v.name: v for v in three.modelVariables}
-    derivatives = {f"der({state})" for state, _unit, _text in exchange.MODELS.get(name, ((), 0))[0]}
-    variables = [v for v in two.modelVariables if v.name not in derivatives]
-    assert variables == two.modelVariables[:len(variables)]
-    assert set(by_name) == {v.name for v in variables} | {"time"}
+    indicators = [z for z, _text in exchange.INDICATORS.get(name, ())]
+    variables = two.modelVariables
+    assert [v.name for v in three.modelVariables] == [v.name for v in variables] + indicators + ["time"]
     for a in variables:
         b = by_name[a.name]
         assert (b.valueReference, b.type, b.causality, b.variability, b.description, b.unit, b.min) == \
@@ -299,7 +299,8 @@ def test_the_same_variables_as_the_fmi2_fmu(native3_fmu_dir, native_fmu_dir, nam
             assert start_value(a.start) == start_value(b.start)
     time = by_name["time"]
     assert (time.causality, time.variability, time.start) == ("independent", "continuous", None)
-    assert time.valueReference == len(variables)
+    assert time.valueReference == len(variables) + len(indicators)
+    assert [by_name[z].valueReference for z in indicators] == list(range(len(variables), len(variables) + len(indicators)))
     assert two.modelName == three.modelName and two.description == three.description
     assert {u.name for u in two.unitDefinitions} <= {u.name for u in three.unitDefinitions}
 
@@ -310,16 +311,22 @@ def test_model_structure_lists_every_output_without_feedthrough(native3_fmu_dir,
     outputs = [v for v in md.modelVariables if v.causality == "output"]
     assert outputs and [u.variable for u in md.outputs] == outputs
     assert all(u.dependencies == [] for u in md.outputs)  # outputs change only in fmi3DoStep
-    assert [u.variable for u in md.initialUnknowns] == outputs
+    assert [u.variable for u in md.initialUnknowns] == outputs + [d.variable for d in md.derivatives]  # ME: der(x) too
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_capabilities_say_what_the_wrapper_does(native3_fmu_dir, name):
-    cosim = ET.fromstring(zipfile.ZipFile(native3_fmu_dir / f"{name}.fmu").read("modelDescription.xml"))[0]
-    assert cosim.tag == "CoSimulation" and cosim.get("modelIdentifier") == name
+    root = ET.fromstring(zipfile.ZipFile(native3_fmu_dir / f"{name}.fmu").read("modelDescription.xml"))
+    cosim = root.find("CoSimulation")
+    assert root[0].tag == ("ModelExchange" if name in exchange.MODELS else "CoSimulation")
+    assert cosim.get("modelIdentifier") == name
     assert {k: cosim.get(k) for k in ("needsExecutionTool", "hasEventMode", "providesIntermediateUpdate")} == \
         dict.fromkeys(("needsExecutionTool", "hasEventMode", "providesIntermediateUpdate"), "false")
     assert cosim.get("canGetAndSetFMUState") == cosim.get("canSerializeFMUState") == "true"  # fmu_state.c
+    me = root.find("ModelExchange")
+    if me is not None:  # fmu_state.c refuses FMU states of an ME instance
+        assert me.get("modelIdentifier") == name and me.get("needsExecutionTool") == "false"
+        assert me.get("canGetAndSetFMUState") == me.get("canSerializeFMUState") == "false"
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -1,4 +1,5 @@
-/* The FMI 3.0 co-simulation entry points of every native pneucosim FMU, once: the same instance core
+/* The FMI 3.0 entry points of every native pneucosim FMU, once: co-simulation and (for a model with
+ * PC_MODEL_EXCHANGE) Model Exchange in the same binary, over the same instance core
  * (instance.c, model.h) and guard (guard.h, in the FMI 3.0 dialect below) as the FMI 2.0 front end,
  * fmi2_wrapper.c: each entry point checks, makes one call of the core and maps the status.
  * Compiled together with one model file and the model's generated pc_variables.h and pc_model_id.h.
@@ -17,9 +18,17 @@
  *   fmi3Reset (any state but fatal) -> Instantiated
  *   fmi3FreeInstance (any state)
  *
+ * Model Exchange (FMI 3.0 chapter 3, the states in guard.h): fmi3InstantiateModelExchange ->
+ * Instantiated ... fmi3ExitInitializationMode -> EventMode, fmi3UpdateDiscreteStates, fmi3EnterContinuousTimeMode
+ * -> ContinuousTimeMode, fmi3SetTime, fmi3SetContinuousStates, fmi3Get{ContinuousStates,
+ * ContinuousStateDerivatives, EventIndicators, NominalsOfContinuousStates}, fmi3CompletedIntegratorStep,
+ * fmi3EnterEventMode -> EventMode: thin lines over the same core calls as fmi2_wrapper.c's. An ME call on a
+ * co-simulation instance is refused by its state (the sizes: as a missing capability).
+ *
  * Every variable is a scalar: nValues must equal nValueReferences. The independent variable `time`
  * (value reference PC_VR_TIME, after the model's variables) can be read, never set. What these FMUs do
- * not have (Event Mode, clocks, derivatives, model exchange, scheduled execution) is
+ * not have (co-simulation's Event Mode, clocks, directional derivatives, scheduled execution; Model Exchange
+ * for a model without it) is
  * refused with fmi3Error and one message naming the function.
  */
 #include <stdarg.h>
@@ -44,7 +53,11 @@ typedef char same_status[(int) fmi3OK == PC_STATUS_OK && (int) fmi3Fatal == PC_S
     return pc_begin(g, #function, call) ? FMI3(pc_instance_run(g, call)) : fmi3Error
 
 static const char *const NO_CLOCKS = "this FMU has no clocks";
+#if PC_MODEL_EXCHANGE
+static const char *const NO_ME = "this is a co-simulation instance (use fmi3InstantiateModelExchange)";
+#else
 static const char *const NO_ME = "this is a co-simulation FMU: Model Exchange functions are not provided";
+#endif
 
 /* FMI 3.0's logMessage takes the text itself (no format). */
 static void emit(const pc_guard *g, pc_status status, const char *category, const char *message)
@@ -104,10 +117,18 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String in
                                           fmi3InstanceEnvironment instanceEnvironment,
                                           fmi3LogMessageCallback logMessage)
 {
+#if PC_MODEL_EXCHANGE
+    pc_instance *m = pc_instance_new(instanceName, &FMI3_DIALECT, (void (*)(void)) logMessage, instanceEnvironment,
+                                     loggingOn, 1);
+    (void) resourcePath, (void) visible;
+    return m ? pc_instance_finish(m, "fmi3InstantiateModelExchange", instantiate_problem(instanceName,
+                                  instantiationToken, fmi3False, 0)) : NULL;
+#else
     (void) instanceName, (void) instantiationToken, (void) resourcePath, (void) visible, (void) loggingOn;
     refuse_instance(instanceEnvironment, logMessage, "fmi3InstantiateModelExchange: " PC_MODEL_IDENTIFIER
                     " is a co-simulation FMU (use fmi3InstantiateCoSimulation)");
     return NULL;
+#endif
 }
 
 fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
@@ -153,7 +174,11 @@ static fmi3Status no_event_mode(fmi3Instance instance, const char *function)
     return pc_refuse(g, "%s: hasEventMode is false: this FMU has no Event Mode", function), fmi3Error;
 }
 
+#if PC_MODEL_EXCHANGE  /* Model Exchange's Event Mode; a co-simulation instance is refused by its state */
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) { CALL(instance, fmi3EnterEventMode, PC_CALL_ENTER_EVENT); }
+#else
 fmi3Status fmi3EnterEventMode(fmi3Instance instance) { return no_event_mode(instance, "fmi3EnterEventMode"); }
+#endif
 fmi3Status fmi3EnterStepMode(fmi3Instance instance) { return no_event_mode(instance, "fmi3EnterStepMode"); }
 
 /* 1 when nValues fits nValueReferences (every variable is a scalar), else 0 after one message. */
@@ -399,6 +424,7 @@ UNSUPPORTED(fmi3SetShiftFraction, NO_CLOCKS,
              const fmi3UInt64 resolutions[]))
 UNSUPPORTED(fmi3EvaluateDiscreteStates, "hasEventMode is false: there are no discrete states to evaluate",
             (fmi3Instance instance))
+#if !PC_MODEL_EXCHANGE
 UNSUPPORTED(fmi3UpdateDiscreteStates, "hasEventMode is false: there is no event iteration",
             (fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate, fmi3Boolean *terminateSimulation,
              fmi3Boolean *nominalsOfContinuousStatesChanged, fmi3Boolean *valuesOfContinuousStatesChanged,
@@ -415,8 +441,93 @@ UNSUPPORTED(fmi3GetContinuousStates, NO_ME, (fmi3Instance instance, fmi3Float64 
 UNSUPPORTED(fmi3GetNominalsOfContinuousStates, NO_ME, (fmi3Instance instance, fmi3Float64 x[], size_t nx))
 UNSUPPORTED(fmi3GetNumberOfEventIndicators, NO_ME, (fmi3Instance instance, size_t *nz))
 UNSUPPORTED(fmi3GetNumberOfContinuousStates, NO_ME, (fmi3Instance instance, size_t *nx))
+#endif
 UNSUPPORTED(fmi3GetOutputDerivatives, "maxOutputDerivativeOrder is 0",
             (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Int32 orders[],
              fmi3Float64 values[], size_t nValues))
 UNSUPPORTED(fmi3ActivateModelPartition, "this is a co-simulation FMU: no scheduled execution",
             (fmi3Instance instance, fmi3ValueReference clockReference, fmi3Float64 activationTime))
+
+#if PC_MODEL_EXCHANGE
+/* ---- Model Exchange (FMI 3.0 chapter 3): the FMI 2.0 front end's calls of the same core (fmi2_wrapper.c). */
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance)
+{
+    CALL(instance, fmi3EnterContinuousTimeMode, PC_CALL_ENTER_CONTINUOUS);
+}
+
+fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time)
+{
+    GUARD(instance, g);
+    return pc_begin_time(g, "fmi3SetTime", time) ? FMI3(pc_instance_set_time(g, time)) : fmi3Error;
+}
+
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
+                                    fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
+                                    fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
+                                    fmi3Float64 *nextEventTime)
+{
+    pc_event_info info;
+    pc_status status;
+    int all = discreteStatesNeedUpdate && terminateSimulation && nominalsOfContinuousStatesChanged
+        && valuesOfContinuousStatesChanged && nextEventTimeDefined && nextEventTime;
+    GUARD(instance, g);
+    status = pc_instance_event_update(g, "fmi3UpdateDiscreteStates", all ? &info : NULL);
+    if (status <= PC_STATUS_WARNING) {
+        *discreteStatesNeedUpdate = info.discrete_states_needed != 0;
+        *terminateSimulation = info.terminate != 0;
+        *nominalsOfContinuousStatesChanged = info.nominals_changed != 0;
+        *valuesOfContinuousStatesChanged = info.values_changed != 0;
+        *nextEventTimeDefined = info.next_time_defined != 0;
+        *nextEventTime = info.next_time;
+    }
+    return FMI3(status);
+}
+
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)
+{
+    int enter = 0, terminate = 0;
+    pc_status status;
+    GUARD(instance, g);
+    (void) noSetFMUStatePriorToCurrentPoint;
+    status = pc_instance_completed_step(g, "fmi3CompletedIntegratorStep", enterEventMode ? &enter : NULL,
+                                        terminateSimulation ? &terminate : NULL);
+    if (status <= PC_STATUS_WARNING)
+        *enterEventMode = enter != 0, *terminateSimulation = terminate != 0;
+    return FMI3(status);
+}
+
+#define VECTOR(name, which, array_type) \
+    fmi3Status name(fmi3Instance instance, array_type x[], size_t n) \
+    { \
+        GUARD(instance, g); \
+        return FMI3(pc_instance_vector(g, #name, which, (double *) x, n)); \
+    }
+VECTOR(fmi3SetContinuousStates, PC_X_SET_STATES, const fmi3Float64)
+VECTOR(fmi3GetContinuousStates, PC_X_STATES, fmi3Float64)
+VECTOR(fmi3GetContinuousStateDerivatives, PC_X_DERIVATIVES, fmi3Float64)
+VECTOR(fmi3GetEventIndicators, PC_X_EVENT_INDICATORS, fmi3Float64)
+VECTOR(fmi3GetNominalsOfContinuousStates, PC_X_NOMINALS, fmi3Float64)
+
+/* The sizes of the vectors (any state of a Model Exchange instance; a co-simulation one has none). */
+static fmi3Status number_of(fmi3Instance instance, const char *function, size_t *n, size_t value)
+{
+    GUARD(instance, g);
+    if (!g->model_exchange)
+        return FMI3(pc_unsupported(instance, function, NO_ME));
+    if (!n)
+        return pc_refuse(g, "%s: the result pointer is NULL", function), fmi3Error;
+    *n = value;
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
+{
+    return number_of(instance, "fmi3GetNumberOfEventIndicators", nEventIndicators, PC_NZ);
+}
+
+fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates)
+{
+    return number_of(instance, "fmi3GetNumberOfContinuousStates", nContinuousStates, PC_NX);
+}
+#endif

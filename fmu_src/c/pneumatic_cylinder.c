@@ -138,6 +138,7 @@ pc_status pc_model_do_step(pc_instance *m, double t, double h)
 static double me_friction(const pc_instance *m, const pc_cylinder_params *p, py_error *err);
 #if PC_MODEL_EXCHANGE
 static double me_acceleration(const pc_instance *m, const pc_cylinder_params *p, py_error *err);
+static double me_indicator(const pc_instance *m, py_error *err);
 #endif
 
 #if PC_MODEL_EXCHANGE
@@ -173,6 +174,11 @@ pc_status pc_model_get_real(pc_instance *m, pc_vr vr, double *value)
         break;
     case PC_VR_der_v:
         *value = me ? me_acceleration(m, &p, &err) : pc_acceleration(s->time, y, s->v, applied_input(m, &err), &p, &err);
+        break;
+#endif
+#ifdef PC_VR_event_indicator  /* FMI 3.0's variable of z[0] (exchange.INDICATORS) */
+    case PC_VR_event_indicator:
+        *value = me_indicator(m, &err);
         break;
 #endif
     case PC_VR_d:
@@ -216,8 +222,8 @@ static pc_status refuse_me_options(pc_instance *m)
     char a[40];
     for (int i = 0; i < 4; i++)
         if (m->value[vrs[i]] != 0.0) {
-            pc_log(&m->guard, PC_STATUS_ERROR, "fmi2ExitInitializationMode: %s = %s: Model Exchange has no %s (it is 0 there; use co-simulation)",
-                   options[i], pc_repr(m->value[vrs[i]], a, sizeof a), i ? "quantized values" : "delay line");
+            pc_log(&m->guard, PC_STATUS_ERROR, "%.4sExitInitializationMode: %s = %s: Model Exchange has no %s (it is 0 there; use co-simulation)",
+                   m->guard.dialect->do_step, options[i], pc_repr(m->value[vrs[i]], a, sizeof a), i ? "quantized values" : "delay line");
             return PC_STATUS_ERROR;
         }
     return PC_STATUS_OK;
@@ -306,18 +312,22 @@ pc_status pc_model_derivatives(pc_instance *m, double dx[PC_NX])
     return err == PY_OK ? PC_STATUS_OK : me_failure(m, "the derivatives", err);
 }
 
-pc_status pc_model_event_indicators(pc_instance *m, double z[PC_NZ])
+/* z[0]: v while sliding (a reversal), |drive| - F_s while stuck (the breakaway). */
+static double me_indicator(const pc_instance *m, py_error *err)
 {
     const plant *s = m->model;
     pc_cylinder_params p = params(m);
     double drive, rest;
+    if (s->mode != STUCK)
+        return s->v;
+    at_rest(m, &p, &drive, &rest, err);
+    return fabs(drive) - rest;
+}
+
+pc_status pc_model_event_indicators(pc_instance *m, double z[PC_NZ])
+{
     py_error err = PY_OK;
-    if (s->mode != STUCK) {
-        z[0] = s->v;
-        return PC_STATUS_OK;
-    }
-    at_rest(m, &p, &drive, &rest, &err);
-    z[0] = fabs(drive) - rest;
+    z[0] = me_indicator(m, &err);
     return err == PY_OK ? PC_STATUS_OK : me_failure(m, "the event indicator", err);
 }
 

@@ -12,7 +12,8 @@ both versions by construction; only the FMI 3.0 spelling changes:
     ModelStructure/InitialUnknowns/Unknown index                         ->  InitialUnknown valueReference
     <Real derivative=index of the state>                                 ->  <Float64 derivative=its value reference>
     CoSimulation/SourceFiles                                             ->  sources/buildDescription.xml
-    ModelExchange, numberOfEventIndicators                               ->  (none: FMI 3.0 is co-simulation here)
+    ModelExchange (its FMI 2.0 flags)                                    ->  ModelExchange (EXCHANGE's flags)
+    numberOfEventIndicators; the indicators' locals (exchange.INDICATORS) ->  EventIndicator valueReference
 
 and FMI 3.0 adds the independent variable `time` (it requires exactly one), with the value reference
 after the model's own (fmu_src/c/fmi3_wrapper.c's PC_VR_TIME). Dependencies keep their FMI 2.0 meaning:
@@ -23,6 +24,8 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
+from . import exchange
+
 TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
 COSIMULATION = {  # FMI 3.0 capability flags of the native FMUs (fmi3_wrapper.c)
     "needsExecutionTool": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
@@ -32,6 +35,13 @@ COSIMULATION = {  # FMI 3.0 capability flags of the native FMUs (fmi3_wrapper.c)
     "maxOutputDerivativeOrder": "0", "providesIntermediateUpdate": "false",
     "mightReturnEarlyFromDoStep": "false", "canReturnEarlyAfterIntermediateUpdate": "false",
     "hasEventMode": "false", "providesEvaluateDiscreteStates": "false",
+}
+EXCHANGE = {  # FMI 3.0 Model Exchange flags (fmi3_wrapper.c; fmu_state.c has no FMU state for ME)
+    "needsExecutionTool": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
+    "canGetAndSetFMUState": "false", "canSerializeFMUState": "false",
+    "providesDirectionalDerivatives": "false", "providesAdjointDerivatives": "false",
+    "providesPerElementDependencies": "false", "needsCompletedIntegratorStep": "false",
+    "providesEvaluateDiscreteStates": "false",
 }
 VARIABLE_ATTRIBUTES = ("name", "valueReference", "description", "causality", "variability", "initial")
 
@@ -58,6 +68,10 @@ def _structure(root: ET.Element, fmi2: ET.Element, vr_of_index: dict[int, str]) 
             if deps is not None:
                 attributes["dependencies"] = " ".join(vr_of_index[int(i)] for i in deps.split())
             ET.SubElement(structure, tag, attributes)
+    if fmi2.find("ModelExchange") is not None:
+        names = {s.get("name"): s.get("valueReference") for s in fmi2.find("ModelVariables").findall("ScalarVariable")}
+        for name, _description in exchange.INDICATORS.get(fmi2.get("modelName"), ()):
+            ET.SubElement(structure, "EventIndicator", valueReference=names[name])
 
 
 def from_fmi2(xml: bytes, token: str) -> bytes:
@@ -66,6 +80,8 @@ def from_fmi2(xml: bytes, token: str) -> bytes:
     head = {k: v for k, v in fmi2.attrib.items() if k not in ("fmiVersion", "guid", "numberOfEventIndicators")}
     root = ET.Element("fmiModelDescription", {"fmiVersion": "3.0", **head, "instantiationToken": token})
     cosim = fmi2.find("CoSimulation")
+    if fmi2.find("ModelExchange") is not None:
+        ET.SubElement(root, "ModelExchange", {"modelIdentifier": cosim.get("modelIdentifier"), **EXCHANGE})
     ET.SubElement(root, "CoSimulation", {"modelIdentifier": cosim.get("modelIdentifier"), **COSIMULATION})
     for section in ("UnitDefinitions", "LogCategories", "DefaultExperiment"):
         node = fmi2.find(section)

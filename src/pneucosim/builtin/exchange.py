@@ -1,10 +1,13 @@
-"""The Model Exchange interface of the native FMUs that have one: what their FMI 2.0 model description
-adds beside <CoSimulation> (one binary, one modelIdentifier, as the Modelica Reference FMUs do).
+"""The Model Exchange interface of the native FMUs that have one: what their model description adds
+beside <CoSimulation> (one binary, one modelIdentifier, as the Modelica Reference FMUs do), in FMI 2.0
+and, through description3.py, FMI 3.0.
 
     <fmiModelDescription numberOfEventIndicators="N">
     <ModelExchange modelIdentifier=.. canGetAndSetFMUstate="false" ..> (before <CoSimulation>)
     ModelVariables: der(x) for each continuous state x, local, derivative = x's index, appended after
                     the model's own variables (their value references unchanged)
+                    FMI 3.0 only: each event indicator as a local variable after the der(x) (FMI 3.0's
+                    <EventIndicator> names a variable; FMI 2.0 has none), then `time`
     ModelStructure: <Derivatives> (between <Outputs> and <InitialUnknowns>), and the derivatives among
                     the InitialUnknowns
 
@@ -24,15 +27,20 @@ MODELS = {
                                           "(Model Exchange: with the friction's direction of the last event)")), 1),
     "SignalSource": ((), 0),
 }
+# model -> its event indicators' variables in FMI 3.0, in the order of the C model's z[]: (name, description)
+INDICATORS = {
+    "PneumaticCylinder": (("event_indicator", "the event indicator (Model Exchange): v while the piston "
+                                              "slides, |drive| - F_s while it sticks"),),
+}
 FLAGS = {"needsExecutionTool": "false", "completedIntegratorStepNotNeeded": "true",
          "canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions": "true",
          "canGetAndSetFMUstate": "false", "canSerializeFMUstate": "false",  # fmu_state.c refuses for ME
          "providesDirectionalDerivative": "false"}
 
 
-def add(root: ET.Element, name: str, c_files: list[str]) -> None:
+def add(root: ET.Element, name: str, c_files: list[str], fmi: int = 2) -> None:
     """Give the FMI 2.0 description `root` of model `name` its Model Exchange interface (nothing for
-    the models without one)."""
+    the models without one); fmi = 3: with the event indicators' variables, for description3.from_fmi2."""
     if name not in MODELS:
         return
     states, indicators = MODELS[name]
@@ -53,6 +61,11 @@ def add(root: ET.Element, name: str, c_files: list[str]) -> None:
                             description=description, causality="local", variability="continuous")
         ET.SubElement(der, "Real", unit=unit, derivative=str(index[state]))
         derivatives.append(len(variables.findall("ScalarVariable")))
+    for indicator, description in INDICATORS.get(name, ()) if fmi == 3 else ():
+        vr = len(variables.findall("ScalarVariable"))
+        z = ET.SubElement(variables, "ScalarVariable", name=indicator, valueReference=str(vr),
+                          description=description, causality="local", variability="continuous")
+        ET.SubElement(z, "Real")
     if derivatives:
         _structure(root.find("ModelStructure"), derivatives)
 

@@ -1,5 +1,5 @@
 """Native FMUs: the built-in models as FMI 2.0 or FMI 3.0 co-simulation FMUs written in C (fmu_src/c/);
-in FMI 2.0 PneumaticCylinder and SignalSource have Model Exchange too, in the same binary (exchange.py).
+PneumaticCylinder and SignalSource have Model Exchange too, in the same binary, in both versions (exchange.py).
 
 They need nothing on the target but the C library: no Python, no execution tool. Each FMU holds
 binaries/linux64/<id>.so (the C compiler of the other helpers), binaries/win64/<id>.dll when mingw-w64
@@ -96,7 +96,7 @@ def source_hash(name: str, fmi: int = 2) -> str:
 
 def model_description(name: str, digest: str, fmi: int = 2) -> bytes:
     """The model description: pythonfmu's, completed as for the pythonfmu FMUs, for a C binary; for
-    FMI 2.0 with Model Exchange where the model has it (exchange.py; FMI 3.0 is co-simulation only)."""
+    with Model Exchange where the model has it (exchange.py; FMI 3.0: made from this by description3.py)."""
     slave = _slave(name)
     xml = ET.tostring(slave.to_xml({"needsExecutionTool": False}), encoding="UTF-8", xml_declaration=True)
     root = ET.fromstring(complete_model_description(xml, digest))
@@ -110,8 +110,7 @@ def model_description(name: str, digest: str, fmi: int = 2) -> bytes:
     sources = ET.SubElement(cosim, "SourceFiles")
     for file in c_files(name):
         ET.SubElement(sources, "File", name=file)
-    if fmi == 2:
-        exchange.add(root, name, c_files(name))  # Model Exchange beside co-simulation, for the models that have it
+    exchange.add(root, name, c_files(name), fmi)  # Model Exchange beside co-simulation, for the models that have it
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
