@@ -81,6 +81,8 @@ UNITS = {  # unit name -> BaseUnit attributes (SI exponents and factor); "1": no
     "1": {},
     "m": {"m": "1"},
     "m/s": {"m": "1", "s": "-1"},
+    "m/s2": {"m": "1", "s": "-2"},
+    "Pa/s": {"kg": "1", "m": "-1", "s": "-3"},
     "m3": {"m": "3"},
     "Pa": {"kg": "1", "m": "-1", "s": "-2"},
     "N": {"kg": "1", "m": "1", "s": "-2"},
