@@ -38,6 +38,10 @@ sources). After `pneucosim build --native --out build/fmus`, `fmpy info build/fm
 lists the same variables. The physics and the
 control law behind them: [model.md](model.md); when each output is valid: [timing.md](timing.md).
 `vr` is the value reference by which another FMI host (a C host, an SSP tool) addresses a variable.
+The native FMI 2.0 plant, rig and signal have Model Exchange too and add its variables after these
+(the states the rig lacks as variables and the `der(...)`, as in the FMI 3.0 tables below without the
+event-indicator variables,
+[native-fmus.md](native-fmus.md#model-exchange)); every variable here keeps its value reference.
 
 Every FMU runs as it is: its DefaultExperiment is start 0, stop 10 s (the rig 6 s), step 1 ms, and its
 start values track cleanly at that step (fmpy's `simulate_fmu` keeps at most 1000 output intervals, so
@@ -92,7 +96,9 @@ units, starts and descriptions, with FMI 3.0's types (Float64 for Real, Int32 fo
 independent variable `time` that FMI 3.0 requires, after the model's own value references. The plant
 and the signal also have Model Exchange there ([native-fmus.md](native-fmus.md#model-exchange)): the plant
 adds the derivatives `der(y)`, `der(v)` (as its native FMI 2.0 FMU does) and `event_indicator`, the
-variable that FMI 3.0's `<EventIndicator>` names, before `time`.
+variable that FMI 3.0's `<EventIndicator>` names, before `time`; the rig adds the states it lacks as
+variables (`x`, `x_dot`, `z`, `opening1_rate`, `opening2_rate`), their and its outputs' `der(...)`, and
+`head_stop`, `rod_stop`.
 """
 
 
@@ -116,12 +122,13 @@ def render(fmu_paths: list[Path], fmi3_paths: list[Path] = ()) -> str:
 
 
 def build_and_render() -> str:
-    """Build the built-in FMUs into a temporary folder (as `pneucosim build` does, and the native FMI 3.0
-    ones as `pneucosim build --native --fmi 3` does) and render them."""
+    """Build the built-in FMUs into a temporary folder (the pythonfmu ones, whose variables both kinds have,
+    as `pneucosim build --pythonfmu` does, and the native FMI 3.0 ones as `pneucosim build --native --fmi 3`
+    does) and render them."""
     from pneucosim.cli import main as cli_main
     with tempfile.TemporaryDirectory() as tmp:
         three = Path(tmp) / "fmi3"
-        if cli_main(["build", "--out", tmp, "--quiet"]) != 0 or \
+        if cli_main(["build", "--pythonfmu", "--out", tmp, "--quiet"]) != 0 or \
                 cli_main(["build", "--native", "--fmi", "3", "--out", str(three), "--quiet"]) != 0:
             raise SystemExit("docs/fmu_variables.py: building the FMUs failed")
         return render([Path(tmp) / f"{name}.fmu" for name in FMUS], [three / f"{name}.fmu" for name in FMUS])

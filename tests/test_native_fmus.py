@@ -104,14 +104,17 @@ def test_the_windows_binary_imports_only_system_dlls(built, tmp_path, name):
 @pytest.mark.parametrize("name", NAMES)
 def without_model_exchange(root, name):
     """root without what the Model Exchange interface adds (exchange.py), checked to be only that: the
-    der(x) variables after the model's own, <Derivatives> and their InitialUnknowns."""
+    added state locals (exchange.LOCALS) and the der(x) variables after the model's own, <Derivatives>,
+    their InitialUnknowns, and the unit definitions only they use."""
     states = [state for state, _unit, _text in exchange.MODELS.get(name, ((), 0))[0]]
+    locals_ = [local for local, _unit, _text in exchange.LOCALS.get(name, ())]
     variables = root.find("ModelVariables")
     scalars = variables.findall("ScalarVariable")
-    extra = scalars[len(scalars) - len(states):] if states else []
-    assert [v.get("name") for v in extra] == [f"der({x})" for x in states]
+    n_extra = len(locals_) + len(states)
+    extra = scalars[len(scalars) - n_extra:] if n_extra else []
+    assert [v.get("name") for v in extra] == locals_ + [f"der({x})" for x in states]
     index = {v.get("name"): str(i) for i, v in enumerate(scalars, 1)}
-    assert [v.find("Real").get("derivative") for v in extra] == [index[x] for x in states]
+    assert [v.find("Real").get("derivative") for v in extra[len(locals_):]] == [index[x] for x in states]
     for v in extra:
         variables.remove(v)
     structure = root.find("ModelStructure")
@@ -121,9 +124,15 @@ def without_model_exchange(root, name):
     if derivatives is not None:
         structure.remove(derivatives)
     initial = structure.find("InitialUnknowns")
+    added = {index[v.get("name")] for v in extra}
     for unknown in list(initial if initial is not None else []):
-        if unknown.get("index") in {index[f"der({x})"] for x in states}:
+        if unknown.get("index") in added:
             initial.remove(unknown)
+    used = {r.get("unit") for v in variables for r in v if r.get("unit")}
+    units = root.find("UnitDefinitions")
+    for unit in list(units if units is not None else []):
+        if unit.get("name") not in used:
+            units.remove(unit)
     ET.indent(root)
     return root
 
@@ -311,7 +320,9 @@ def test_model_structure_lists_every_output_without_feedthrough(native3_fmu_dir,
     outputs = [v for v in md.modelVariables if v.causality == "output"]
     assert outputs and [u.variable for u in md.outputs] == outputs
     assert all(u.dependencies == [] for u in md.outputs)  # outputs change only in fmi3DoStep
-    assert [u.variable for u in md.initialUnknowns] == outputs + [d.variable for d in md.derivatives]  # ME: der(x) too
+    locals_ = [v for v in md.modelVariables if v.name in {x for x, _unit, _text in exchange.LOCALS.get(name, ())}]
+    # ME: the added state locals and der(x) too
+    assert [u.variable for u in md.initialUnknowns] == outputs + locals_ + [d.variable for d in md.derivatives]
 
 
 @pytest.mark.parametrize("name", NAMES)
