@@ -27,7 +27,7 @@ GCC = shutil.which("gcc")
 ASAN_EXIT, UBSAN_EXIT = 86, 87
 LANE = ["tests/test_native_traces.py", "tests/test_kernel.py",
         "tests/test_theory.py::test_compiled_recursion_equals_the_python_loop_to_the_bit", "tests/test_misuse.py",
-        "tests/test_model_exchange.py"]
+        "tests/test_model_exchange.py", "tests/test_rig_exchange.py"]
 
 
 def _runtime(name: str) -> str | None:

@@ -61,7 +61,7 @@ static int me2(void *lib, const char *token, const char *resources, int n, size_
     fmi2CallbackFunctions callbacks = {logger2, calloc, free, NULL, NULL};
     fmi2EventInfo info;
     fmi2Boolean enter, stop;
-    fmi2Real x[8], dx[8], z[8];
+    fmi2Real x[16], dx[16], z[16];
     SYMBOL(fmi2InstantiateTYPE *, fmi2Instantiate);
     SYMBOL(fmi2SetupExperimentTYPE *, fmi2SetupExperiment);
     SYMBOL(fmi2EnterInitializationModeTYPE *, fmi2EnterInitializationMode);
@@ -77,8 +77,8 @@ static int me2(void *lib, const char *token, const char *resources, int n, size_
     SYMBOL(fmi2CompletedIntegratorStepTYPE *, fmi2CompletedIntegratorStep);
     SYMBOL(fmi2TerminateTYPE *, fmi2Terminate);
     SYMBOL(fmi2FreeInstanceTYPE *, fmi2FreeInstance);
-    if (nx > 8 || nz > 8)
-        return fprintf(stderr, "at most 8 states and event indicators\n"), 2;
+    if (nx > 16 || nz > 16)
+        return fprintf(stderr, "at most 16 states and event indicators\n"), 2;
     for (int k = 0; k < n; k++) {
         fmi2Component c = fmi2Instantiate("cycle", fmi2ModelExchange, token, resources, &callbacks, fmi2False, fmi2False);
         if (!c)
