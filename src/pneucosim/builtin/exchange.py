@@ -94,7 +94,7 @@ def add(root: ET.Element, name: str, c_files: list[str], fmi: int = 2) -> None:
         vr = len(variables.findall("ScalarVariable"))
         z = ET.SubElement(variables, "ScalarVariable", name=indicator, valueReference=str(vr),
                           description=description, causality="local", variability="continuous")
-        ET.SubElement(z, "Real")
+        ET.SubElement(z, "Real", unit="1")  # "1": its unit changes with the mode (docs/model.md#units)
     locals_ = [index[local] for local, _unit, _text in LOCALS.get(name, ())]
     if derivatives:
         _structure(root.find("ModelStructure"), derivatives, locals_)
