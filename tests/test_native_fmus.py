@@ -69,8 +69,8 @@ def test_fmpy_validates_the_native_fmu(built, name):
     assert validate_fmu(path) == []
     md = read_model_description(path)
     assert md.fmiVersion == f"{version}.0" and md.coSimulation is not None
-    # Model Exchange beside co-simulation: the FMI 2.0 plant and signal (tests/test_model_exchange.py)
-    assert (md.modelExchange is not None) == (version == 2 and name in exchange.MODELS)
+    # Model Exchange beside co-simulation: the plant and signal, both versions (tests/test_model_exchange.py)
+    assert (md.modelExchange is not None) == (name in exchange.MODELS)
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -104,14 +104,17 @@ def test_the_windows_binary_imports_only_system_dlls(built, tmp_path, name):
 @pytest.mark.parametrize("name", NAMES)
 def without_model_exchange(root, name):
     """root without what the Model Exchange interface adds (exchange.py), checked to be only that: the
-    der(x) variables after the model's own, <Derivatives> and their InitialUnknowns."""
+    added state locals (exchange.LOCALS) and the der(x) variables after the model's own, <Derivatives>,
+    their InitialUnknowns, and the unit definitions only they use."""
     states = [state for state, _unit, _text in exchange.MODELS.get(name, ((), 0))[0]]
+    locals_ = [local for local, _unit, _text in exchange.LOCALS.get(name, ())]
     variables = root.find("ModelVariables")
     scalars = variables.findall("ScalarVariable")
-    extra = scalars[len(scalars) - len(states):] if states else []
-    assert [v.get("name") for v in extra] == [f"der({x})" for x in states]
+    n_extra = len(locals_) + len(states)
+    extra = scalars[len(scalars) - n_extra:] if n_extra else []
+    assert [v.get("name") for v in extra] == locals_ + [f"der({x})" for x in states]
     index = {v.get("name"): str(i) for i, v in enumerate(scalars, 1)}
-    assert [v.find("Real").get("derivative") for v in extra] == [index[x] for x in states]
+    assert [v.find("Real").get("derivative") for v in extra[len(locals_):]] == [index[x] for x in states]
     for v in extra:
         variables.remove(v)
     structure = root.find("ModelStructure")
@@ -121,9 +124,15 @@ def without_model_exchange(root, name):
     if derivatives is not None:
         structure.remove(derivatives)
     initial = structure.find("InitialUnknowns")
+    added = {index[v.get("name")] for v in extra}
     for unknown in list(initial if initial is not None else []):
-        if unknown.get("index") in {index[f"der({x})"] for x in states}:
+        if unknown.get("index") in added:
             initial.remove(unknown)
+    used = {r.get("unit") for v in variables for r in v if r.get("unit")}
+    units = root.find("UnitDefinitions")
+    for unit in list(units if units is not None else []):
+        if unit.get("name") not in used:
+            units.remove(unit)
     ET.indent(root)
     return root
 
@@ -281,15 +290,15 @@ def start_value(text):
 def test_the_same_variables_as_the_fmi2_fmu(native3_fmu_dir, native_fmu_dir, name):
     """Every FMI 2.0 variable, read by fmpy from the FMI 2.0 FMU, is in the FMI 3.0 FMU with the same
     value reference, causality, variability, unit, start, minimum and description; FMI 3.0 adds only
-    the independent variable time. (The FMI 2.0 Model Exchange derivatives der(x), after the model's own
-    variables, are FMI 2.0's only: the FMI 3.0 FMUs are co-simulation only, exchange.py.)"""
+    the independent variable time and, for a model with Model Exchange, its event indicators' variables
+    between the FMI 2.0 ones (the der(x) last) and time (exchange.INDICATORS: FMI 3.0's <EventIndicator>
+    names a variable)."""
     two = read_model_description(str(native_fmu_dir / f"{name}.fmu"))
     three = read_model_description(str(native3_fmu_dir / f"{name}.fmu"))
     by_name = {v.name: v for v in three.modelVariables}
-    derivatives = {f"der({state})" for state, _unit, _text in exchange.MODELS.get(name, ((), 0))[0]}
-    variables = [v for v in two.modelVariables if v.name not in derivatives]
-    assert variables == two.modelVariables[:len(variables)]
-    assert set(by_name) == {v.name for v in variables} | {"time"}
+    indicators = [z for z, _text in exchange.INDICATORS.get(name, ())]
+    variables = two.modelVariables
+    assert [v.name for v in three.modelVariables] == [v.name for v in variables] + indicators + ["time"]
     for a in variables:
         b = by_name[a.name]
         assert (b.valueReference, b.type, b.causality, b.variability, b.description, b.unit, b.min) == \
@@ -299,7 +308,8 @@ def test_the_same_variables_as_the_fmi2_fmu(native3_fmu_dir, native_fmu_dir, nam
             assert start_value(a.start) == start_value(b.start)
     time = by_name["time"]
     assert (time.causality, time.variability, time.start) == ("independent", "continuous", None)
-    assert time.valueReference == len(variables)
+    assert time.valueReference == len(variables) + len(indicators)
+    assert [by_name[z].valueReference for z in indicators] == list(range(len(variables), len(variables) + len(indicators)))
     assert two.modelName == three.modelName and two.description == three.description
     assert {u.name for u in two.unitDefinitions} <= {u.name for u in three.unitDefinitions}
 
@@ -310,16 +320,24 @@ def test_model_structure_lists_every_output_without_feedthrough(native3_fmu_dir,
     outputs = [v for v in md.modelVariables if v.causality == "output"]
     assert outputs and [u.variable for u in md.outputs] == outputs
     assert all(u.dependencies == [] for u in md.outputs)  # outputs change only in fmi3DoStep
-    assert [u.variable for u in md.initialUnknowns] == outputs
+    locals_ = [v for v in md.modelVariables if v.name in {x for x, _unit, _text in exchange.LOCALS.get(name, ())}]
+    # ME: the added state locals and der(x) too
+    assert [u.variable for u in md.initialUnknowns] == outputs + locals_ + [d.variable for d in md.derivatives]
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_capabilities_say_what_the_wrapper_does(native3_fmu_dir, name):
-    cosim = ET.fromstring(zipfile.ZipFile(native3_fmu_dir / f"{name}.fmu").read("modelDescription.xml"))[0]
-    assert cosim.tag == "CoSimulation" and cosim.get("modelIdentifier") == name
+    root = ET.fromstring(zipfile.ZipFile(native3_fmu_dir / f"{name}.fmu").read("modelDescription.xml"))
+    cosim = root.find("CoSimulation")
+    assert root[0].tag == ("ModelExchange" if name in exchange.MODELS else "CoSimulation")
+    assert cosim.get("modelIdentifier") == name
     assert {k: cosim.get(k) for k in ("needsExecutionTool", "hasEventMode", "providesIntermediateUpdate")} == \
         dict.fromkeys(("needsExecutionTool", "hasEventMode", "providesIntermediateUpdate"), "false")
     assert cosim.get("canGetAndSetFMUState") == cosim.get("canSerializeFMUState") == "true"  # fmu_state.c
+    me = root.find("ModelExchange")
+    if me is not None:  # fmu_state.c refuses FMU states of an ME instance
+        assert me.get("modelIdentifier") == name and me.get("needsExecutionTool") == "false"
+        assert me.get("canGetAndSetFMUState") == me.get("canSerializeFMUState") == "false"
 
 
 @pytest.mark.parametrize("name", NAMES)
