@@ -89,8 +89,10 @@ def lag_by_hand(times):
     return np.array(out)
 
 
-def test_a_model_exchange_unit_follows_the_hand_solution(ball, tmp_path):
-    result, manifest = _run(_raw(ball), tmp_path)
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_a_model_exchange_unit_follows_the_hand_solution(version, request, tmp_path):
+    fmu = request.getfixturevalue("ball" if version == "2.0" else "ball3")
+    result, manifest = _run(_raw(fmu), tmp_path)
     trace = result.trace
     by_hand = np.array([ball_by_hand(t) for t in trace["time"]])
     assert np.abs(trace["b.h"] - by_hand[:, 0]).max() < 1e-6
@@ -98,7 +100,7 @@ def test_a_model_exchange_unit_follows_the_hand_solution(ball, tmp_path):
     assert (trace["b.bounces"] == by_hand[:, 2]).all()
     assert np.abs(trace["b.x"] - lag_by_hand(trace["time"])).max() < 1e-7
     unit = manifest["fmus"]["b"]
-    assert manifest["loop"] == "python" and unit["interface"] == "model-exchange"
+    assert manifest["loop"] == "python" and unit["interface"] == "model-exchange" and unit["fmi_version"] == version
     assert unit["solver"] == {"method": "cvode", "relative_tolerance": 1e-10, "max_step": None}
     steps = round(STOP / H)
     assert unit["events"] == {"state": len(bounces_by_hand()), "time": 1, "step": 0,
@@ -181,19 +183,6 @@ def test_a_solver_failure_names_the_unit(ball, tmp_path):
     raw = _raw(ball, solver={"relative_tolerance": 1e-300})
     with pytest.raises(FMUError, match=r"^b: CVode failed with status error at t="):
         runner.run(scenario.parse(raw), tmp_path, plot=False)
-
-
-def test_an_fmi3_model_exchange_unit_follows_the_hand_solution(ball3, tmp_path):
-    result, manifest = _run(_raw(ball3), tmp_path)
-    trace = result.trace
-    by_hand = np.array([ball_by_hand(t) for t in trace["time"]])
-    assert np.abs(trace["b.h"] - by_hand[:, 0]).max() < 1e-6
-    assert np.abs(trace["b.v"] - by_hand[:, 1]).max() < 1e-6
-    assert (trace["b.bounces"] == by_hand[:, 2]).all()
-    assert np.abs(trace["b.x"] - lag_by_hand(trace["time"])).max() < 1e-7
-    unit = manifest["fmus"]["b"]
-    assert unit["interface"] == "model-exchange" and unit["fmi_version"] == "3.0"
-    assert unit["events"] == {"state": len(bounces_by_hand()), "time": 1, "step": 0, "input": round(STOP / H) - 1}
 
 
 def test_an_fmi3_unit_stops_and_fails_as_an_fmi2_one(ball3, tmp_path, capsys):

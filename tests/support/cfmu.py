@@ -100,21 +100,31 @@ BALL_REALS = ("h", "v", "der(h)", "der(v)", "x", "der(x)", "u", "g", "e", "v_min
 BALL_STARTS = {"g": "9.81", "e": "0.7", "v_min": "0.1", "kick": "1", "t_kick": "1e300", "h0": "1", "u": "0"}
 
 
-def _ball_description() -> str:
-    """tests/support/c_fmu/ball.c's model description: FMI 2.0 Model Exchange only."""
-    rows = []
+def _attr(name: str, value) -> str:
+    """' name="value"', or nothing for None."""
+    return "" if value is None else f' {name}="{value}"'
+
+
+def _ball_reals() -> list:
+    """(vr, name, causality and variability attributes, the vr of the state it is the derivative of or
+    None, start or None) of ball.c's Reals, for either version's description."""
+    out = []
     for vr, name in enumerate(BALL_REALS):
         if name.startswith("der("):
-            state = BALL_REALS.index(name[4:-1]) + 1
-            rows.append(f'<ScalarVariable name="{name}" valueReference="{vr}" causality="local" '
-                        f'variability="continuous"><Real derivative="{state}"/></ScalarVariable>')
+            out.append((vr, name, 'causality="local" variability="continuous"', BALL_REALS.index(name[4:-1]), None))
         elif name in ("h", "v", "x"):
-            rows.append(f'<ScalarVariable name="{name}" valueReference="{vr}" causality="output" '
-                        f'variability="continuous" initial="calculated"><Real/></ScalarVariable>')
+            out.append((vr, name, 'causality="output" variability="continuous" initial="calculated"', None, None))
         else:
             causality, variability = ("input", "continuous") if name == "u" else ("parameter", "fixed")
-            rows.append(f'<ScalarVariable name="{name}" valueReference="{vr}" causality="{causality}" '
-                        f'variability="{variability}"><Real start="{BALL_STARTS[name]}"/></ScalarVariable>')
+            out.append((vr, name, f'causality="{causality}" variability="{variability}"', None, BALL_STARTS[name]))
+    return out
+
+
+def _ball_description() -> str:
+    """tests/support/c_fmu/ball.c's model description: FMI 2.0 Model Exchange only."""
+    rows = [f'<ScalarVariable name="{name}" valueReference="{vr}" {attrs}><Real'
+            f'{_attr("derivative", None if state is None else state + 1)}{_attr("start", start)}/></ScalarVariable>'
+            for vr, name, attrs, state, start in _ball_reals()]
     rows += ['<ScalarVariable name="bounces" valueReference="0" causality="output" variability="discrete" '
              'initial="exact"><Integer start="0"/></ScalarVariable>',
              *(f'<ScalarVariable name="{n}" valueReference="{vr}" causality="parameter" variability="fixed">'
@@ -151,17 +161,8 @@ def _ball3_description() -> str:
     """tests/support/c_fmu/ball3.c's model description: FMI 3.0 Model Exchange only, ball.c's variables
     (Float64 vr as ball.c's Reals, Int32 from vr 20) and an independent time (vr 13)."""
     rows = ['<Float64 name="time" valueReference="13" causality="independent" variability="continuous"/>']
-    for vr, name in enumerate(BALL_REALS):
-        if name.startswith("der("):
-            rows.append(f'<Float64 name="{name}" valueReference="{vr}" causality="local" variability="continuous" '
-                        f'derivative="{BALL_REALS.index(name[4:-1])}"/>')
-        elif name in ("h", "v", "x"):
-            rows.append(f'<Float64 name="{name}" valueReference="{vr}" causality="output" variability="continuous" '
-                        f'initial="calculated"/>')
-        else:
-            causality, variability = ("input", "continuous") if name == "u" else ("parameter", "fixed")
-            rows.append(f'<Float64 name="{name}" valueReference="{vr}" causality="{causality}" '
-                        f'variability="{variability}" start="{BALL_STARTS[name]}"/>')
+    rows += [f'<Float64 name="{name}" valueReference="{vr}" {attrs}{_attr("derivative", state)}{_attr("start", start)}/>'
+             for vr, name, attrs, state, start in _ball_reals()]
     for k, name in enumerate(BALL3_INTEGERS):
         kind = ('causality="output" variability="discrete" initial="exact"' if k == 0 else
                 'causality="parameter" variability="fixed"')
