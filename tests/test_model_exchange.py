@@ -37,7 +37,8 @@ from support.paths import TESTS
 
 pytestmark = pytest.mark.integration
 HOLD = 0.05  # s: the input's hold time (its jumps are time events in ME)
-REFUSED = {"PneumaticCylinder": ["dead_time", "y_quantum", "v_quantum", "u_quantum"], "SignalSource": []}
+REFUSED = {"PneumaticCylinder": ["dead_time", "y_quantum", "v_quantum", "u_quantum"], "SignalSource": [],
+           "PneumaticRig": ["dead_time", "y_quantum", "v_quantum", "dac_bits", "v_from_y"]}
 
 
 def held_input(stop, amplitude=200.0, omega=2.0, step=3.0):
