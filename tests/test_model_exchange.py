@@ -196,6 +196,26 @@ def test_random_misuse_of_the_model_exchange_calls_never_crashes_and_follows_fmi
         assert counts["sequences"] == 300 and counts["illegal"] > 300 and counts["events"] > 100, counts
 
 
+@pytest.mark.parametrize("name", sorted(REFUSED))
+def test_random_misuse_of_the_fmi3_model_exchange_calls_never_crashes_and_follows_fmi_3(native3_fmu_dir, tmp_path, name):
+    fmu = native3_fmu_dir / f"{name}.fmu"
+    zipfile.ZipFile(fmu).extractall(tmp_path)
+    md = read_model_description(str(fmu))
+    variables = [[v.valueReference, v.type, v.causality, v.variability, v.name,
+                  float({"true": 1, "false": 0}.get(v.start, v.start)) if v.start is not None else 0.0]
+                 for v in md.modelVariables]
+    spec = {"token": md.guid, "nx": len(md.derivatives), "nz": len(md.eventIndicators), "variables": variables,
+            "states": [d.variable.derivative.valueReference for d in md.derivatives], "refused": REFUSED[name]}
+    (tmp_path / "spec.json").write_text(json.dumps(spec))
+    binary = tmp_path / "binaries" / "x86_64-linux" / f"{name}.so"
+    for seed in (1, 2):
+        proc = subprocess.run([sys.executable, "-m", "support.misuse.me3", str(binary), str(tmp_path / "spec.json"),
+                               str(seed), "300"], cwd=TESTS, capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
+        counts = json.loads(proc.stdout.splitlines()[-1])
+        assert counts["sequences"] == 300 and counts["illegal"] > 300 and counts["events"] > 100, counts
+
+
 def test_the_description_names_the_states_and_their_derivatives(native_fmu_dir):
     md = read_model_description(str(native_fmu_dir / "PneumaticCylinder.fmu"))
     assert md.modelExchange.modelIdentifier == md.coSimulation.modelIdentifier == "PneumaticCylinder"

@@ -65,6 +65,8 @@ class Mismatch(Exception):
 
 
 class Fuzzer:
+    P, ALLOWED, NEXT, VECTORS, MODEL_CALLS = "fmi2", ALLOWED, NEXT, VECTORS, MODEL_CALLS  # a version's tables
+
     def __init__(self, binary, spec, rng):
         self.lib, self.spec, self.rng = C.CDLL(binary), spec, rng
         self.vars = {v[0]: v[1:] for v in spec["variables"]}
@@ -72,11 +74,14 @@ class Fuzzer:
         self.messages = []
         self.callbacks = Callbacks(logger=LOG(lambda env, name, status, category, message:
                                               self.messages.append((status, message.decode()))))
+        self.bind()
+        self.inst, self.state, self.trace = None, "none", []
+        self.counts = {"calls": 0, "illegal": 0, "model failures": 0, "events": 0, "sequences": 0}
+
+    def bind(self):
         self.lib.fmi2Instantiate.restype = C.c_void_p
         self.lib.fmi2Instantiate.argtypes = [C.c_char_p, C.c_int, C.c_char_p, C.c_char_p, C.c_void_p, C.c_int, C.c_int]
         self.lib.fmi2FreeInstance.argtypes = [C.c_void_p]
-        self.inst, self.state, self.trace = None, "none", []
-        self.counts = {"calls": 0, "illegal": 0, "model failures": 0, "events": 0, "sequences": 0}
 
     # -- the oracle's expectations ----------------------------------------------------------------
     def settable(self, vr):
@@ -99,7 +104,7 @@ class Fuzzer:
                 self.state = "error"
             return
         if status in (OK, WARNING):
-            self.state = NEXT.get(function, self.state)
+            self.state = self.NEXT.get(function, self.state)
             return
         if model and status in (DISCARD, ERROR) and messages and not any("not allowed" in m for m in messages):
             self.counts["model failures"] += 1
@@ -123,24 +128,24 @@ class Fuzzer:
         self.state, self.values = "instantiated", {vr: v[4] for vr, v in self.vars.items()}
 
     def vector(self, function, bad=False):
-        n = getattr(self, VECTORS[function])
+        n = getattr(self, self.VECTORS[function])
         if bad:
             n = self.rng.choice([n + 1, n + 5, max(n - 1, 0)]) if self.rng.random() < 0.7 else n
         array = None if bad and n > 0 and self.rng.random() < 0.3 else (C.c_double * max(n, 1))()
         finite = True
-        if function == "fmi2SetContinuousStates" and array is not None:
+        if function == self.P + "SetContinuousStates" and array is not None:
             for i in range(n):
                 array[i] = self.rng.choice(REALS) if bad else self.rng.uniform(-20.0, 20.0)
             finite = all(math.isfinite(array[i]) for i in range(n))
-        legal = self.state in ALLOWED[function] and n == getattr(self, VECTORS[function]) and \
+        legal = self.state in self.ALLOWED[function] and n == getattr(self, self.VECTORS[function]) and \
             (array is not None or n == 0) and finite
         self.call(function, C.c_void_p(self.inst), array, C.c_size_t(n), legal=legal,
-                  model=function in MODEL_CALLS)
+                  model=function in self.MODEL_CALLS)
 
     def set_time(self, bad=False):
         t = self.rng.choice([math.nan, math.inf, -math.inf, 1.0]) if bad else self.time + self.rng.uniform(0.0, 0.05)
-        legal = self.state in ALLOWED["fmi2SetTime"] and math.isfinite(t)
-        if self.call("fmi2SetTime", C.c_void_p(self.inst), C.c_double(t), legal=legal) == OK:
+        legal = self.state in self.ALLOWED[self.P + "SetTime"] and math.isfinite(t)
+        if self.call(self.P + "SetTime", C.c_void_p(self.inst), C.c_double(t), legal=legal) == OK:
             self.time = t
 
     def new_discrete_states(self, bad=False):
@@ -241,22 +246,23 @@ class Fuzzer:
                 self.access(self.rng.random() < 0.5)
             else:
                 self.normal()
-        self.lib.fmi2FreeInstance(C.c_void_p(self.inst))
+        getattr(self.lib, self.P + "FreeInstance")(C.c_void_p(self.inst))
         self.inst, self.state = None, "none"
         self.counts["sequences"] += 1
 
 
-def main():
+def main(fuzzer_class=Fuzzer, null_call="fmi2GetDerivatives"):
+    """Run SEQUENCES sequences, then one call on a NULL instance; print the counts or the first mismatch."""
     binary, spec_file, seed, sequences = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
     with open(spec_file) as f:
         spec = json.load(f)
-    fuzzer = Fuzzer(binary, spec, random.Random(seed))
+    fuzzer = fuzzer_class(binary, spec, random.Random(seed))
     try:
         for _ in range(sequences):
             fuzzer.sequence(fuzzer.rng.randint(10, 80))
-        null = fuzzer.lib.fmi2GetDerivatives(None, None, C.c_size_t(0))  # a NULL component: an error, no crash
+        null = getattr(fuzzer.lib, null_call)(None, None, C.c_size_t(0))  # a NULL component: an error, no crash
         if null != ERROR:
-            raise Mismatch(f"fmi2GetDerivatives(NULL) returned {null}")
+            raise Mismatch(f"{null_call}(NULL) returned {null}")
     except Mismatch as problem:
         print("\n".join(fuzzer.trace[-12:]))
         print("MISMATCH", problem)

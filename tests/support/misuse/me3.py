@@ -1,0 +1,213 @@
+"""Child process of tests/test_model_exchange.py's FMI 3.0 misuse test: random FMI 3.0 Model Exchange call
+sequences on one native FMU binary, each call's status and log checked against an independent model of
+FMI 3.0's Model Exchange state machine (FMI 3.0 sections 2.3 and 3.2, the "Allowed Function Calls" of
+each state, written here from the specification). The version-neutral oracle and calls are me2.py's.
+
+    python -m support.misuse.me3 BINARY SPEC.json SEED SEQUENCES   (in tests/)
+
+SPEC.json: me2.py's, with "token" for "guid" and "states" (the value references of the continuous states).
+Where FMI 3.0 differs from 2.0 the strict table below is 3.0's; EITHER names the (call, state) pairs where
+the FMU answers as FMI 2.0 does (or the 3.0 text is ambiguous): there both a refusal naming the call and
+a legal answer pass, and each answer that is not 3.0's is counted in "not as FMI 3.0". After an fmi3Error
+FMI 3.0 puts the FMU in Terminated: the oracle's "error" state allows what Terminated allows.
+"""
+import ctypes as C
+import math
+
+from support.misuse import me2
+from support.misuse.me2 import ERROR, OK, REALS, Mismatch
+
+ALL = {"instantiated", "init", "event", "ct", "terminated", "error"}
+AFTER_INIT = {"init", "event", "ct", "terminated", "error"}
+STRICT = {
+    "fmi3EnterInitializationMode": {"instantiated"}, "fmi3ExitInitializationMode": {"init"},
+    "fmi3EnterEventMode": {"ct"}, "fmi3UpdateDiscreteStates": {"event"}, "fmi3EnterContinuousTimeMode": {"event"},
+    "fmi3CompletedIntegratorStep": {"ct"}, "fmi3SetTime": {"ct"}, "fmi3SetContinuousStates": {"ct"},
+    "fmi3GetContinuousStates": AFTER_INIT, "fmi3GetContinuousStateDerivatives": AFTER_INIT,
+    "fmi3GetEventIndicators": AFTER_INIT, "fmi3GetNominalsOfContinuousStates": AFTER_INIT,
+    "fmi3GetNumberOfEventIndicators": {"instantiated", "event"},
+    "fmi3GetNumberOfContinuousStates": {"instantiated", "event"},
+    "fmi3Terminate": {"event", "ct"}, "fmi3Reset": ALL, "fmi3GetFloat64": AFTER_INIT,
+    "fmi3SetFloat64": {"instantiated", "init", "event", "ct"},
+    "fmi3DoStep": set(),  # a co-simulation call: never in a Model Exchange instance
+}
+EITHER = {
+    "fmi3SetTime": {"event"}, "fmi3EnterEventMode": {"event"},  # FMI 2.0 allows them in Event Mode
+    "fmi3GetContinuousStateDerivatives": {"init", "error"}, "fmi3GetNominalsOfContinuousStates": {"instantiated", "init", "error"},
+    "fmi3GetContinuousStates": {"error"}, "fmi3GetEventIndicators": {"error"},
+    # listed only in Instantiated and Event Mode; harmless anywhere
+    "fmi3GetNumberOfEventIndicators": {"init", "ct", "terminated", "error"},
+    "fmi3GetNumberOfContinuousStates": {"init", "ct", "terminated", "error"},
+    "fmi3GetFloat64": {"instantiated"},  # Instantiated's table names getting start values, its list does not
+}
+ALLOWED = {f: STRICT[f] | EITHER.get(f, set()) for f in STRICT}
+NEXT = {"fmi3EnterInitializationMode": "init", "fmi3ExitInitializationMode": "event", "fmi3Terminate": "terminated",
+        "fmi3Reset": "instantiated", "fmi3EnterEventMode": "event", "fmi3EnterContinuousTimeMode": "ct"}
+VECTORS = {"fmi3SetContinuousStates": "nx", "fmi3GetContinuousStates": "nx", "fmi3GetContinuousStateDerivatives": "nx",
+           "fmi3GetEventIndicators": "nz", "fmi3GetNominalsOfContinuousStates": "nx"}
+MODEL_CALLS = {"fmi3GetContinuousStateDerivatives", "fmi3GetEventIndicators", "fmi3UpdateDiscreteStates",
+               "fmi3GetFloat64", "fmi3ExitInitializationMode"}
+LOG = C.CFUNCTYPE(None, C.c_void_p, C.c_int, C.c_char_p, C.c_char_p)
+B = C.c_bool
+
+
+class Fuzzer(me2.Fuzzer):
+    P, ALLOWED, NEXT, VECTORS, MODEL_CALLS = "fmi3", ALLOWED, NEXT, VECTORS, MODEL_CALLS
+
+    def __init__(self, binary, spec, rng):
+        super().__init__(binary, spec, rng)
+        self.logger = LOG(lambda env, status, category, message: self.messages.append((status, message.decode())))
+        self.counts.update({"not as FMI 3.0": {}, "either": 0})
+        self.either = False
+
+    def bind(self):
+        self.lib.fmi3InstantiateModelExchange.restype = C.c_void_p
+        self.lib.fmi3FreeInstance.argtypes = [C.c_void_p]
+
+    def expect(self, function, status, legal, model=False):
+        """me2's check; where the FMU may answer as FMI 2.0 (EITHER), a refusal naming the call passes too."""
+        either, self.either = self.either or self.state in EITHER.get(function, ()), False
+        if legal and either:
+            self.counts["either"] += 1
+            refused = status == ERROR and any(function in m for s, m in self.messages if s >= ERROR)
+            if refused == (self.state in STRICT.get(function, ALL)):
+                key = f"{function} in {self.state}: {'refused' if refused else 'accepted'}"
+                self.counts["not as FMI 3.0"][key] = self.counts["not as FMI 3.0"].get(key, 0) + 1
+            legal = not refused
+        super().expect(function, status, legal, model)
+
+    def instantiate(self):
+        self.inst = self.lib.fmi3InstantiateModelExchange(b"me", self.spec["token"].encode(), b"file:///tmp", B(0),
+                                                          B(self.rng.random() < 0.5), None, self.logger)
+        if not self.inst:
+            raise Mismatch(f"fmi3InstantiateModelExchange returned NULL: {self.messages}")
+        self.state, self.values = "instantiated", {vr: v[4] for vr, v in self.vars.items()}
+
+    def new_discrete_states(self, bad=False):
+        flags, when = [B(True) for _ in range(5)], C.c_double(-1.0)
+        pointers = [C.byref(f) for f in flags] + [C.byref(when)]
+        if bad and self.rng.random() < 0.5:
+            pointers[self.rng.randrange(6)] = None
+        legal = self.state in ALLOWED["fmi3UpdateDiscreteStates"] and None not in pointers
+        status = self.call("fmi3UpdateDiscreteStates", C.c_void_p(self.inst), *pointers, legal=legal, model=True)
+        if legal and status == OK:
+            self.counts["events"] += 1
+            if flags[4].value and not when.value > self.time:
+                raise Mismatch(f"nextEventTime {when.value} is not after the event at {self.time}")
+
+    def completed(self, bad=False):
+        a, b = B(True), B(True)
+        pointers = [C.byref(a), C.byref(b)]
+        if bad and self.rng.random() < 0.5:
+            pointers[self.rng.randrange(2)] = None
+        legal = self.state in ALLOWED["fmi3CompletedIntegratorStep"] and None not in pointers
+        self.call("fmi3CompletedIntegratorStep", C.c_void_p(self.inst), B(False), *pointers, legal=legal)
+        if legal and (a.value, b.value) != (False, False):
+            raise Mismatch(f"fmi3CompletedIntegratorStep asked for an event or the end: {a.value}, {b.value}")
+
+    def settable(self, vr):
+        if self.vars[vr][1] == "independent":
+            return False
+        return super().settable(vr)
+
+    def access(self, set_):
+        vr = self.rng.choice(sorted(self.vars) + [len(self.vars) + 3])
+        value, bad = self.rng.choice(REALS), self.rng.random() < 0.15
+        n_values, values = (self.rng.choice([0, 2]), None if self.rng.random() < 0.5 else (C.c_double * 2)(value)) \
+            if bad else (1, (C.c_double * 1)(value))
+        function = "fmi3SetFloat64" if set_ else "fmi3GetFloat64"
+        known = vr in self.vars and self.vars[vr][0] == "Float64"
+        legal = self.state in ALLOWED[function] and known and n_values == 1 and values is not None and \
+            (not set_ or (self.settable(vr) or self.continuous_state(vr)) and math.isfinite(value))
+        self.either = set_ and known and self.continuous_state(vr) and not self.settable(vr)
+        status = self.call(function, C.c_void_p(self.inst), (C.c_uint32 * 1)(vr), C.c_size_t(1), values,
+                           C.c_size_t(n_values), legal=legal, model=not set_)
+        if set_ and legal and status == OK:
+            self.values[vr] = value
+
+    def continuous_state(self, vr):
+        """FMI 3.0 lets Continuous-Time Mode set continuous states too (its text disagrees with itself here)."""
+        return self.state == "ct" and vr in self.spec["states"]
+
+    def number_of(self, bad=False):
+        function, expected = self.rng.choice([("fmi3GetNumberOfContinuousStates", self.nx),
+                                              ("fmi3GetNumberOfEventIndicators", self.nz)])
+        n = C.c_size_t(99)
+        pointer = None if bad and self.rng.random() < 0.5 else C.byref(n)
+        legal = self.state in ALLOWED[function] and pointer is not None
+        status = self.call(function, C.c_void_p(self.inst), pointer, legal=legal)
+        if legal and status == OK and n.value != expected:
+            raise Mismatch(f"{function} gave {n.value}, the description says {expected}")
+
+    def lifecycle(self, function):
+        args = (B(self.rng.random() < 0.5), C.c_double(1e-6), C.c_double(self.time), B(False), C.c_double(0.0)) \
+            if function == "fmi3EnterInitializationMode" else ()
+        legal = self.state in ALLOWED[function]
+        refused = function == "fmi3ExitInitializationMode" and legal and \
+            any(self.values[vr] != 0.0 for vr, v in self.vars.items() if v[3] in self.spec["refused"])
+        status = self.call(function, C.c_void_p(self.inst), *args, legal=legal, model=function in MODEL_CALLS)
+        if function == "fmi3Reset" and status == OK:
+            self.values, self.time = {vr: v[4] for vr, v in self.vars.items()}, 0.0
+        if refused and not (status == ERROR and any(any(n in m for n in self.spec["refused"]) for _s, m in self.messages)):
+            raise Mismatch(f"fmi3ExitInitializationMode with {self.spec['refused']} set: {status}, {self.messages}")
+
+    def do_step(self):
+        """A co-simulation call on a Model Exchange instance: always refused."""
+        flags, last = [B() for _ in range(3)], C.c_double()
+        self.call("fmi3DoStep", C.c_void_p(self.inst), C.c_double(self.time), C.c_double(0.01), B(False),
+                  *[C.byref(f) for f in flags], C.byref(last), legal=False)
+
+    def misuse(self):
+        """Any call, in whatever state, often with bad arguments."""
+        pick = self.rng.randrange(11)
+        if pick < 5:
+            self.vector(self.rng.choice(sorted(VECTORS)), bad=self.rng.random() < 0.6)
+        elif pick == 5:
+            self.set_time(bad=self.rng.random() < 0.5)
+        elif pick == 6:
+            self.new_discrete_states(bad=self.rng.random() < 0.5)
+        elif pick == 7:
+            self.completed(bad=self.rng.random() < 0.5)
+        elif pick == 8:
+            self.lifecycle(self.rng.choice(sorted(NEXT)))
+        elif pick == 9:
+            self.number_of(bad=self.rng.random() < 0.5)
+        else:
+            self.do_step()
+
+    def normal(self):
+        """The next call of a normal run from the current state."""
+        step = {"instantiated": lambda: self.number_of() if self.rng.random() < 0.2
+                else self.lifecycle("fmi3EnterInitializationMode"),
+                "init": lambda: self.vector("fmi3GetContinuousStates") if self.rng.random() < 0.2
+                else self.lifecycle("fmi3ExitInitializationMode"),
+                "event": lambda: self.new_discrete_states() if self.rng.random() < 0.6
+                else self.lifecycle("fmi3EnterContinuousTimeMode"),
+                "ct": self.continuous_step,
+                "terminated": lambda: self.lifecycle("fmi3Reset"),
+                "error": lambda: self.lifecycle("fmi3Reset")}
+        step[self.state]()
+
+    def continuous_step(self):
+        pick = self.rng.randrange(8)
+        if pick == 0:
+            self.set_time()
+        elif pick == 1:
+            self.vector("fmi3SetContinuousStates")
+        elif pick in (2, 3):
+            self.vector(self.rng.choice(["fmi3GetContinuousStateDerivatives", "fmi3GetEventIndicators",
+                                         "fmi3GetContinuousStates"]))
+        elif pick == 4:
+            self.completed()
+        elif pick == 5:
+            self.access(self.rng.random() < 0.5)
+        else:
+            self.lifecycle("fmi3Terminate" if self.rng.random() < 0.1 else "fmi3EnterEventMode")
+
+
+def main():
+    me2.main(Fuzzer, "fmi3GetContinuousStateDerivatives")
+
+
+if __name__ == "__main__":
+    main()
