@@ -17,8 +17,9 @@ test of a plant or signal runs under both versions; the FMI 3.0 ME run equals th
   (fmi3ExitInitializationMode), one message naming the option.
 - The signal's steps are time events that fmpy steps onto exactly; y equals fmu_src/signal_math.py at
   every output time, before and after each event, and the co-simulation output on its grid.
-- Random misuse of the ME calls (tests/support/misuse/me2.py, an independent model of FMI 2.0's ME state
-  machine, in a child process): no crash, every call answered as FMI 2.0 says (FMI 2.0 only).
+- Random misuse of the ME calls (tests/support/misuse/me2.py and me3.py, independent models of FMI 2.0's
+  and FMI 3.0's ME state machines, in a child process): no crash, every call answered as the version says
+  (for FMI 3.0, where the FMU answers as FMI 2.0 does, both answers pass and are counted: me3.py's EITHER).
 - FMI 3.0's description: <EventIndicator> names the local variable event_indicator, whose value is the
   indicator fmi3GetEventIndicators returns.
 """

@@ -178,18 +178,22 @@ class Fuzzer:
         if set_ and legal and status == OK:
             self.values[vr] = value
 
-    def lifecycle(self, function):
-        args = (C.c_int(0), C.c_double(0.0), C.c_double(self.time), C.c_int(0), C.c_double(0.0)) \
+    def lifecycle_args(self, function):
+        """The arguments after the instance of a lifecycle call (only fmi2SetupExperiment has any)."""
+        return (C.c_int(0), C.c_double(0.0), C.c_double(self.time), C.c_int(0), C.c_double(0.0)) \
             if function == "fmi2SetupExperiment" else ()
-        legal = self.state in ALLOWED[function]
-        refused = function == "fmi2ExitInitializationMode" and legal and \
+
+    def lifecycle(self, function):
+        exit_init = self.P + "ExitInitializationMode"
+        legal = self.state in self.ALLOWED[function]
+        refused = function == exit_init and legal and \
             any(self.values[vr] != 0.0 for vr, v in self.vars.items() if v[3] in self.spec["refused"])
-        status = self.call(function, C.c_void_p(self.inst), *args, legal=legal,
-                           model=function == "fmi2ExitInitializationMode")
-        if function == "fmi2Reset" and status == OK:
+        status = self.call(function, C.c_void_p(self.inst), *self.lifecycle_args(function), legal=legal,
+                           model=function == exit_init)
+        if function == self.P + "Reset" and status == OK:
             self.values, self.time = {vr: v[4] for vr, v in self.vars.items()}, 0.0
         if refused and not (status == ERROR and any(any(n in m for n in self.spec["refused"]) for _s, m in self.messages)):
-            raise Mismatch(f"fmi2ExitInitializationMode with {self.spec['refused']} set: {status}, {self.messages}")
+            raise Mismatch(f"{exit_init} with {self.spec['refused']} set: {status}, {self.messages}")
 
     def misuse(self):
         """Any call, in whatever state, often with bad arguments."""

@@ -139,17 +139,10 @@ class Fuzzer(me2.Fuzzer):
         if legal and status == OK and n.value != expected:
             raise Mismatch(f"{function} gave {n.value}, the description says {expected}")
 
-    def lifecycle(self, function):
-        args = (B(self.rng.random() < 0.5), C.c_double(1e-6), C.c_double(self.time), B(False), C.c_double(0.0)) \
+    def lifecycle_args(self, function):
+        """fmi3EnterInitializationMode's tolerance, start and stop time; no other lifecycle call has any."""
+        return (B(self.rng.random() < 0.5), C.c_double(1e-6), C.c_double(self.time), B(False), C.c_double(0.0)) \
             if function == "fmi3EnterInitializationMode" else ()
-        legal = self.state in ALLOWED[function]
-        refused = function == "fmi3ExitInitializationMode" and legal and \
-            any(self.values[vr] != 0.0 for vr, v in self.vars.items() if v[3] in self.spec["refused"])
-        status = self.call(function, C.c_void_p(self.inst), *args, legal=legal, model=function in MODEL_CALLS)
-        if function == "fmi3Reset" and status == OK:
-            self.values, self.time = {vr: v[4] for vr, v in self.vars.items()}, 0.0
-        if refused and not (status == ERROR and any(any(n in m for n in self.spec["refused"]) for _s, m in self.messages)):
-            raise Mismatch(f"fmi3ExitInitializationMode with {self.spec['refused']} set: {status}, {self.messages}")
 
     def do_step(self):
         """A co-simulation call on a Model Exchange instance: always refused."""
