@@ -177,41 +177,34 @@ def test_the_signal_steps_are_time_events_the_host_steps_onto(folder, kind):
     assert all(after[t] == y for t, y in zip(cs["time"], cs["y"]) if t in after)
 
 
+MISUSE = {2: ("native_fmu_dir", "linux64", "me2"), 3: ("native3_fmu_dir", "x86_64-linux", "me3")}
+
+
+@pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("name", sorted(REFUSED))
-def test_random_misuse_of_the_model_exchange_calls_never_crashes_and_follows_fmi_2(native_fmu_dir, tmp_path, name):
-    fmu = native_fmu_dir / f"{name}.fmu"
+def test_random_misuse_of_the_model_exchange_calls_never_crashes_and_follows_the_standard(request, tmp_path, name,
+                                                                                         version):
+    """FMI 2.0: tests/support/misuse/me2.py; FMI 3.0: me3.py (which tolerates the pairs of its EITHER table,
+    where the FMU answers by FMI 2.0's rules: docs/native-fmus.md)."""
+    fixture, platform, module = MISUSE[version]
+    fmu = request.getfixturevalue(fixture) / f"{name}.fmu"
     zipfile.ZipFile(fmu).extractall(tmp_path)
     md = read_model_description(str(fmu))
     variables = [[v.valueReference, v.type, v.causality, v.variability, v.name,
                   float({"true": 1, "false": 0}.get(v.start, v.start)) if v.start is not None else 0.0]
                  for v in md.modelVariables]
-    spec = {"guid": md.guid, "nx": len(md.derivatives), "nz": md.numberOfEventIndicators, "variables": variables,
-            "refused": REFUSED[name]}
+    spec = {"nx": len(md.derivatives), "variables": variables, "refused": REFUSED[name]}
+    if version == 2:
+        spec.update(guid=md.guid, nz=md.numberOfEventIndicators)
+    else:
+        spec.update(token=md.guid, nz=len(md.eventIndicators),
+                    states=[d.variable.derivative.valueReference for d in md.derivatives])
     (tmp_path / "spec.json").write_text(json.dumps(spec))
-    binary = tmp_path / "binaries" / "linux64" / f"{name}.so"
+    binary = tmp_path / "binaries" / platform / f"{name}.so"
     for seed in (1, 2):
-        proc = subprocess.run([sys.executable, "-m", "support.misuse.me2", str(binary), str(tmp_path / "spec.json"),
-                               str(seed), "300"], cwd=TESTS, capture_output=True, text=True, timeout=600)
-        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
-        counts = json.loads(proc.stdout.splitlines()[-1])
-        assert counts["sequences"] == 300 and counts["illegal"] > 300 and counts["events"] > 100, counts
-
-
-@pytest.mark.parametrize("name", sorted(REFUSED))
-def test_random_misuse_of_the_fmi3_model_exchange_calls_never_crashes_and_follows_fmi_3(native3_fmu_dir, tmp_path, name):
-    fmu = native3_fmu_dir / f"{name}.fmu"
-    zipfile.ZipFile(fmu).extractall(tmp_path)
-    md = read_model_description(str(fmu))
-    variables = [[v.valueReference, v.type, v.causality, v.variability, v.name,
-                  float({"true": 1, "false": 0}.get(v.start, v.start)) if v.start is not None else 0.0]
-                 for v in md.modelVariables]
-    spec = {"token": md.guid, "nx": len(md.derivatives), "nz": len(md.eventIndicators), "variables": variables,
-            "states": [d.variable.derivative.valueReference for d in md.derivatives], "refused": REFUSED[name]}
-    (tmp_path / "spec.json").write_text(json.dumps(spec))
-    binary = tmp_path / "binaries" / "x86_64-linux" / f"{name}.so"
-    for seed in (1, 2):
-        proc = subprocess.run([sys.executable, "-m", "support.misuse.me3", str(binary), str(tmp_path / "spec.json"),
-                               str(seed), "300"], cwd=TESTS, capture_output=True, text=True, timeout=600)
+        proc = subprocess.run([sys.executable, "-m", f"support.misuse.{module}", str(binary),
+                               str(tmp_path / "spec.json"), str(seed), "300"], cwd=TESTS, capture_output=True,
+                              text=True, timeout=600)
         assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
         counts = json.loads(proc.stdout.splitlines()[-1])
         assert counts["sequences"] == 300 and counts["illegal"] > 300 and counts["events"] > 100, counts
