@@ -66,6 +66,7 @@ class Mismatch(Exception):
 
 class Fuzzer:
     P, ALLOWED, NEXT, VECTORS, MODEL_CALLS = "fmi2", ALLOWED, NEXT, VECTORS, MODEL_CALLS  # a version's tables
+    DERIVATIVES = "fmi2GetDerivatives"
 
     def __init__(self, binary, spec, rng):
         self.lib, self.spec, self.rng = C.CDLL(binary), spec, rng
@@ -224,21 +225,22 @@ class Fuzzer:
         step[self.state]()
 
     def continuous_step(self):
-        pick = self.rng.randrange(8)
+        """One call of a run in continuous-time mode (the version's names: P, DERIVATIVES)."""
+        pick, p = self.rng.randrange(8), self.P
         if pick == 0:
             self.set_time()
         elif pick == 1:
-            self.vector("fmi2SetContinuousStates")
+            self.vector(f"{p}SetContinuousStates")
         elif pick in (2, 3):
-            self.vector(self.rng.choice(["fmi2GetDerivatives", "fmi2GetEventIndicators", "fmi2GetContinuousStates"]))
+            self.vector(self.rng.choice([self.DERIVATIVES, f"{p}GetEventIndicators", f"{p}GetContinuousStates"]))
         elif pick == 4:
             self.completed()
         elif pick == 5:
             self.access(self.rng.random() < 0.5)
         elif pick == 6:
-            self.lifecycle("fmi2EnterEventMode")
+            self.lifecycle(f"{p}EnterEventMode")
         else:
-            self.lifecycle("fmi2Terminate" if self.rng.random() < 0.1 else "fmi2EnterEventMode")
+            self.lifecycle(f"{p}Terminate" if self.rng.random() < 0.1 else f"{p}EnterEventMode")
 
     def sequence(self, length):
         self.trace, self.time = [], 0.0
@@ -255,7 +257,7 @@ class Fuzzer:
         self.counts["sequences"] += 1
 
 
-def main(fuzzer_class=Fuzzer, null_call="fmi2GetDerivatives"):
+def main(fuzzer_class=Fuzzer):
     """Run SEQUENCES sequences, then one call on a NULL instance; print the counts or the first mismatch."""
     binary, spec_file, seed, sequences = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
     with open(spec_file) as f:
@@ -264,9 +266,9 @@ def main(fuzzer_class=Fuzzer, null_call="fmi2GetDerivatives"):
     try:
         for _ in range(sequences):
             fuzzer.sequence(fuzzer.rng.randint(10, 80))
-        null = getattr(fuzzer.lib, null_call)(None, None, C.c_size_t(0))  # a NULL component: an error, no crash
+        null = getattr(fuzzer.lib, fuzzer_class.DERIVATIVES)(None, None, C.c_size_t(0))  # a NULL component: an error, no crash
         if null != ERROR:
-            raise Mismatch(f"{null_call}(NULL) returned {null}")
+            raise Mismatch(f"{fuzzer_class.DERIVATIVES}(NULL) returned {null}")
     except Mismatch as problem:
         print("\n".join(fuzzer.trace[-12:]))
         print("MISMATCH", problem)

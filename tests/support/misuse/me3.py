@@ -53,6 +53,7 @@ B = C.c_bool
 
 class Fuzzer(me2.Fuzzer):
     P, ALLOWED, NEXT, VECTORS, MODEL_CALLS = "fmi3", ALLOWED, NEXT, VECTORS, MODEL_CALLS
+    DERIVATIVES = "fmi3GetContinuousStateDerivatives"
 
     def __init__(self, binary, spec, rng):
         super().__init__(binary, spec, rng)
@@ -181,25 +182,9 @@ class Fuzzer(me2.Fuzzer):
                 "error": lambda: self.lifecycle("fmi3Reset")}
         step[self.state]()
 
-    def continuous_step(self):
-        pick = self.rng.randrange(8)
-        if pick == 0:
-            self.set_time()
-        elif pick == 1:
-            self.vector("fmi3SetContinuousStates")
-        elif pick in (2, 3):
-            self.vector(self.rng.choice(["fmi3GetContinuousStateDerivatives", "fmi3GetEventIndicators",
-                                         "fmi3GetContinuousStates"]))
-        elif pick == 4:
-            self.completed()
-        elif pick == 5:
-            self.access(self.rng.random() < 0.5)
-        else:
-            self.lifecycle("fmi3Terminate" if self.rng.random() < 0.1 else "fmi3EnterEventMode")
-
 
 def main():
-    me2.main(Fuzzer, "fmi3GetContinuousStateDerivatives")
+    me2.main(Fuzzer)
 
 
 if __name__ == "__main__":
