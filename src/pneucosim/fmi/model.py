@@ -21,6 +21,7 @@ from pathlib import Path
 from fmpy import read_model_description
 
 from ..config.checks import suggest
+from ..config.models import Solver as _SolverFormat
 from ..errors import ScenarioError
 
 
@@ -50,17 +51,20 @@ class Exchange:
     completed_step: bool    # whether it needs fmi2/fmi3CompletedIntegratorStep after every integrator step
 
 
+_DEFAULTS = _SolverFormat()
+
+
 @dataclass(frozen=True)
 class Solver:
     """How the master integrates a Model Exchange unit between communication points (fmi/exchange.py):
     method cvode (fmpy's SUNDIALS CVODE, BDF, relative_tolerance; absolute tolerance = relative_tolerance
     times the states' nominals) or euler (forward Euler of fixed step max_step, else the communication
     step); max_step: the largest internal step (None: CVODE's own choice, bounded by the communication
-    step and the FMU's events)."""
+    step and the FMU's events). The defaults are the scenario format's (config/models.py, Solver)."""
 
-    method: str = "cvode"
-    relative_tolerance: float = 1e-6
-    max_step: float | None = None
+    method: str = _DEFAULTS.method
+    relative_tolerance: float = _DEFAULTS.relative_tolerance
+    max_step: float | None = _DEFAULTS.max_step
 
 
 @dataclass(frozen=True)
