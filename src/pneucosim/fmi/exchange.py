@@ -82,17 +82,20 @@ class _Exchange:
 
         def call(pointer, n):
             status = function(component, pointer, n)
-            if status > 1:
-                self._failure = self._failure or (self.ME[operation], status)
+            if self._kept(operation, status):
                 for i in range(n if fill else 0):
                     pointer[i] = NAN
             return status
         return call
 
-    def _set_time(self, t):
-        status = self._typed_functions[self.ME["set_time"]](self.component, t)
+    def _kept(self, operation: str, status: int) -> bool:
+        """Whether a callback's status failed; the first failure is kept for _raise_failure."""
         if status > 1:
-            self._failure = self._failure or (self.ME["set_time"], status)
+            self._failure = self._failure or (self.ME[operation], status)
+        return status > 1
+
+    def _set_time(self, t):
+        self._kept("set_time", self._typed_functions[self.ME["set_time"]](self.component, t))
 
     def _new_solver(self, t: float):
         s = self.info.solver
