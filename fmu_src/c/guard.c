@@ -235,26 +235,26 @@ int pc_check_access(pc_guard *g, const char *function, pc_type type, int set, co
     return 1;
 }
 
-int pc_begin_at(pc_guard *g, const char *function, pc_call call, double start_time)
+/* pc_begin, then the time argument (named `argument` in the message) must be finite; it becomes pending. */
+static int begin_with_time(pc_guard *g, const char *function, pc_call call, const char *argument, double t)
 {
     char text[40];
     if (!pc_begin(g, function, call))
         return 0;
-    if (!isfinite(start_time))
-        return pc_refuse(g, "%s: startTime = %s: it must be finite", function, pc_repr(start_time, text, sizeof text));
-    g->pending_time = start_time;
+    if (!isfinite(t))
+        return pc_refuse(g, "%s: %s = %s: it must be finite", function, argument, pc_repr(t, text, sizeof text));
+    g->pending_time = t;
     return 1;
+}
+
+int pc_begin_at(pc_guard *g, const char *function, pc_call call, double start_time)
+{
+    return begin_with_time(g, function, call, "startTime", start_time);
 }
 
 int pc_begin_time(pc_guard *g, const char *function, double t)
 {
-    char text[40];
-    if (!pc_begin(g, function, PC_CALL_SET_TIME))
-        return 0;
-    if (!isfinite(t))
-        return pc_refuse(g, "%s: time = %s: it must be finite", function, pc_repr(t, text, sizeof text));
-    g->pending_time = t;
-    return 1;
+    return begin_with_time(g, function, PC_CALL_SET_TIME, "time", t);
 }
 
 int pc_begin_step(pc_guard *g, double t, double h)
