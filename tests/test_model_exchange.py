@@ -19,10 +19,13 @@ test of a plant or signal runs under both versions; the FMI 3.0 ME run equals th
   every output time, before and after each event, and the co-simulation output on its grid.
 - Random misuse of the ME calls (tests/support/misuse/me2.py and me3.py, independent models of FMI 2.0's
   and FMI 3.0's ME state machines, in a child process): no crash, every call answered as the version says
-  (for FMI 3.0, where the FMU answers as FMI 2.0 does, both answers pass and are counted: me3.py's EITHER).
+  (FMI 3.0.2's rules where they differ from FMI 2.0's, strictly).
+- FMI 3.0: a continuous state set by fmi3SetFloat64 in Event or Continuous-Time Mode is the model's state;
+  a Model Exchange call on a co-simulation instance is refused, naming it.
 - FMI 3.0's description: <EventIndicator> names the local variable event_indicator, whose value is the
   indicator fmi3GetEventIndicators returns.
 """
+import ctypes
 import json
 import math
 import subprocess
@@ -32,6 +35,8 @@ import zipfile
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi3 import FMU3Model, FMU3Slave
 
 from pneucosim.fmu_src import cylinder, signal_math
 from support.paths import TESTS
@@ -184,8 +189,8 @@ MISUSE = {2: ("native_fmu_dir", "linux64", "me2"), 3: ("native3_fmu_dir", "x86_6
 @pytest.mark.parametrize("name", sorted(REFUSED))
 def test_random_misuse_of_the_model_exchange_calls_never_crashes_and_follows_the_standard(request, tmp_path, name,
                                                                                          version):
-    """FMI 2.0: tests/support/misuse/me2.py; FMI 3.0: me3.py (which tolerates the pairs of its EITHER table,
-    where the FMU answers by FMI 2.0's rules: docs/native-fmus.md)."""
+    """FMI 2.0: tests/support/misuse/me2.py; FMI 3.0: me3.py (FMI 3.0.2's table, where it differs from FMI
+    2.0's too: docs/native-fmus.md)."""
     fixture, platform, module = MISUSE[version]
     fmu = request.getfixturevalue(fixture) / f"{name}.fmu"
     zipfile.ZipFile(fmu).extractall(tmp_path)
@@ -237,3 +242,51 @@ def test_fmi3_names_its_event_indicator_and_time_after_the_model_variables(nativ
     assert np.array_equal(me["event_indicator"], me["v"])  # the default friction never sticks: z = v
     source = read_model_description(str(native3_fmu_dir / "SignalSource.fmu"))
     assert source.modelExchange is not None and source.derivatives == [] and source.eventIndicators == []
+
+
+@pytest.mark.parametrize("name, state, rate", [("PneumaticCylinder", "v", "der(y)"), ("PneumaticRig", "x_dot", "der(x)")])
+def test_fmi3_sets_a_continuous_state_by_its_value_reference_in_event_and_continuous_time_mode(native3_fmu_dir,
+                                                                                            tmp_path, name, state, rate):
+    """FMI 3.0.2 (sections 2.3.5 and 3.2.1) allows fmi3SetFloat64 of a continuous state in Event and
+    Continuous-Time Mode: the new value is the state (fmi3GetContinuousStates at its index) and the model
+    runs on it (the position's derivative is the velocity just set: the kinematics, by hand)."""
+    fmu = native3_fmu_dir / f"{name}.fmu"
+    zipfile.ZipFile(fmu).extractall(tmp_path)
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    index = [d.variable.derivative.name for d in md.derivatives].index(state)
+    nx = len(md.derivatives)
+    model = FMU3Model(guid=md.guid, unzipDirectory=str(tmp_path), modelIdentifier=name, instanceName="set")
+    model.instantiate()
+    model.enterInitializationMode(startTime=0.0)
+    model.exitInitializationMode()
+    scale = 1e-3 if name == "PneumaticRig" else 1.0  # the rig's x_dot is in m/s, the plant's v in mm/s
+    for mode, value in (("event", 12.5 * scale), ("ct", -7.25 * scale)):
+        if mode == "ct":
+            model.enterContinuousTimeMode()
+        model.setFloat64([vr[state]], [value])
+        x, dx = (ctypes.c_double * nx)(), (ctypes.c_double * nx)()
+        model.getContinuousStates(x, nx)
+        model.getContinuousStateDerivatives(dx, nx)
+        assert x[index] == value and model.getFloat64([vr[state]]) == [value]
+        assert model.getFloat64([vr[rate]]) == [value]
+    model.terminate()
+    model.freeInstance()
+
+
+def test_a_model_exchange_call_on_a_co_simulation_instance_is_refused_by_name(native3_fmu_dir, tmp_path):
+    fmu = native3_fmu_dir / "PneumaticCylinder.fmu"
+    zipfile.ZipFile(fmu).extractall(tmp_path)
+    md = read_model_description(str(fmu))
+    messages = []
+    slave = FMU3Slave(guid=md.guid, unzipDirectory=str(tmp_path), modelIdentifier="PneumaticCylinder",
+                      instanceName="cs")
+    slave.instantiate(logMessage=lambda env, status, category, message: messages.append(message.decode()))
+    slave.enterInitializationMode(startTime=0.0)
+    get_states = slave.dll.fmi3GetContinuousStates
+    get_states.argtypes, get_states.restype = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t], ctypes.c_int
+    assert get_states(slave.component, (ctypes.c_double * 2)(), 2) == 3  # fmi3Error
+    with pytest.raises(FMICallException):  # and the instance is in its error state (FMI 3.0: Terminated)
+        slave.exitInitializationMode()
+    assert messages[:1] == ["fmi3GetContinuousStates: a Model Exchange function, and this is a co-simulation instance"]
+    slave.freeInstance()

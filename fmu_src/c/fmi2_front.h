@@ -43,7 +43,7 @@ static void pc_fmi2_emit(const pc_guard *g, pc_status status, const char *catego
 static const pc_dialect PC_FMI2_DIALECT = {
     {"instantiated", "initializationMode", "stepComplete", "stepFailed", "terminated", "error", "fatal", "eventMode",
      "continuousTimeMode"},
-    {"Real", "Integer", "Boolean", "String"}, "fmi2DoStep", sizeof(fmi2Boolean), 0, pc_fmi2_emit};
+    {"Real", "Integer", "Boolean", "String"}, "fmi2DoStep", sizeof(fmi2Boolean), 0, 0, pc_fmi2_emit};
 
 /* The host's logger as the guard's sink (NULL: nothing is logged). */
 #define PC_FMI2_SINK(functions) ((functions) ? (void (*)(void)) (functions)->logger : NULL)

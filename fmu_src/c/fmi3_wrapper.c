@@ -68,7 +68,7 @@ static void emit(const pc_guard *g, pc_status status, const char *category, cons
 static const pc_dialect FMI3_DIALECT = {
     {"Instantiated", "InitializationMode", "StepMode", "StepDiscarded", "Terminated", "error", "fatal", "EventMode",
      "ContinuousTimeMode"},
-    {"Float64", "Int32", "Boolean", "String"}, "fmi3DoStep", sizeof(fmi3Boolean), 1, emit};
+    {"Float64", "Int32", "Boolean", "String"}, "fmi3DoStep", sizeof(fmi3Boolean), 1, 1, emit};
 
 const char *fmi3GetVersion(void) { return fmi3Version; }
 
@@ -509,12 +509,15 @@ VECTOR(fmi3GetContinuousStateDerivatives, PC_X_DERIVATIVES, fmi3Float64)
 VECTOR(fmi3GetEventIndicators, PC_X_EVENT_INDICATORS, fmi3Float64)
 VECTOR(fmi3GetNominalsOfContinuousStates, PC_X_NOMINALS, fmi3Float64)
 
-/* The sizes of the vectors (any state of a Model Exchange instance; a co-simulation one has none). */
+/* The sizes of the vectors (Instantiated and Event Mode of a Model Exchange instance; a co-simulation
+ * one has none). */
 static fmi3Status number_of(fmi3Instance instance, const char *function, size_t *n, size_t value)
 {
     GUARD(instance, g);
     if (!g->model_exchange)
         return FMI3(pc_unsupported(instance, function, NO_ME));
+    if (!pc_begin(g, function, PC_CALL_NUMBER_OF))
+        return fmi3Error;
     if (!n)
         return pc_refuse(g, "%s: the result pointer is NULL", function), fmi3Error;
     *n = value;

@@ -22,32 +22,37 @@ static const char *const VARIABILITY_NAMES[] = {"fixed", "tunable", "discrete", 
                        PC_ERROR | ME)
 enum { KEEP_TIMES, START_AT, RESTART, CLEAR, STEP, SET_TIME }; /* what a successful call does to the times */
 
-/* Every call: the states that allow it, the state after it succeeds (0: it stays) and its effect. */
+#define ME3_GETTERS (PC_INITIALIZATION | ME | PC_TERMINATED | PC_ERROR) /* FMI 3.0: an error is Terminated */
+
+/* Every call: the states that allow it (FMI 2.0's; allowed3: FMI 3.0's where they differ, 0: the same),
+ * the state after it succeeds (0: it stays) and its effect on the times. */
 static const struct {
-    int allowed, next, effect;
+    int allowed, next, effect, allowed3;
 } CALLS[] = {
-    [PC_CALL_SET_DEBUG_LOGGING] = {ANY_BUT_FATAL, 0, KEEP_TIMES},
-    [PC_CALL_SETUP] = {PC_INSTANTIATED, 0, START_AT},
-    [PC_CALL_ENTER_INIT] = {PC_INSTANTIATED, PC_INITIALIZATION, KEEP_TIMES},
-    [PC_CALL_ENTER_INIT_AT] = {PC_INSTANTIATED, PC_INITIALIZATION, START_AT},
-    [PC_CALL_EXIT_INIT] = {PC_INITIALIZATION, PC_STEP_COMPLETE, RESTART},
-    [PC_CALL_DO_STEP] = {PC_STEP_COMPLETE, PC_STEP_COMPLETE, STEP},
-    [PC_CALL_TERMINATE] = {PC_STEP_COMPLETE | PC_STEP_FAILED | ME, PC_TERMINATED, KEEP_TIMES},
-    [PC_CALL_RESET] = {ANY_BUT_FATAL, PC_INSTANTIATED, CLEAR},  /* as after instantiation */
+    [PC_CALL_SET_DEBUG_LOGGING] = {ANY_BUT_FATAL, 0, KEEP_TIMES, 0},
+    [PC_CALL_SETUP] = {PC_INSTANTIATED, 0, START_AT, 0},
+    [PC_CALL_ENTER_INIT] = {PC_INSTANTIATED, PC_INITIALIZATION, KEEP_TIMES, 0},
+    [PC_CALL_ENTER_INIT_AT] = {PC_INSTANTIATED, PC_INITIALIZATION, START_AT, 0},
+    [PC_CALL_EXIT_INIT] = {PC_INITIALIZATION, PC_STEP_COMPLETE, RESTART, 0},
+    [PC_CALL_DO_STEP] = {PC_STEP_COMPLETE, PC_STEP_COMPLETE, STEP, 0},
+    [PC_CALL_TERMINATE] = {PC_STEP_COMPLETE | PC_STEP_FAILED | ME, PC_TERMINATED, KEEP_TIMES, 0},
+    [PC_CALL_RESET] = {ANY_BUT_FATAL, PC_INSTANTIATED, CLEAR, 0},  /* as after instantiation */
     [PC_CALL_GET] = {PC_INITIALIZATION | PC_STEP_COMPLETE | PC_STEP_FAILED | PC_TERMINATED | PC_ERROR | ME, 0,
-                     KEEP_TIMES},
-    [PC_CALL_SET] = {PC_INSTANTIATED | PC_INITIALIZATION | PC_STEP_COMPLETE | ME, 0, KEEP_TIMES},
-    [PC_CALL_STATUS] = {PC_STEP_COMPLETE | PC_STEP_FAILED | PC_TERMINATED, 0, KEEP_TIMES},
-    /* Model Exchange: the Reference FMUs' masks (FMI 2.0 section 3.2.3) */
-    [PC_CALL_SET_TIME] = {ME, 0, SET_TIME},
-    [PC_CALL_SET_STATES] = {PC_CONTINUOUS_TIME, 0, KEEP_TIMES},
-    [PC_CALL_GET_STATES] = {PC_INITIALIZATION | ME | PC_TERMINATED, 0, KEEP_TIMES},
-    [PC_CALL_GET_DERIVATIVES] = {ME | PC_TERMINATED, 0, KEEP_TIMES},
-    [PC_CALL_GET_NOMINALS] = {PC_INSTANTIATED | ME | PC_TERMINATED, 0, KEEP_TIMES},
-    [PC_CALL_ENTER_EVENT] = {ME, PC_EVENT_MODE, KEEP_TIMES},
-    [PC_CALL_NEW_DISCRETE] = {PC_EVENT_MODE, 0, KEEP_TIMES},
-    [PC_CALL_ENTER_CONTINUOUS] = {PC_EVENT_MODE, PC_CONTINUOUS_TIME, KEEP_TIMES},
-    [PC_CALL_COMPLETED_STEP] = {PC_CONTINUOUS_TIME, 0, KEEP_TIMES},
+                     KEEP_TIMES, 0},
+    [PC_CALL_SET] = {PC_INSTANTIATED | PC_INITIALIZATION | PC_STEP_COMPLETE | ME, 0, KEEP_TIMES, 0},
+    [PC_CALL_STATUS] = {PC_STEP_COMPLETE | PC_STEP_FAILED | PC_TERMINATED, 0, KEEP_TIMES, 0},
+    /* Model Exchange (from PC_CALL_SET_TIME on): FMI 2.0 section 3.2.3 (the Reference FMUs' masks), and
+     * FMI 3.0.2's sections 2.3 and 3.2 ("Allowed Function Calls" of each state) */
+    [PC_CALL_SET_TIME] = {ME, 0, SET_TIME, PC_CONTINUOUS_TIME},
+    [PC_CALL_SET_STATES] = {PC_CONTINUOUS_TIME, 0, KEEP_TIMES, 0},
+    [PC_CALL_GET_STATES] = {PC_INITIALIZATION | ME | PC_TERMINATED, 0, KEEP_TIMES, ME3_GETTERS},
+    [PC_CALL_GET_DERIVATIVES] = {ME | PC_TERMINATED, 0, KEEP_TIMES, ME3_GETTERS},
+    [PC_CALL_GET_NOMINALS] = {PC_INSTANTIATED | ME | PC_TERMINATED, 0, KEEP_TIMES, ME3_GETTERS},
+    [PC_CALL_ENTER_EVENT] = {ME, PC_EVENT_MODE, KEEP_TIMES, PC_CONTINUOUS_TIME},
+    [PC_CALL_NEW_DISCRETE] = {PC_EVENT_MODE, 0, KEEP_TIMES, 0},
+    [PC_CALL_ENTER_CONTINUOUS] = {PC_EVENT_MODE, PC_CONTINUOUS_TIME, KEEP_TIMES, 0},
+    [PC_CALL_COMPLETED_STEP] = {PC_CONTINUOUS_TIME, 0, KEEP_TIMES, 0},
+    [PC_CALL_NUMBER_OF] = {ANY_BUT_FATAL, 0, KEEP_TIMES, PC_INSTANTIATED | PC_EVENT_MODE},  /* FMI 3.0 only */
 };
 
 static const char *state_name(const pc_guard *g, int state)
@@ -150,7 +155,13 @@ int pc_allowed(pc_guard *g, const char *function, int mask)
     return 0;
 }
 
-int pc_begin(pc_guard *g, const char *function, pc_call call) { return pc_allowed(g, function, CALLS[call].allowed); }
+int pc_begin(pc_guard *g, const char *function, pc_call call)
+{
+    if (call >= PC_CALL_SET_TIME && !g->model_exchange)
+        return pc_refuse(g, "%s: a Model Exchange function, and this is a co-simulation instance", function);
+    return pc_allowed(g, function, g->dialect->fmi3_rules && CALLS[call].allowed3 ? CALLS[call].allowed3
+                      : CALLS[call].allowed);
+}
 
 const char *pc_type_name(const pc_guard *g, pc_type type) { return g->dialect->type_names[type]; }
 
@@ -177,9 +188,12 @@ int pc_set_debug_logging(pc_guard *g, const char *function, int on, size_t n_cat
 }
 
 /* May variable v be set in the guard's state (FMI 2.0, sections 4.2.4 and 3.2.3)? In continuousTimeMode
- * only continuous inputs; in stepComplete and eventMode inputs and tunable parameters. */
+ * only continuous inputs; in stepComplete and eventMode inputs and tunable parameters. FMI 3.0.2 adds the
+ * continuous states in Event and Continuous-Time Mode (none of these FMUs' states has reinit). */
 static int settable(const pc_guard *g, const pc_variable *v)
 {
+    if (v->state && g->dialect->fmi3_rules && (g->state & ME))
+        return 1;
     if (g->state == PC_CONTINUOUS_TIME)
         return v->causality == PC_INPUT && v->variability == PC_CONTINUOUS;
     if (v->causality == PC_INPUT)

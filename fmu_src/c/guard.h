@@ -37,6 +37,12 @@
  *   enter event mode (eventMode, continuousTimeMode) -> eventMode
  *   terminate (eventMode, continuousTimeMode) -> terminated; reset, free as above
  *
+ * FMI 3.0 (3.0.2, sections 2.3 and 3.2) differs, and an FMI 3.0 front end's dialect says so (fmi3_rules):
+ * set time and enter event mode only in Continuous-Time Mode; the state, derivative, event indicator and
+ * nominal getters also in Initialization Mode and after an error (FMI 3.0's Terminated), the nominals not
+ * in Instantiated; get number of states / event indicators in Instantiated and Event Mode; and a
+ * continuous state may be set by fmi3SetFloat64 in Event and Continuous-Time Mode.
+ *
  * The guard's next_time is an ME instance's current time: the start time after initialisation, then
  * what set time gave.
  *
@@ -105,7 +111,8 @@ typedef enum {
     PC_CALL_ENTER_EVENT,
     PC_CALL_NEW_DISCRETE,       /* FMI 2.0 fmi2NewDiscreteStates, FMI 3.0 fmi3UpdateDiscreteStates */
     PC_CALL_ENTER_CONTINUOUS,
-    PC_CALL_COMPLETED_STEP      /* completed integrator step */
+    PC_CALL_COMPLETED_STEP,     /* completed integrator step */
+    PC_CALL_NUMBER_OF           /* FMI 3.0 fmi3GetNumberOfContinuousStates, fmi3GetNumberOfEventIndicators */
 } pc_call;
 
 typedef enum { PC_REAL, PC_INTEGER, PC_BOOLEAN, PC_STRING } pc_type;
@@ -119,6 +126,7 @@ typedef struct {
     pc_causality causality;
     pc_variability variability;
     double start; /* the value after instantiation (Integer and Boolean ones too) */
+    int state;    /* 1 + its index among the continuous states (Model Exchange), 0: not a state */
 } pc_variable;
 
 struct pc_guard;
@@ -130,6 +138,8 @@ typedef struct {
     const char *do_step;                  /* the step function's name, for its messages */
     size_t boolean_size;                  /* sizeof the version's Boolean (int in FMI 2.0, bool in 3.0) */
     int time_vr;                          /* 1: value reference n_variables is Float64 `time` (FMI 3.0) */
+    int fmi3_rules;                       /* 1: FMI 3.0.2's Model Exchange rules where they differ from FMI
+                                           * 2.0's (guard.c: the table's allowed3 column and settable) */
     /* deliver a finished message to the host's callback g->sink (never NULL when called) */
     void (*emit)(const struct pc_guard *g, pc_status status, const char *category, const char *message);
 } pc_dialect;

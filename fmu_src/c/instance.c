@@ -95,6 +95,19 @@ static void write_value(const pc_guard *g, pc_type type, void *values, size_t i,
         ((int32_t *) values)[i] = (int32_t) x;
 }
 
+/* A continuous state that an FMI 3.0 host set by its value reference (the guard allows it in Event and
+ * Continuous-Time Mode): the model's state vector takes the new value. */
+static void set_state(pc_instance *m, pc_vr vr)
+{
+#if PC_MODEL_EXCHANGE && PC_NX > 0
+    double x[PC_NX];
+    pc_model_get_states(m, x);
+    x[pc_variables[vr].state - 1] = m->value[vr];
+    pc_model_set_states(m, x);
+#endif
+    (void) m, (void) vr;
+}
+
 pc_status pc_instance_access(pc_guard *g, const char *function, pc_type type, int set, const pc_vr vr[], size_t nvr,
                              void *values)
 {
@@ -104,9 +117,11 @@ pc_status pc_instance_access(pc_guard *g, const char *function, pc_type type, in
     if (type == PC_STRING)  /* no String variables: only nvr = 0 gets here */
         return PC_STATUS_OK;
     for (size_t i = 0; i < nvr; i++) {
-        if (set)
+        if (set) {
             m->value[vr[i]] = read_value(g, type, values, i);
-        else if (type != PC_REAL)
+            if (pc_variables[vr[i]].state && g->model_exchange)
+                set_state(m, vr[i]);
+        } else if (type != PC_REAL)
             write_value(g, type, values, i, m->value[vr[i]]);
         else if (pc_model_get_real(m, vr[i], &((double *) values)[i]) != PC_STATUS_OK)
             return pc_end(g, PC_CALL_GET, PC_STATUS_ERROR);

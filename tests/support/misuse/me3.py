@@ -6,20 +6,19 @@ each state, written here from the specification). The version-neutral oracle and
     python -m support.misuse.me3 BINARY SPEC.json SEED SEQUENCES   (in tests/)
 
 SPEC.json: me2.py's, with "token" for "guid" and "states" (the value references of the continuous states).
-Where FMI 3.0 differs from 2.0 the strict table below is 3.0's; EITHER names the (call, state) pairs where
-the FMU answers as FMI 2.0 does (or the 3.0 text is ambiguous): there both a refusal naming the call and
-a legal answer pass, and each answer that is not 3.0's is counted in "not as FMI 3.0". After an fmi3Error
-FMI 3.0 puts the FMU in Terminated: the oracle's "error" state allows what Terminated allows.
+The table below is FMI 3.0.2's, checked strictly (where it differs from FMI 2.0's, the FMU's guard follows
+its FMI 3.0 column: fmu_src/c/guard.c). After an fmi3Error FMI 3.0 puts the FMU in Terminated: the
+oracle's "error" state allows what Terminated allows.
 """
 import ctypes as C
 import math
 
 from support.misuse import me2
-from support.misuse.me2 import ERROR, OK, REALS, Mismatch
+from support.misuse.me2 import OK, REALS, Mismatch
 
 ALL = {"instantiated", "init", "event", "ct", "terminated", "error"}
 AFTER_INIT = {"init", "event", "ct", "terminated", "error"}
-STRICT = {
+ALLOWED = {
     "fmi3EnterInitializationMode": {"instantiated"}, "fmi3ExitInitializationMode": {"init"},
     "fmi3EnterEventMode": {"ct"}, "fmi3UpdateDiscreteStates": {"event"}, "fmi3EnterContinuousTimeMode": {"event"},
     "fmi3CompletedIntegratorStep": {"ct"}, "fmi3SetTime": {"ct"}, "fmi3SetContinuousStates": {"ct"},
@@ -31,16 +30,6 @@ STRICT = {
     "fmi3SetFloat64": {"instantiated", "init", "event", "ct"},
     "fmi3DoStep": set(),  # a co-simulation call: never in a Model Exchange instance
 }
-EITHER = {
-    "fmi3SetTime": {"event"}, "fmi3EnterEventMode": {"event"},  # FMI 2.0 allows them in Event Mode
-    "fmi3GetContinuousStateDerivatives": {"init", "error"}, "fmi3GetNominalsOfContinuousStates": {"instantiated", "init", "error"},
-    "fmi3GetContinuousStates": {"error"}, "fmi3GetEventIndicators": {"error"},
-    # listed only in Instantiated and Event Mode; harmless anywhere
-    "fmi3GetNumberOfEventIndicators": {"init", "ct", "terminated", "error"},
-    "fmi3GetNumberOfContinuousStates": {"init", "ct", "terminated", "error"},
-    "fmi3GetFloat64": {"instantiated"},  # Instantiated's table names getting start values, its list does not
-}
-ALLOWED = {f: STRICT[f] | EITHER.get(f, set()) for f in STRICT}
 NEXT = {"fmi3EnterInitializationMode": "init", "fmi3ExitInitializationMode": "event", "fmi3Terminate": "terminated",
         "fmi3Reset": "instantiated", "fmi3EnterEventMode": "event", "fmi3EnterContinuousTimeMode": "ct"}
 VECTORS = {"fmi3SetContinuousStates": "nx", "fmi3GetContinuousStates": "nx", "fmi3GetContinuousStateDerivatives": "nx",
@@ -58,24 +47,10 @@ class Fuzzer(me2.Fuzzer):
     def __init__(self, binary, spec, rng):
         super().__init__(binary, spec, rng)
         self.logger = LOG(lambda env, status, category, message: self.messages.append((status, message.decode())))
-        self.counts.update({"not as FMI 3.0": {}, "either": 0})
-        self.either = False
 
     def bind(self):
         self.lib.fmi3InstantiateModelExchange.restype = C.c_void_p
         self.lib.fmi3FreeInstance.argtypes = [C.c_void_p]
-
-    def expect(self, function, status, legal, model=False):
-        """me2's check; where the FMU may answer as FMI 2.0 (EITHER), a refusal naming the call passes too."""
-        either, self.either = self.either or self.state in EITHER.get(function, ()), False
-        if legal and either:
-            self.counts["either"] += 1
-            refused = status == ERROR and any(function in m for s, m in self.messages if s >= ERROR)
-            if refused == (self.state in STRICT.get(function, ALL)):
-                key = f"{function} in {self.state}: {'refused' if refused else 'accepted'}"
-                self.counts["not as FMI 3.0"][key] = self.counts["not as FMI 3.0"].get(key, 0) + 1
-            legal = not refused
-        super().expect(function, status, legal, model)
 
     def instantiate(self):
         self.inst = self.lib.fmi3InstantiateModelExchange(b"me", self.spec["token"].encode(), b"file:///tmp", B(0),
@@ -120,15 +95,15 @@ class Fuzzer(me2.Fuzzer):
         known = vr in self.vars and self.vars[vr][0] == "Float64"
         legal = self.state in ALLOWED[function] and known and n_values == 1 and values is not None and \
             (not set_ or (self.settable(vr) or self.continuous_state(vr)) and math.isfinite(value))
-        self.either = set_ and known and self.continuous_state(vr) and not self.settable(vr)
         status = self.call(function, C.c_void_p(self.inst), (C.c_uint32 * 1)(vr), C.c_size_t(1), values,
                            C.c_size_t(n_values), legal=legal, model=not set_)
         if set_ and legal and status == OK:
             self.values[vr] = value
 
     def continuous_state(self, vr):
-        """FMI 3.0 lets Continuous-Time Mode set continuous states too (its text disagrees with itself here)."""
-        return self.state == "ct" and vr in self.spec["states"]
+        """FMI 3.0.2 lets Event and Continuous-Time Mode set continuous states too (fmi3SetFloat64; in Event
+        Mode those with reinit = false, which all of these FMUs' states are)."""
+        return self.state in ("event", "ct") and vr in self.spec["states"]
 
     def number_of(self, bad=False):
         function, expected = self.rng.choice([("fmi3GetNumberOfContinuousStates", self.nx),
