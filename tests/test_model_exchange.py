@@ -6,8 +6,9 @@ test of a plant or signal runs under both versions; the FMI 3.0 ME run equals th
   interfaces see the same input function: fmpy applies each jump as a time event in ME and as the new
   input of the next step in co-simulation): fmpy's CVode on the ME interface against the co-simulation
   interface's own RK4 at max_step = 1e-5 s. At CVode's rtol 1e-12 they agree to 1e-6 of the range of y
-  (the model is the same); at rtol 1e-8 to 2e-5 (CVode's own global error on this plant: its low-speed
-  friction is negative, so errors grow by about 10x a second; measured 7e-6).
+  (the model is the same); at rtol 1e-8 to 2e-5 (measured 7.2e-6): CVode's own error, which shrinks with
+  its tolerance and comes mostly from its 80 restarts at the input's jumps (held for 1 s, 4 restarts,
+  the issue's 1e-6 holds at rtol 1e-8).
 - Its state events are its velocity reversals: as many as the co-simulation trace's sign changes of v,
   each inside the output interval where that sign changes.
 - Sticking: with the physical Stribeck sign (+250) the piston at rest stays exactly at rest until the
@@ -47,10 +48,10 @@ REFUSED = {"PneumaticCylinder": ["dead_time", "y_quantum", "v_quantum", "u_quant
            "PneumaticRig": ["dead_time", "y_quantum", "v_quantum", "dac_bits", "v_from_y"]}
 
 
-def held_input(stop, amplitude=200.0, omega=2.0, step=3.0):
-    """u = step*(t >= 0.5) + amplitude*sin(omega*t) sampled every HOLD and held, as fmpy's input array
-    (each jump written as two rows at the same time)."""
-    times = np.arange(0.0, stop + 1e-12, HOLD)
+def held_input(stop, amplitude=200.0, omega=2.0, step=3.0, hold=HOLD):
+    """u = step*(t >= 0.5) + amplitude*sin(omega*t) sampled every `hold` seconds and held, as fmpy's input
+    array (each jump written as two rows at the same time)."""
+    times = np.arange(0.0, stop + 1e-12, hold)
     values = np.where(times < 0.5, 0.0, step) + amplitude * np.sin(omega * times)
     rows = [(times[0], values[0])]
     for k in range(1, len(times)):
@@ -101,6 +102,23 @@ def test_the_plant_in_model_exchange_is_its_co_simulation(plant, reference, rtol
     me = me_run(plant, u, rtol)
     y = np.interp(cs["time"], me["time"], me["y"])  # ME also records its event instants
     assert np.max(np.abs(y - cs["y"])) <= bound * np.ptp(cs["y"])
+
+
+def test_at_rtol_1e_8_the_difference_is_cvodes_own_error_from_its_restarts(plant, reference):
+    """The 2e-5 bound at rtol 1e-8 above is CVode's, not the model's: tightening the tolerance tenfold
+    brings ME at least five times closer (measured 7.2e-6 -> 8.0e-7 of the range), and with the input
+    held for 1 s instead of 50 ms (4 input events, each a CVodeReInit that restarts the method at order
+    one, instead of 80) the issue's bound, 1e-6 of the range at rtol 1e-8, holds (measured 8.2e-7)."""
+    cs, u = reference
+
+    def difference(u, cs, rtol):
+        me = me_run(plant, u, rtol)
+        return np.max(np.abs(np.interp(cs["time"], me["time"], me["y"]) - cs["y"])) / np.ptp(cs["y"])
+    assert difference(u, cs, 1e-9) <= difference(u, cs, 1e-8) / 5
+    slow = held_input(4.0, hold=1.0)
+    cs_slow = simulate_fmu(plant, fmi_type="CoSimulation", stop_time=4.0, output_interval=0.005, input=slow,
+                           start_values={"max_step": 1e-5})
+    assert difference(slow, cs_slow, 1e-8) <= 1e-6
 
 
 def test_the_state_events_are_the_velocity_reversals(plant, reference):

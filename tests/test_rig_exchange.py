@@ -6,6 +6,7 @@ same model as its co-simulation, with the end stops as events.
   interface's RK4 at max_step = 2e-6 s. y agrees within 1e-4 of its range (measured 8e-6: RK4 clips at
   each substep, ME at the event instant), the piston reaches the stop and stays within [0, stroke], and
   the stops are state events.
+- A step and a sine, mid-stroke, at CVode's rtol 1e-8 (the issue's check): y within 1e-6 of its range.
 - The 50 mm step of scenarios/rig_step_baseline.yaml (the paper's controller, 1 s) through the master with
   the ME plant (CVODE, rtol 1e-10) against the co-simulation plant at max_step = 1e-6 s: y within 1e-6 of
   its range (measured 7e-10), u within 1e-6 of its (2e-8).
@@ -51,6 +52,24 @@ def test_the_rig_in_model_exchange_is_its_co_simulation_up_to_the_end_stop(folde
     times = me["time"]
     events = times[1:][np.diff(times) == 0.0]
     assert len(events[events > 0.1 + 1e-9]) >= 1  # the impact (and the lift-offs after it) are state events
+
+
+def test_the_rig_under_a_step_and_a_sine_at_rtol_1e_8_is_its_co_simulation(folder):
+    """The issue's check: u a step (500 at 0.5 s) and a sine (5000 at 1 Hz), held every 10 ms, mid-stroke;
+    fmpy's CVode at rtol 1e-8 on the ME interface against co-simulation at max_step = 1e-6 s: y within
+    1e-6 of its range (measured 2.6e-7; 1.2e-8 at rtol 1e-10)."""
+    path = str(folder[0] / "PneumaticRig.fmu")
+    times = np.arange(0.0, 2.0 + 1e-12, 0.01)
+    values = np.where(times < 0.5, 0.0, 500.0) + 5000.0 * np.sin(2.0 * np.pi * times)
+    rows = [(times[0], values[0])] + [row for k in range(1, len(times))
+                                      for row in ((times[k], values[k - 1]), (times[k], values[k]))]
+    u = np.array(rows, dtype=[("time", float), ("u", float)])
+    cs = simulate_fmu(path, fmi_type="CoSimulation", stop_time=2.0, output_interval=0.005, input=u,
+                      start_values={"max_step": 1e-6})
+    me = simulate_fmu(path, fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-8, stop_time=2.0,
+                      output_interval=0.005, input=u, record_events=True)
+    assert np.ptp(cs["y"]) > 40.0 and -X0_MM < np.min(cs["y"]) and np.max(cs["y"]) < STROKE_MM - X0_MM
+    assert np.max(np.abs(np.interp(cs["time"], me["time"], me["y"]) - cs["y"])) <= 1e-6 * np.ptp(cs["y"])
 
 
 @pytest.mark.parametrize("option, value", [("dead_time", 0.01), ("y_quantum", 0.01), ("v_quantum", 0.5),
