@@ -15,7 +15,21 @@ typedef struct {
     size_t n;       /* q + 2 */
     int have_prev;  /* S_prev is known (Python: S_prev is not None) */
     double S_prev, psi;
+    int phi_known;  /* phi is the reference model's transition matrix for (am1, am2, h) = phi_for */
+    double phi_for[3], phi[4];
 } controller;
+
+/* The transition matrix for (am1, am2, h): smc.c's, computed once for each new triple (a host keeps h
+ * and the parameters fixed over a run, and exp, sin and cos cost as much as the rest of the step). */
+static const double *transition(controller *s, double am1, double am2, double h, py_error *err)
+{
+    if (!(s->phi_known && s->phi_for[0] == am1 && s->phi_for[1] == am2 && s->phi_for[2] == h)) {
+        pc_transition_matrix(am1, am2, h, s->phi, err);
+        s->phi_known = *err == PY_OK;
+        s->phi_for[0] = am1, s->phi_for[1] = am2, s->phi_for[2] = h;
+    }
+    return s->phi;
+}
 
 static pc_controller_params params(const pc_instance *m)
 {
@@ -124,7 +138,8 @@ pc_status pc_model_do_step(pc_instance *m, double t, double h)
 {
     controller *s = m->model;
     pc_controller_params c = params(m);
-    double *x = m->value, phi[4], ym = s->ym, vm = s->vm, psi = s->psi;
+    double *x = m->value, ym = s->ym, vm = s->vm, psi = s->psi;
+    const double *phi;
     char why[200];
     py_error err = PY_OK;
     pc_sample out;
@@ -151,7 +166,7 @@ pc_status pc_model_do_step(pc_instance *m, double t, double h)
     s->sent[s->n - 1] = out.u;
     s->S_prev = out.S, s->have_prev = 1;
     x[PC_VR_ym] = ym, x[PC_VR_vm] = vm;
-    pc_transition_matrix(c.am1, c.am2, h, phi, &err);
+    phi = transition(s, c.am1, c.am2, h, &err);
     if (err == PY_OK)
         pc_reference_step(&ym, &vm, x[PC_VR_r], phi, c.am1, c.bm, &err);
     if (err != PY_OK)
