@@ -33,11 +33,12 @@ from pneucosim.cosim import runner
 FMUSIM = os.environ.get("PNEUCOSIM_FMUSIM")
 REFERENCE = {2: os.environ.get("PNEUCOSIM_REFERENCE_FMUS2"), 3: os.environ.get("PNEUCOSIM_REFERENCE_FMUS3")}
 
+UNSET = [name for name in ("PNEUCOSIM_FMUSIM", "PNEUCOSIM_REFERENCE_FMUS2", "PNEUCOSIM_REFERENCE_FMUS3")
+         if not os.environ.get(name)]
+
 pytestmark = [pytest.mark.slow,
-              pytest.mark.skipif(not FMUSIM, reason="PNEUCOSIM_FMUSIM (the fmusim executable) is not set")]
-needs_reference = pytest.mark.skipif(
-    not (REFERENCE[2] and REFERENCE[3]),
-    reason="PNEUCOSIM_REFERENCE_FMUS2 and PNEUCOSIM_REFERENCE_FMUS3 (the Reference FMUs' folders) are not both set")
+              pytest.mark.skipif(not FMUSIM, reason="needs fmusim: PNEUCOSIM_FMUSIM (the executable) is not set")]
+needs_reference = pytest.mark.skipif(bool(UNSET), reason=f"needs fmusim and the Reference FMUs: {', '.join(UNSET)} not set")
 
 # the Reference FMUs compared: their outputs, and the grid rows of their DefaultExperiment (stop/step + 1)
 MODELS = {"VanDerPol": (("x0", "x1"), 2001), "Dahlquist": (("x",), 101), "BouncingBall": (("h", "v"), 301)}
@@ -175,3 +176,109 @@ def test_the_reference_fmus_in_model_exchange_equal_fmusims_runs(model, version,
         first = np.flatnonzero(np.isclose(theirs["time"], h, rtol=0, atol=1e-12))
         assert len(first) == 2 and all(theirs[o][first[0]] == theirs[o][first[1]] for o in outputs)
     check_by_hand(model, md, method, rtol, trace, events, stop)
+
+
+# pneucosim's native FMUs under a constant input (docs/native-fmus.md): fmusim's ME runs against its
+# co-simulation runs of the same FMU, compared at the co-simulation times (every 1 ms, the FMUs' step).
+# model: (u, stop time, co-simulation start values, rtol of --solver cvode, bound of cvode, bound of euler
+# at 1 us). Co-simulation's RK4 (the plant at max_step 1e-6, the rig at its default) is far closer to the
+# exact solution than either ME run, so the bounds are of fmusim's solver: CVode at that rtol, measured
+# 2.1e-6 mm (the plant, y over 42.1 mm) and 9.6e-7 mm (the rig, over 45.3 mm), bounded five times over;
+# forward Euler, first order, measured 3.6e-5 and 1.8e-4 mm at 1 us and twice that at 2 us.
+NATIVE = {"PneumaticCylinder": (100.0, 2.0, {"max_step": 1e-6}, 1e-10, 1e-5, 1e-4),
+          "PneumaticRig": (3000.0, 1.0, {}, 1e-8, 5e-6, 5e-4)}
+H_NATIVE = 1e-3
+EULER_STEPS = (1e-6, 2e-6)
+
+
+def start_values(values):
+    return [a for name, value in values.items() for a in ("--start-value", name, value)]
+
+
+@pytest.fixture(scope="module")
+def native(request):
+    return {2: request.getfixturevalue("native_fmu_dir"), 3: request.getfixturevalue("native3_fmu_dir")}
+
+
+@pytest.fixture(scope="module")
+def co_simulation(fmusim, native, tmp_path_factory):
+    """(model, version) -> fmusim's co-simulation run of the native FMU (its y), once per module."""
+    runs = {}
+
+    def run(model, version):
+        if (model, version) not in runs:
+            u, stop, start, *_ = NATIVE[model]
+            out = tmp_path_factory.mktemp("cs") / f"{model}.csv"
+            runs[model, version] = run_fmusim(fmusim, native[version] / f"{model}.fmu", out, "--interface-type", "cs",
+                                              "--stop-time", stop, "--output-interval", H_NATIVE,
+                                              *start_values({"u": u, **start}), "--output-variable", "y")
+            assert (np.diff(runs[model, version]["y"]) >= 0).all()  # one way: no velocity reversal, no end stop
+        return runs[model, version]
+    return run
+
+
+def run_native_me(fmusim, native, model, version, out, *solver):
+    u, stop, *_ = NATIVE[model]
+    return run_fmusim(fmusim, native[version] / f"{model}.fmu", out, "--interface-type", "me", *solver,
+                      "--stop-time", stop, *start_values({"u": u}), "--output-variable", "y")
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("model", NATIVE)
+def test_the_native_fmus_under_fmusims_cvode_equal_their_co_simulation(model, version, fmusim, native, co_simulation,
+                                                                       tmp_path):
+    """The ME run's row at each co-simulation time (the last one there) within the bound; no state event."""
+    _, stop, _, rtol, bound, _ = NATIVE[model]
+    cs = co_simulation(model, version)
+    me = run_native_me(fmusim, native, model, version, tmp_path / "me.csv", "--solver", "cvode", "--tolerance", rtol,
+                       "--output-interval", H_NATIVE)
+    k, rows = on_grid(me["time"], H_NATIVE)
+    k_cs, rows_cs = on_grid(cs["time"], H_NATIVE)
+    assert list(k) == list(k_cs) == list(range(round(stop / H_NATIVE) + 1))
+    assert np.abs(me["y"][rows] - cs["y"][rows_cs]).max() < bound
+    assert events_of(me["time"]) == 0
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("model", NATIVE)
+def test_the_native_fmus_under_fmusims_euler_converge_to_their_co_simulation(model, version, fmusim, native,
+                                                                            co_simulation, tmp_path):
+    """Euler at 1 us within the bound, at first order (twice as far at 2 us). fmusim ends a run where its
+    time is within 1e-5 (relative) of the stop time: at these steps short of it (at 2 s by 19 us), so the
+    stop time itself has no row and is not compared. Its one event is the first-step artefact of the
+    Reference FMUs' test above (a positive indicator against its memory's 0), where nothing changes."""
+    _, stop, _, _, _, bound = NATIVE[model]
+    cs = co_simulation(model, version)
+    errors = []
+    for step in EULER_STEPS:
+        me = run_native_me(fmusim, native, model, version, tmp_path / f"{step}.csv", "--solver", "euler",
+                           "--output-interval", step)
+        t = me["time"]
+        assert 0 < stop - t[-1] <= 1e-5 * stop
+        k, rows = on_grid(t, H_NATIVE)
+        assert list(k) == list(range(round(stop / H_NATIVE)))
+        errors.append(np.abs(me["y"][rows] - cs["y"][k]).max())
+        first = np.flatnonzero(np.isclose(t, step, rtol=0, atol=1e-15))
+        assert events_of(t) == 1 and len(first) == 2 and me["y"][first[0]] == me["y"][first[1]]
+    assert errors[0] < bound
+    assert 1.8 < errors[1] / errors[0] < 2.2
+
+
+@pytest.mark.parametrize("solver", ["cvode", "euler"])
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_signals_step_lands_on_its_time_in_model_exchange(version, solver, fmusim, native, tmp_path):
+    """A step off the output grid (0.4567 s, outputs every 10 ms) is a time event fmusim steps onto: two rows
+    at that time, the left limit and then the new value, and the ME rows on the grid equal co-simulation's."""
+    step_time, before, after = 0.4567, -1.0, 2.5
+    fmu = native[version] / "SignalSource.fmu"
+    common = ["--stop-time", 1.0, "--output-interval", 0.01, "--output-variable", "y",
+              *start_values({"kind": 2, "step_time": step_time, "before": before, "after": after})]
+    me = run_fmusim(fmusim, fmu, tmp_path / "me.csv", "--interface-type", "me", "--solver", solver, *common)
+    cs = run_fmusim(fmusim, fmu, tmp_path / "cs.csv", "--interface-type", "cs", *common)
+    t, y = me["time"], me["y"]
+    at = np.flatnonzero(np.isclose(t, step_time, rtol=0, atol=1e-15))
+    assert len(at) == 2 and list(y[at]) == [before, after] and events_of(t) == 1
+    assert (y[t < step_time - 1e-15] == before).all() and (y[t > step_time + 1e-15] == after).all()
+    k, rows = on_grid(t, 0.01)
+    k_cs, rows_cs = on_grid(cs["time"], 0.01)
+    assert list(k) == list(k_cs) == list(range(101)) and (y[rows] == cs["y"][rows_cs]).all()
