@@ -127,17 +127,26 @@ def linearise(p: rig.RigParams, c: smc.ControllerParams, y_hold: float, regime: 
     return Linear(A, B, C, 1000.0 * p.kappa / p.M0 * K, K)
 
 
+def _hold(A, B, t):
+    """(exp(A·t), ∫₀ᵗ exp(A·s)·B ds): the state map and the held input's over t, from one block matrix
+    exponential of [[A, B], [0, 0]]·t."""
+    n = A.shape[0]
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n], M[:n, n] = A, B
+    E = expm(M * t)
+    return E[:n, :n], E[:n, n]
+
+
 def _pieces(A, B, h, f):
     """(Φ, Γ_early, Γ_late) over one step: Γ_early the input over the first f·h (the older command),
-    Γ_late over the rest, exact through one block matrix exponential each."""
-    n = A.shape[0]
-
-    def gamma(t0, t1):  # ∫ from t0 to t1 of exp(A·(h − s))·B ds
-        M = np.zeros((n + 1, n + 1))
-        M[:n, :n], M[:n, n] = A, B
-        E = expm(M * (t1 - t0))
-        return expm(A * (h - t1)) @ E[:n, n]
-    return expm(A * h), gamma(0.0, f * h), gamma(f * h, h)
+    Γ_late over the rest, exact: one block matrix exponential over h when f = 0, else one over each part
+    (Φ = Φ_late·Φ_early, Γ_early carried over the rest by Φ_late)."""
+    if f == 0.0:
+        Phi, G = _hold(A, B, h)
+        return Phi, np.zeros_like(G), G
+    P1, G1 = _hold(A, B, f * h)
+    P2, G2 = _hold(A, B, (1.0 - f) * h)
+    return P2 @ P1, P2 @ G1, G2
 
 
 class SampledLoop:
