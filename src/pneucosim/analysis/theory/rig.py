@@ -39,12 +39,14 @@ No FMU, no fmpy, no scipy.integrate: the physics is fmu_src's.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import expm
 from scipy.optimize import brentq
+from threadpoolctl import threadpool_limits
 
 from ...errors import NoBoundaryError
 from ...fmu_src import rig, smc
@@ -348,6 +350,17 @@ def worst_instant(lp, window, grid: float):
     return best[1]
 
 
+def single_threaded(function):
+    """function with its BLAS and LAPACK calls on one thread: the rig's matrices are 10×10, where the pools'
+    threads (numpy's and scipy's, each its own) only wake and spin against each other, 5–10× slower."""
+    @functools.wraps(function)
+    def wrapper(*args, **kwargs):
+        with threadpool_limits(1, "blas"):
+            return function(*args, **kwargs)
+    return wrapper
+
+
+@single_threaded
 def theory_for(scenario, h: float | None = None, coupling: str | None = None, dead_time=None) -> dict:
     """The rig's δ_min for a validated scenario with a PneumaticRig, at the window's instant of largest b·K
     with the loop delay D (the coupling's plus τ/h): δ_cycle where a finite-amplitude cycle of the sliding
