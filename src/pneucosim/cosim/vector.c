@@ -1,17 +1,20 @@
 /* Whole-array loops over the physics and signal formulas of fmu_src/c (the C restatement of
  * fmu_src/*.py that the native FMUs are built from, equal to the Python bit for bit,
  * tests/test_native_physics.py): the master-side signals of a block of steps (config/signals.py,
- * make_block_signal) and the perfect-tracking samples of the time-varying model
- * (analysis/theory/theory.py, samples). toolchain.py compiles this file with fmu_src/c on the
+ * make_block_signal), the perfect-tracking samples of the time-varying model
+ * (analysis/theory/theory.py, samples) and the reference orbit of the rig theory's worst instant
+ * (analysis/theory/rig.py, worst_instant) with its friction's describing function (friction_damping). toolchain.py compiles this file with fmu_src/c on the
  * include path and -ffp-contract=off. Each function returns 0, or the py_error of the first sample
  * whose formula Python would raise on; the caller then runs its Python loop, which raises it.
  * Plain C, no Python headers.
  */
 #include <stddef.h>
+#include <string.h>
 
 #include "pymath.c"
 #include "cylinder.c"
 #include "smc.c"
+#include "rig.c"
 #include "signal_math.c"
 
 /* out[i] = the signal at ts[i]. kind: PC_KIND_*; par: sine (amplitude, omega, phase, offset), step
@@ -76,5 +79,35 @@ int pc_samples(const double *plant, const double *controller, const double *phi,
         pc_reference_step(&ym, &vm, rk, phi, c.am1, c.bm, &err);
     }
     *ym_io = ym, *vm_io = vm;
+    return (int) err;
+}
+
+/* The reference model's orbit over n steps with r[k] held over step k: (ym, vm) before step k to
+ * ym_out[k], vm_out[k]; *ym_io, *vm_io the state before the first step, advanced past the last. The same
+ * operations as rig.worst_instant's loop (smc.reference_step). */
+int pc_reference_orbit(const double *phi, double am1, double bm, const double *r, size_t n, double *ym_io,
+                       double *vm_io, double *ym_out, double *vm_out)
+{
+    double ym = *ym_io, vm = *vm_io;
+    py_error err = PY_OK;
+    for (size_t k = 0; k < n && err == PY_OK; k++) {
+        ym_out[k] = ym, vm_out[k] = vm;
+        pc_reference_step(&ym, &vm, r[k], phi, am1, bm, &err);
+    }
+    *ym_io = ym, *vm_io = vm;
+    return (int) err;
+}
+
+/* rig.friction_damping's force at each velocity: out[i] = LuGre's friction at v[i] with the bristles at
+ * their steady state z = copysign(g(v), v)/sigma0, less its viscous sigma2 * v. plant: the 29 RigParams. */
+int pc_steady_friction_block(const double *plant, const double *v, size_t n, double *out)
+{
+    pc_rig_params p;
+    memcpy(&p, plant, sizeof p);
+    py_error err = PY_OK;
+    for (size_t i = 0; i < n && err == PY_OK; i++) {
+        double g = p.F_c + (p.F_s - p.F_c) * pc_rig_stribeck(v[i], &p, &err), dz;
+        out[i] = pc_rig_lugre(v[i], py_div(copysign(g, v[i]), p.sigma0, &err), &p, &dz, &err) - p.sigma2 * v[i];
+    }
     return (int) err;
 }

@@ -1,5 +1,6 @@
 """vector.c's whole-array loops, loaded with ctypes (toolchain.py): the master-side signals of a block of
-steps and the time-varying model's perfect-tracking samples, computed by fmu_src/c's formulas (the C
+steps, the time-varying model's perfect-tracking samples and the reference orbit of the rig theory's
+worst instant with its friction's describing function, computed by fmu_src/c's formulas (the C
 restatement of fmu_src/*.py, equal to it bit for bit) instead of one Python call per value.
 
 Each function returns None when the library is not available (no compiler, PNEUCOSIM_KERNEL=python)
@@ -31,6 +32,10 @@ def _library():
     lib.pc_signal_block.restype = lib.pc_samples.restype = ctypes.c_int
     lib.pc_signal_block.argtypes = [ctypes.c_int, p, p, p, z, p, z, p]
     lib.pc_samples.argtypes = [p, p, p, p, p, z, z, z, p, z, p, p, p]
+    lib.pc_reference_orbit.restype = ctypes.c_int
+    lib.pc_reference_orbit.argtypes = [p, ctypes.c_double, ctypes.c_double, p, z, p, p, p, p]
+    lib.pc_steady_friction_block.restype = ctypes.c_int
+    lib.pc_steady_friction_block.argtypes = [p, p, z, p]
     return lib, None
 
 
@@ -86,3 +91,28 @@ def samples_piece(plant, controller, phi, t, r, base: int, a: int, b: int, dest,
                                     out.ctypes.data)
     state[:] = st.tolist()
     return code == 0
+
+
+def reference_orbit(phi, am1: float, bm: float, r, state) -> tuple[np.ndarray, np.ndarray] | None:
+    """(ym, vm) of the reference model before each step of r (r[k] held over step k, smc.reference_step with
+    phi = smc.transition_matrix), from state = [ym, vm], which is advanced past the last step; None when the
+    library is not available or Python would raise."""
+    if not available()[0]:
+        return None
+    ph, r, st = _doubles([x for row in phi for x in row]), _doubles(r), np.ascontiguousarray(state, dtype=float)
+    ym, vm = np.empty(len(r)), np.empty(len(r))
+    code = _library()[0].pc_reference_orbit(ph.ctypes.data, am1, bm, r.ctypes.data, len(r), st.ctypes.data,
+                                            st.ctypes.data + 8, ym.ctypes.data, vm.ctypes.data)
+    state[:] = st.tolist()
+    return (ym, vm) if code == 0 else None
+
+
+def steady_friction_block(plant, v) -> np.ndarray | None:
+    """rig.friction_damping's force at each velocity of v (LuGre at the bristles' steady state less the
+    viscous σ2·v) for plant = RigParams; None when the library is not available or Python would raise."""
+    if not available()[0]:
+        return None
+    p, v = _doubles(tuple(float(x) for x in plant)), _doubles(v)
+    out = np.empty(len(v))
+    code = _library()[0].pc_steady_friction_block(p.ctypes.data, v.ctypes.data, len(v), out.ctypes.data)
+    return out if code == 0 else None

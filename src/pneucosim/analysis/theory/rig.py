@@ -48,6 +48,7 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 from threadpoolctl import threadpool_limits
 
+from ...cosim import vector
 from ...errors import NoBoundaryError
 from ...fmu_src import rig, smc
 from . import theory
@@ -237,11 +238,15 @@ def saturation_gain(r: float) -> float:
 
 def friction_damping(p: rig.RigParams, V: float, n: int = 400) -> float:
     """The describing function [N·s/m] of LuGre's steady force less its viscous σ2·v for v = V·sin θ (the
-    bristles at their steady state, rig.lugre): 4·F_c/(π·V) for V ≫ v_s, more with Stribeck's rise."""
+    bristles at their steady state, rig.lugre): 4·F_c/(π·V) for V ≫ v_s, more with Stribeck's rise. The
+    forces by cosim/vector.c's loop over fmu_src/c's LuGre, else by rig.lugre in Python (the same values)."""
     theta = (np.arange(n) + 0.5) * 2.0 * math.pi / n
-    force = [rig.lugre(v, math.copysign(rig.steady_friction(rig.stribeck(v, p), p), v) / p.sigma0, p)[1]
-             - p.sigma2 * v for v in V * np.sin(theta)]
-    return 2.0 * float(np.mean(np.array(force) * np.sin(theta))) / V
+    velocity = V * np.sin(theta)
+    force = vector.steady_friction_block(p, velocity)
+    if force is None:
+        force = np.array([rig.lugre(v, math.copysign(rig.steady_friction(rig.stribeck(v, p), p), v) / p.sigma0, p)[1]
+                          - p.sigma2 * v for v in velocity])
+    return 2.0 * float(np.mean(force * np.sin(theta))) / V
 
 
 def _critical_mode(T: np.ndarray):
@@ -327,27 +332,47 @@ def delta_min_cycle(lin: Linear, p: rig.RigParams, h: float, delay_steps: float,
     return hi
 
 
+def _orbit(phi, am1: float, bm: float, r, state) -> tuple[np.ndarray, np.ndarray]:
+    """(ym, vm) of the reference model before each step, r[k] held over step k (smc.reference_step), from
+    state = [ym, vm], advanced past the last step: cosim/vector.c's loop, else the same one in Python."""
+    fast = vector.reference_orbit(phi, am1, bm, r, state)
+    if fast is not None:
+        return fast
+    ym, vm = np.empty(len(r)), np.empty(len(r))
+    y, v = state
+    for k, rk in enumerate(r.tolist()):
+        ym[k], vm[k] = y, v
+        y, v = smc.reference_step(y, v, rk, phi, am1, bm)
+    state[:] = [y, v]
+    return ym, vm
+
+
 def worst_instant(lp, window, grid: float):
-    """(t, ym, piece, K) where b·K is largest over the window, on the reference orbit (y = ym, v = vm,
-    e = 0) sampled every `grid` seconds from the loop's start, the reference advanced exactly (smc)."""
-    ym, vm = lp.x0[2], lp.x0[3]
-    best = (-1.0, None)
+    """(t, ym, piece, K) where b·K is largest over the window (the first such), on the reference orbit
+    (y = ym, v = vm, e = 0) sampled every `grid` seconds from the loop's start, the reference advanced
+    exactly (smc) with the parameters of the piece in force at each sample; the bound smc.bound over each
+    piece's samples as one array."""
     n = int(math.floor((lp.t1 - lp.t0) / grid + 1e-9))
-    phi_key = phi = None
-    for k in range(n + 1):
-        t = lp.t0 + k * grid
-        piece = next(pc for pc in lp.pieces if pc.start <= t < pc.end or pc is lp.pieces[-1])
+    t = lp.t0 + np.arange(n + 1) * grid
+    r = np.asarray(lp.r_block(t), dtype=float)
+    which = np.full(n + 1, len(lp.pieces) - 1)  # the first piece with start <= t < end, else the last
+    for i in reversed(range(len(lp.pieces))):
+        which[(lp.pieces[i].start <= t) & (t < lp.pieces[i].end)] = i
+    bK, K, ym = np.full(n + 1, -1.0), np.empty(n + 1), np.empty(n + 1)
+    state = [lp.x0[2], lp.x0[3]]
+    edges = [0, *(np.flatnonzero(np.diff(which)) + 1).tolist(), n + 1]
+    for a, b in zip(edges[:-1], edges[1:]):  # runs of samples in one piece
+        piece = lp.pieces[which[a]]
         c, p = piece.controller, piece.plant
-        r = lp.r(t)
-        if t >= window[0] - 1e-12:
-            K = smc.bound(ym, vm, r, ym, vm, 0.0, c) / c.q1
-            bK = 1000.0 * p.kappa / p.M0 * K
-            if bK > best[0]:
-                best = (bK, (t, ym, piece, K))
-        if (c.am1, c.am2) != phi_key:
-            phi_key, phi = (c.am1, c.am2), smc.transition_matrix(c.am1, c.am2, grid)
-        ym, vm = smc.reference_step(ym, vm, r, phi, c.am1, c.bm)
-    return best[1]
+        phi = smc.transition_matrix(c.am1, c.am2, grid)
+        ym[a:b], vm = _orbit(phi, c.am1, c.bm, r[a:b], state)
+        K[a:b] = smc.bound(ym[a:b], vm, r[a:b], ym[a:b], vm, 0.0, c) / c.q1
+        bK[a:b] = 1000.0 * p.kappa / p.M0 * K[a:b]
+    inside = np.flatnonzero(t >= window[0] - 1e-12)
+    if inside.size == 0:
+        return None
+    k = int(inside[np.argmax(bK[inside])])
+    return float(t[k]), float(ym[k]), lp.pieces[which[k]], float(K[k])
 
 
 def single_threaded(function):
