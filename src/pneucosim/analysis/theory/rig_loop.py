@@ -117,29 +117,30 @@ def linearise(p: rig.RigParams, c: smc.ControllerParams, y_hold: float, regime: 
 
 def _hold(A, B, t):
     """(exp(A·t), ∫₀ᵗ exp(A·s)·B ds): the state map and the held input's over t, from one block matrix
-    exponential of [[A, B], [0, 0]]·t."""
-    n = A.shape[0]
-    M = np.zeros((n + 1, n + 1))
-    M[:n, :n], M[:n, n] = A, B
+    exponential of [[A, B], [0, 0]]·t; for a stack of A (…, n, n) and B (…, n), a stack of each."""
+    n = A.shape[-1]
+    M = np.zeros(A.shape[:-2] + (n + 1, n + 1))
+    M[..., :n, :n], M[..., :n, n] = A, B
     E = expm(M * t)
-    return E[:n, :n], E[:n, n]
+    return E[..., :n, :n], E[..., :n, n]
 
 
 def _pieces(A, B, h, f):
     """(Φ, Γ_early, Γ_late) over one step: Γ_early the input over the first f·h (the older command),
     Γ_late over the rest, exact: one block matrix exponential over h when f = 0, else one over each part
-    (Φ = Φ_late·Φ_early, Γ_early carried over the rest by Φ_late)."""
+    (Φ = Φ_late·Φ_early, Γ_early carried over the rest by Φ_late). Stacks as _hold."""
     if f == 0.0:
         Phi, G = _hold(A, B, h)
         return Phi, np.zeros_like(G), G
     P1, G1 = _hold(A, B, f * h)
     P2, G2 = _hold(A, B, (1.0 - f) * h)
-    return P2 @ P1, P2 @ G1, G2
+    return P2 @ P1, (P2 @ G1[..., None])[..., 0], G2
 
 
 class SampledLoop:
     """The sampled layer loop of a linearised rig at step h with a loop delay of delay_steps: its
-    one-step map for any δ (the state x_k beside the commands still to apply)."""
+    one-step map for any δ (the state x_k beside the commands still to apply). lin.A and lin.B may be
+    stacks, (k, 9, 9) and (k, 9), of loops with the same C and K: then each map is a stack of k."""
 
     def __init__(self, lin: Linear, h: float, delay_steps: float = 0.0):
         q = math.floor(delay_steps + 1e-9)
@@ -153,16 +154,16 @@ class SampledLoop:
         n, q = N_STATE, self.q
         gain = -self.lin.K / delta * self.lin.C
         m = q + 1
-        T = np.zeros((n + m, n + m))
-        T[:n, :n] = self.Phi
-        T[:n, n] = self.G_early
+        T = np.zeros(self.Phi.shape[:-2] + (n + m, n + m))
+        T[..., :n, :n] = self.Phi
+        T[..., :n, n] = self.G_early
         if q == 0:
-            T[:n, :n] += np.outer(self.G_late, gain)
+            T[..., :n, :n] += self.G_late[..., :, None] * gain  # the outer product Γ_late·gain
         else:
-            T[:n, n + 1] = self.G_late
+            T[..., :n, n + 1] = self.G_late
         for i in range(m - 1):  # the stored commands move on: u_(k−q) ... u_k
-            T[n + i, n + i + 1] = 1.0
-        T[n + m - 1, :n] = gain
+            T[..., n + i, n + i + 1] = 1.0
+        T[..., n + m - 1, :n] = gain
         return T
 
     def radius(self, delta: float) -> float:
