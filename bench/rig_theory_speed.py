@@ -7,6 +7,8 @@
     validate   `pneucosim validate scenarios/rig_fig6.yaml` (a new process: the interpreter, the imports, the
                scenario's and the FMUs' checks and the rig's layer warning, which runs theory_for), fastest of R
     its theory the theory_for of that scenario alone (what validate's rig.layer_warning adds), fastest of R
+    design     `pneucosim design scenarios/rig_step_slow.yaml --steps 1e-4,1e-3 --algorithm both` (a new
+               process; four theory_for, where the cycle binds), fastest of R
 
 "before" is the source tree of REV (default 7a3d907, the last commit before the speed-up), unpacked with
 `git archive` into a temporary folder in the installed layout (src/pneucosim with fmu_src/ and schemas/
@@ -28,6 +30,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "rig_fig6.yaml"
+COMMANDS = {"validate": ["validate", str(SCENARIO)],
+            "design": ["design", str(ROOT / "scenarios" / "rig_step_slow.yaml"), "--steps", "1e-4,1e-3", "--algorithm", "both"]}
 HARNESS = r"""
 import csv, json, sys, time
 from pathlib import Path
@@ -70,28 +74,28 @@ def unpack(rev: str, into: Path) -> Path:
 
 def run(path: Path | None, *args) -> tuple[dict | None, float]:
     """(the harness's JSON or None, wall seconds) of one process with `path` first on PYTHONPATH (None: this
-    checkout as installed). args[0] == "cli": `python -m pneucosim validate` instead of the harness."""
+    checkout as installed). args[0] a key of COMMANDS: that `python -m pneucosim` command instead of the harness."""
     env = dict(os.environ)
     if path is not None:
         env["PYTHONPATH"] = os.pathsep.join([str(path), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    cmd = [sys.executable, "-m", "pneucosim", "validate", str(SCENARIO)] if args[0] == "cli" else \
-        [sys.executable, "-c", HARNESS, str(ROOT), *args]
+    cli = args[0] in COMMANDS
+    cmd = [sys.executable, "-m", "pneucosim", *COMMANDS[args[0]]] if cli else [sys.executable, "-c", HARNESS, str(ROOT), *args]
     t0 = time.perf_counter()
     done = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=ROOT)
     wall = time.perf_counter() - t0
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(cmd[:4])} failed:\n{done.stderr[-2000:]}")
-    return (json.loads(done.stdout.splitlines()[-1]) if args[0] != "cli" else None), wall
+    return (None if cli else json.loads(done.stdout.splitlines()[-1])), wall
 
 
 def measure(path: Path | None, repeat: int) -> dict:
-    run(path, "cli")  # untimed: the compiled helpers and the FMUs into the cache
+    run(path, "validate")  # untimed: the compiled helpers and the FMUs into the cache
     table, _ = run(path, "table")
-    cli = min(run(path, "cli")[1] for _ in range(repeat))
+    cli = {key: min(run(path, key)[1] for _ in range(repeat)) for key in COMMANDS}
     theory = min(run(path, "one", str(SCENARIO))[0]["theory"] for _ in range(repeat))
     slowest = max(range(len(table["cells"])), key=table["cells"].__getitem__)
     return {"table": sum(table["cells"]), "cell": table["cells"][slowest], "slowest": table["names"][slowest],
-            "validate": cli, "theory": theory, "values": table["values"], "package": table["package"]}
+            **cli, "theory": theory, "values": table["values"], "package": table["package"]}
 
 
 def main():
@@ -110,7 +114,8 @@ def main():
     for key, label in (("table", "the 36-cell table (theory_for, sum)"),
                        ("cell", f"its slowest cell (before: {before['slowest']}; after: {after['slowest']})"),
                        ("validate", "`pneucosim validate scenarios/rig_fig6.yaml` (new process)"),
-                       ("theory", "its theory_for alone")):
+                       ("theory", "its theory_for alone"),
+                       ("design", "`pneucosim design scenarios/rig_step_slow.yaml --steps 1e-4,1e-3` (new process)")):
         print(f"| {label} | {before[key]:.3g} | {after[key]:.3g} | {before[key] / after[key]:.1f} |")
     assert worst <= 1e-6, "the cells differ beyond 1e-6"
 
