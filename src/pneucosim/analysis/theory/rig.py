@@ -29,10 +29,11 @@ from .rig_cycle import (CYCLE_AMPLITUDES, band_amplitude, cycle_exists, cycle_ra
 from .rig_loop import (N_STATE, REGIMES, SCAN_RATIO, Linear, SampledLoop, balanced_flow_gain, delta_min,
                        equivalent_lag, hold_point, linearise)
 
-__all__ = ["CYCLE_AMPLITUDES", "N_STATE", "REGIMES", "SCAN_RATIO", "Linear", "SampledLoop", "balanced_flow_gain",
-           "band_amplitude", "cycle_exists", "cycle_radii", "cycle_radius", "delta_min", "delta_min_cycle", "equivalent_lag",
-           "friction_damping", "friction_dampings", "hold_point", "layer_warning", "linearise", "saturation_gain", "single_threaded",
-           "static_error", "theory_for", "worst_instant"]
+__all__ = ["CYCLE_AMPLITUDES", "N_STATE", "REGIMES", "SCAN_RATIO", "Linear", "SampledLoop",
+           "balanced_flow_gain", "band_amplitude", "cycle_exists", "cycle_radii", "cycle_radius", "delta_min",
+           "delta_min_cycle", "equivalent_lag", "friction_damping", "friction_dampings", "hold_point",
+           "layer_warning", "linearise", "saturation_gain", "single_threaded", "static_error", "theory_for",
+           "worst_instant"]
 
 
 def _orbit(phi, am1: float, bm: float, r, state) -> tuple[np.ndarray, np.ndarray]:
