@@ -3,6 +3,8 @@ exponentials, the harmonic balance's amplitudes stacked, the worst instant's orb
 describing function in cosim/vector.c) against the same quantities computed one at a time
 (tests/support/rig_reference.py), on cells of docs/rig-study/theory.md where each limit binds and with a
 fractional loop delay."""
+import math
+
 import numpy as np
 import pytest
 
@@ -11,6 +13,7 @@ from pneucosim.analysis.theory import rig as theory
 from pneucosim.analysis.theory import theory as plain
 from pneucosim.analysis.theory.loop import RIG, loop
 from pneucosim.cosim import vector
+from pneucosim.fmu_src import rig
 from support import rig_reference as reference
 
 CELLS = [("rig_step_slow", 1e-3, "jacobi", None),         # the cycle binds
@@ -86,3 +89,16 @@ def test_the_theory_is_the_same_without_the_compiled_loops(monkeypatch):
     fast = theory.theory_for(s, 2e-3, "gauss-seidel")
     monkeypatch.setenv("PNEUCOSIM_KERNEL", "python")
     assert theory.theory_for(s, 2e-3, "gauss-seidel") == fast
+
+
+def test_the_compiled_friction_refuses_a_record_of_other_fields():
+    """The compiled steady friction is rig.lugre's at the bristles' steady state to the bit; a RigParams of
+    another length than the C record's gives None (the Python loop then computes it), not a read past it."""
+    if not vector.available()[0]:
+        pytest.skip("the compiled array loops are not available")
+    p = rig.BASELINE_RIG
+    v = np.array([1e-3, -0.1])
+    by_hand = [rig.lugre(x, math.copysign(rig.steady_friction(rig.stribeck(x, p), p), x) / p.sigma0, p)[1] - p.sigma2 * x
+               for x in v]
+    assert vector.steady_friction_block(p, v).tolist() == by_hand
+    assert vector.steady_friction_block(tuple(p)[:-1], v) is None

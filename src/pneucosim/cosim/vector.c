@@ -99,10 +99,13 @@ int pc_reference_orbit(const double *phi, double am1, double bm, const double *r
 }
 
 /* rig.friction_damping's force at each velocity: out[i] = LuGre's friction at v[i] with the bristles at
- * their steady state z = copysign(g(v), v)/sigma0, less its viscous sigma2 * v. plant: the 29 RigParams. */
-int pc_steady_friction_block(const double *plant, const double *v, size_t n, double *out)
+ * their steady state z = copysign(g(v), v)/sigma0, less its viscous sigma2 * v. plant: the n_plant
+ * RigParams, refused (-1) unless they are pc_rig_params' fields. */
+int pc_steady_friction_block(const double *plant, size_t n_plant, const double *v, size_t n, double *out)
 {
     pc_rig_params p;
+    if (n_plant * sizeof(double) != sizeof p)
+        return -1;
     memcpy(&p, plant, sizeof p);
     py_error err = PY_OK;
     for (size_t i = 0; i < n && err == PY_OK; i++) {

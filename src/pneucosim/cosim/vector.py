@@ -35,7 +35,7 @@ def _library():
     lib.pc_reference_orbit.restype = ctypes.c_int
     lib.pc_reference_orbit.argtypes = [p, ctypes.c_double, ctypes.c_double, p, z, p, p, p, p]
     lib.pc_steady_friction_block.restype = ctypes.c_int
-    lib.pc_steady_friction_block.argtypes = [p, p, z, p]
+    lib.pc_steady_friction_block.argtypes = [p, z, p, z, p]
     return lib, None
 
 
@@ -109,10 +109,11 @@ def reference_orbit(phi, am1: float, bm: float, r, state) -> tuple[np.ndarray, n
 
 def steady_friction_block(plant, v) -> np.ndarray | None:
     """rig.friction_damping's force at each velocity of v (LuGre at the bristles' steady state less the
-    viscous σ2·v) for plant = RigParams; None when the library is not available or Python would raise."""
+    viscous σ2·v) for plant = RigParams; None when the library is not available, when plant's fields are
+    not the C record's or when Python would raise."""
     if not available()[0]:
         return None
     p, v = _doubles(tuple(float(x) for x in plant)), _doubles(v)
     out = np.empty(len(v))
-    code = _library()[0].pc_steady_friction_block(p.ctypes.data, v.ctypes.data, len(v), out.ctypes.data)
+    code = _library()[0].pc_steady_friction_block(p.ctypes.data, len(p), v.ctypes.data, len(v), out.ctypes.data)
     return out if code == 0 else None
