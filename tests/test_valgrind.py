@@ -4,11 +4,12 @@ have it), 10,000 cycles each, and the pythonfmu
 FMUs through pneucosim's loader. The host (tests/support/c_host/cycles.c) holds nothing but the FMU's binary,
 so every error and every definitely lost block is the FMU's: none of either is allowed. The pythonfmu
 kind's known items of CPython and of pythonfmu's own binary are suppressed, each with its reason
-(tests/support/c_host/pythonfmu.supp); in the `valgrind` lane it runs PYTHON_CYCLES cycles, since each costs an
-embedded interpreter's work under valgrind (about 0.1 s a cycle here, after about 6 s of the interpreter's start).
-The same check over the full CYCLES (10,000) cycles of each pythonfmu FMU is its own marker, `valgrind_long`
-(pytest -m valgrind_long, 15-20 min per FMU here), so that `-m valgrind` stays a lane of minutes: the same
-host, cycles, valgrind options, suppressions and assertions, only the number of cycles differs.
+(tests/support/c_host/pythonfmu.supp); in the `valgrind` lane it runs PYTHON_CYCLES cycles, since each
+costs an embedded interpreter's work under valgrind (about 0.1 s a cycle here, after about 6 s of the
+interpreter's start). The same check over the full CYCLES (10,000) cycles of each pythonfmu FMU is its own
+marker, `valgrind_long` (pytest -m valgrind_long; about half an hour per FMU on a shared machine here), so
+that `-m valgrind` stays a lane of minutes: the same host, cycles, valgrind options, suppressions and
+assertions, only the number of cycles differs.
 """
 from __future__ import annotations
 
