@@ -7,7 +7,7 @@ kind's known items of CPython and of pythonfmu's own binary are suppressed, each
 (tests/support/c_host/pythonfmu.supp); in the `valgrind` lane it runs PYTHON_CYCLES cycles, since each
 costs an embedded interpreter's work under valgrind (about 0.1 s a cycle here, after about 6 s of the
 interpreter's start). The same check over the full CYCLES (10,000) cycles of each pythonfmu FMU is its own
-marker, `valgrind_long` (pytest -m valgrind_long; about half an hour per FMU on a shared machine here), so
+marker, `valgrind_long` (pytest -m valgrind_long; 18-42 min per FMU on a shared machine here), so
 that `-m valgrind` stays a lane of minutes: the same host, cycles, valgrind options, suppressions and
 assertions, only the number of cycles differs.
 """
