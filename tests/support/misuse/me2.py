@@ -67,6 +67,7 @@ class Mismatch(Exception):
 class Fuzzer:
     P, ALLOWED, NEXT, VECTORS, MODEL_CALLS = "fmi2", ALLOWED, NEXT, VECTORS, MODEL_CALLS  # a version's tables
     DERIVATIVES = "fmi2GetDerivatives"
+    SETUP = ("fmi2SetupExperiment",)  # lifecycle calls beside NEXT's that misuse draws (FMI 3.0 has none)
 
     def __init__(self, binary, spec, rng):
         self.lib, self.spec, self.rng = C.CDLL(binary), spec, rng
@@ -197,21 +198,23 @@ class Fuzzer:
             raise Mismatch(f"{exit_init} with {self.spec['refused']} set: {status}, {self.messages}")
 
     def misuse(self):
-        """Any call, in whatever state, often with bad arguments."""
-        pick = self.rng.randrange(10)
-        if pick < 5:
-            self.vector(self.rng.choice(sorted(VECTORS)), bad=self.rng.random() < 0.6)
-        elif pick == 5:
-            self.set_time(bad=self.rng.random() < 0.5)
-        elif pick == 6:
-            self.new_discrete_states(bad=self.rng.random() < 0.5)
-        elif pick == 7:
-            self.completed(bad=self.rng.random() < 0.5)
-        elif pick == 8:
-            self.lifecycle(self.rng.choice(sorted(NEXT) + ["fmi2SetupExperiment"]))
-        else:
-            legal = False  # a co-simulation call on a Model Exchange instance
-            self.call("fmi2DoStep", C.c_void_p(self.inst), C.c_double(self.time), C.c_double(0.01), 0, legal=legal)
+        """Any call, in whatever state, often with bad arguments (one of misuse_calls, drawn evenly)."""
+        self.rng.choice(self.misuse_calls())()
+
+    def misuse_calls(self):
+        """What misuse draws from: a vector call (five times as often as the rest), set time, new discrete
+        states, completed integrator step, a lifecycle call, and a co-simulation step (me3 adds its own)."""
+        def vector():
+            self.vector(self.rng.choice(sorted(self.VECTORS)), bad=self.rng.random() < 0.6)
+        return [vector] * 5 + [lambda: self.set_time(bad=self.rng.random() < 0.5),
+                               lambda: self.new_discrete_states(bad=self.rng.random() < 0.5),
+                               lambda: self.completed(bad=self.rng.random() < 0.5),
+                               lambda: self.lifecycle(self.rng.choice(sorted(self.NEXT) + list(self.SETUP))),
+                               self.do_step]
+
+    def do_step(self):
+        """A co-simulation call on a Model Exchange instance: always refused."""
+        self.call("fmi2DoStep", C.c_void_p(self.inst), C.c_double(self.time), C.c_double(0.01), 0, legal=False)
 
     def normal(self):
         """The next call of a normal run from the current state."""

@@ -43,6 +43,7 @@ B = C.c_bool
 class Fuzzer(me2.Fuzzer):
     P, ALLOWED, NEXT, VECTORS, MODEL_CALLS = "fmi3", ALLOWED, NEXT, VECTORS, MODEL_CALLS
     DERIVATIVES = "fmi3GetContinuousStateDerivatives"
+    SETUP = ()
 
     def __init__(self, binary, spec, rng):
         super().__init__(binary, spec, rng)
@@ -126,23 +127,10 @@ class Fuzzer(me2.Fuzzer):
         self.call("fmi3DoStep", C.c_void_p(self.inst), C.c_double(self.time), C.c_double(0.01), B(False),
                   *[C.byref(f) for f in flags], C.byref(last), legal=False)
 
-    def misuse(self):
-        """Any call, in whatever state, often with bad arguments."""
-        pick = self.rng.randrange(11)
-        if pick < 5:
-            self.vector(self.rng.choice(sorted(VECTORS)), bad=self.rng.random() < 0.6)
-        elif pick == 5:
-            self.set_time(bad=self.rng.random() < 0.5)
-        elif pick == 6:
-            self.new_discrete_states(bad=self.rng.random() < 0.5)
-        elif pick == 7:
-            self.completed(bad=self.rng.random() < 0.5)
-        elif pick == 8:
-            self.lifecycle(self.rng.choice(sorted(NEXT)))
-        elif pick == 9:
-            self.number_of(bad=self.rng.random() < 0.5)
-        else:
-            self.do_step()
+    def misuse_calls(self):
+        """me2's, and the number of states or event indicators before the co-simulation step."""
+        calls = super().misuse_calls()
+        return calls[:-1] + [lambda: self.number_of(bad=self.rng.random() < 0.5)] + calls[-1:]
 
     def normal(self):
         """The next call of a normal run from the current state."""
